@@ -1,1 +1,22 @@
-pub mod analysis; pub mod output;
+//! dfibsph: DFIB-SPH (Moballa et al. 2019) — weakly compressible delta-SPH for a viscous
+//! liquid with a free surface, and a direct-forcing immersed boundary for moving bodies.
+//!
+//! Modules follow the method, in the order data flows through a run:
+//! `case` (TOML -> Case) -> `setup` (initial particles, bodies) -> `solver` (Beeman steps,
+//! via `integrate`, `scheme` (the `equations`), `body`, `boundary`) -> `probes` and
+//! `output` -> `analysis`.
+
+pub mod analysis;
+pub mod body;
+pub mod boundary;
+pub mod case;
+pub mod equations;
+pub mod integrate;
+pub mod kernel;
+pub mod neighbours;
+pub mod output;
+pub mod particles;
+pub mod plot;
+pub mod scheme;
+pub mod setup;
+pub mod solver;

@@ -1,1 +1,2 @@
 pub mod atomic;
+pub mod vtk;

@@ -1,0 +1,190 @@
+//! The virtual force of the direct-forcing immersed boundary and the force it puts on
+//! each body (paper Eqs. 9-11, 22-24; METHOD.md, "Force on the body").
+
+use super::Body;
+use crate::particles::{Particles, NO_BODY};
+use glam::DVec2;
+use rayon::prelude::*;
+
+/// Fixed chunk size for deterministic parallel sums (independent of the thread count).
+const SUM_CHUNK: usize = 4096;
+
+/// Set eta_i (Eq. 10) and the owning body of every moving particle for the bodies'
+/// positions at time t. Where bodies overlap the first one listed wins.
+pub fn assign_volume_of_solid(particles: &mut Particles, bodies: &[Body], t: f64) {
+    let centres: Vec<(DVec2, f64)> = bodies
+        .iter()
+        .map(|b| (b.centre(t), b.shape.bounding_radius()))
+        .collect();
+    let (x, kind) = (&particles.x, &particles.kind);
+    particles
+        .eta
+        .par_iter_mut()
+        .zip(particles.owner.par_iter_mut())
+        .enumerate()
+        .for_each(|(i, (eta, owner))| {
+            *eta = 0.0;
+            *owner = NO_BODY;
+            if !kind[i].moves() {
+                return;
+            }
+            for (bi, (b, (c, r))) in bodies.iter().zip(&centres).enumerate() {
+                let local = x[i] - *c;
+                if local.length_squared() > r * r * 1.0001 {
+                    continue;
+                }
+                let e = b.shape.volume_of_solid(local);
+                if e > 0.0 {
+                    *eta = e;
+                    *owner = bi as u32;
+                    return;
+                }
+            }
+        });
+}
+
+/// The force on one body at one instant.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BodyForce {
+    /// F_ib = -sum_i m_i f_i over the particles with eta_i > 0 (Eq. 11).
+    pub f_ib: DVec2,
+    /// Mass of the fluid carried inside the body, M_in = sum_i m_i eta_i.
+    pub inside_mass: f64,
+    /// Number of particles with eta_i > 0.
+    pub inside_count: usize,
+}
+
+impl BodyForce {
+    /// F = F_ib + M_in a_s: the hydrodynamic force less hydrostatic buoyancy.
+    pub fn force(&self, body_acceleration: DVec2) -> DVec2 {
+        self.f_ib + self.inside_mass * body_acceleration
+    }
+}
+
+/// Apply the virtual force (Eqs. 22-24) to the corrected state `v` (u**) and `x` (x**):
+///   f_i = eta_i (u_s - u_i**)/dt,  u_i = u_i** + dt f_i,  x_i = x_i** + dx_s eta_i,
+/// and return the force on each body. `body_velocity[b]` is u_s^(n+1) and
+/// `body_displacement[b]` is dx_s^(n+1) of body b.
+pub fn apply_virtual_force(
+    particles: &mut Particles,
+    body_velocity: &[DVec2],
+    body_displacement: &[DVec2],
+    dt: f64,
+) -> Vec<BodyForce> {
+    let nb = body_velocity.len();
+    if nb == 0 {
+        return Vec::new();
+    }
+    let (eta, owner, mass) = (&particles.eta, &particles.owner, &particles.mass);
+    let partials: Vec<Vec<BodyForce>> = particles
+        .v
+        .par_chunks_mut(SUM_CHUNK)
+        .zip(particles.x.par_chunks_mut(SUM_CHUNK))
+        .enumerate()
+        .map(|(c, (vs, xs))| {
+            let mut acc = vec![BodyForce::default(); nb];
+            for (k, (v, x)) in vs.iter_mut().zip(xs.iter_mut()).enumerate() {
+                let i = c * SUM_CHUNK + k;
+                let b = owner[i];
+                if b == NO_BODY {
+                    continue;
+                }
+                let b = b as usize;
+                let f = eta[i] * (body_velocity[b] - *v) / dt;
+                *v += dt * f;
+                *x += body_displacement[b] * eta[i];
+                acc[b].f_ib -= mass[i] * f;
+                acc[b].inside_mass += mass[i] * eta[i];
+                acc[b].inside_count += 1;
+            }
+            acc
+        })
+        .collect();
+    let mut total = vec![BodyForce::default(); nb];
+    for part in partials {
+        for (t, p) in total.iter_mut().zip(part) {
+            t.f_ib += p.f_ib;
+            t.inside_mass += p.inside_mass;
+            t.inside_count += p.inside_count;
+        }
+    }
+    total
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::body::{Circle, Oscillation};
+    use crate::particles::Kind;
+
+    fn one_body() -> Vec<Body> {
+        vec![Body {
+            name: "c".into(),
+            shape: Box::new(Circle { radius: 0.5 }),
+            motion: Box::new(Oscillation {
+                direction: DVec2::X,
+                amplitude_velocity: 1.0,
+                omega: 1.0,
+            }),
+            origin: DVec2::ZERO,
+        }]
+    }
+
+    /// Force bookkeeping on a body moving through fluid at rest: if the particles inside
+    /// had reached u** = u_n + dt a with a = 0 (no fluid force), F_ib is minus the mass
+    /// times the change of body velocity, and F = F_ib + M_in a_s is zero for a constant
+    /// acceleration.
+    #[test]
+    fn virtual_force_bookkeeping() {
+        let mut p = Particles::default();
+        let dt = 1e-3;
+        let u_old = DVec2::new(-0.3, 0.0);
+        for k in 0..10 {
+            p.push(Kind::Body, DVec2::new(0.04 * k as f64, 0.0), u_old, 0.0016, 1.0);
+        }
+        p.push(Kind::Fluid, DVec2::new(2.0, 0.0), DVec2::new(0.1, 0.0), 0.0016, 1.0);
+        let bodies = one_body();
+        assign_volume_of_solid(&mut p, &bodies, 0.0);
+        assert_eq!(p.owner[10], NO_BODY);
+        let a_s = DVec2::new(2.0, 0.0);
+        let u_new = u_old + dt * a_s;
+        let forces = apply_virtual_force(&mut p, &[u_new], &[DVec2::new(1e-4, 0.0)], dt);
+        let m_in = 10.0 * 0.0016;
+        assert!((forces[0].inside_mass - m_in).abs() < 1e-15);
+        assert_eq!(forces[0].inside_count, 10);
+        assert!((forces[0].f_ib - (-m_in * a_s)).length() < 1e-12);
+        assert!(forces[0].force(a_s).length() < 1e-12);
+        // the inside particles now move with the body; the outside one is untouched
+        assert!((p.v[3] - u_new).length() < 1e-15);
+        assert!((p.x[3].x - (0.12 + 1e-4)).abs() < 1e-15);
+        assert_eq!(p.v[10], DVec2::new(0.1, 0.0));
+        assert_eq!(p.x[10], DVec2::new(2.0, 0.0));
+    }
+
+    #[test]
+    fn force_sum_does_not_depend_on_thread_count() {
+        let mut p = Particles::default();
+        for k in 0..20000 {
+            let th = k as f64 * 0.37;
+            let r = 0.5 * ((k % 97) as f64 / 97.0);
+            p.push(
+                Kind::Body,
+                r * DVec2::new(th.cos(), th.sin()),
+                DVec2::new((k as f64).sin(), (k as f64 * 0.3).cos()),
+                1e-3 * (1.0 + (k % 7) as f64),
+                1.0,
+            );
+        }
+        let bodies = one_body();
+        assign_volume_of_solid(&mut p, &bodies, 0.0);
+        let run = |threads: usize| {
+            let mut q = p.clone();
+            rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap()
+                .install(|| apply_virtual_force(&mut q, &[DVec2::X], &[DVec2::ZERO], 1e-3))
+        };
+        assert_eq!(run(1), run(3));
+    }
+}

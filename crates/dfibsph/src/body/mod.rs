@@ -1,0 +1,33 @@
+//! Immersed bodies for the direct-forcing immersed boundary (DFIB, Noor et al. 2009):
+//! a shape (volume-of-solid function, body-fitted particles), a prescribed motion, and
+//! the virtual force with the force it puts on the body (paper Eqs. 9-11, 22-24).
+
+pub mod forcing;
+pub mod motion;
+pub mod shape;
+
+use glam::DVec2;
+pub use motion::{Motion, Oscillation, Stationary};
+pub use shape::{Circle, Shape};
+
+/// One immersed body: its shape placed at a reference point that follows the motion.
+#[derive(Debug)]
+pub struct Body {
+    pub name: String,
+    pub shape: Box<dyn Shape>,
+    pub motion: Box<dyn Motion>,
+    /// Reference point (the centre for a circle) at t = 0.
+    pub origin: DVec2,
+}
+
+impl Body {
+    /// Reference point at time t.
+    pub fn centre(&self, t: f64) -> DVec2 {
+        self.origin + self.motion.displacement(t)
+    }
+
+    /// Volume of solid eta (Eq. 10) of a point x at time t.
+    pub fn volume_of_solid(&self, x: DVec2, t: f64) -> f64 {
+        self.shape.volume_of_solid(x - self.centre(t))
+    }
+}

@@ -1,0 +1,106 @@
+//! The case file as written: every key optional where it has a default. Unknown keys
+//! are refused (`deny_unknown_fields`), so a misspelt key is an error, not a silent default.
+
+use serde::Deserialize;
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CaseInput {
+    pub case: Option<CaseSection>,
+    pub flow: Option<FlowSection>,
+    pub numerics: Option<NumericsSection>,
+    pub tank: Option<TankSection>,
+    pub fluid_blocks: Option<Vec<FluidBlock>>,
+    pub bodies: Option<Vec<BodySection>>,
+    pub run: Option<RunSection>,
+    pub gauges: Option<Vec<GaugeSection>>,
+    pub line_probes: Option<Vec<LineProbeSection>>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CaseSection {
+    pub name: Option<String>,
+    pub description: Option<String>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FlowSection {
+    pub reynolds: Option<f64>,
+    pub keulegan_carpenter: Option<f64>,
+    pub froude: Option<f64>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct NumericsSection {
+    pub dx: Option<f64>,
+    pub h_over_dx: Option<f64>,
+    pub delta: Option<f64>,
+    pub cfl: Option<f64>,
+    pub sound_speed_factor: Option<f64>,
+    pub correction_min_eigenvalue: Option<f64>,
+    pub body_outline_offset: Option<f64>,
+    pub wall_layers: Option<i64>,
+    pub density_ratio_band: Option<[f64; 2]>,
+    pub max_particles: Option<i64>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TankSection {
+    pub length: Option<f64>,
+    pub height: Option<f64>,
+    pub water_depth: Option<f64>,
+    pub lid: Option<bool>,
+    pub damping_length: Option<f64>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct FluidBlock {
+    pub min: [f64; 2],
+    pub max: [f64; 2],
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct BodySection {
+    pub name: Option<String>,
+    pub shape: Option<String>,
+    pub diameter: Option<f64>,
+    pub center: Option<[f64; 2]>,
+    pub center_x: Option<f64>,
+    pub submergence: Option<f64>,
+    pub motion: Option<String>,
+    pub direction: Option<[f64; 2]>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RunSection {
+    pub periods: Option<f64>,
+    pub end_time: Option<f64>,
+    pub sample_every: Option<f64>,
+    pub snapshot_every: Option<f64>,
+    pub snapshot_start: Option<f64>,
+    pub analysis_periods: Option<f64>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GaugeSection {
+    pub name: Option<String>,
+    pub x: Option<f64>,
+}
+
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct LineProbeSection {
+    pub name: Option<String>,
+    pub x: Option<f64>,
+    pub y: Option<[f64; 2]>,
+    pub points: Option<i64>,
+    pub phases: Option<Vec<f64>>,
+}

@@ -1,0 +1,594 @@
+//! Validation and resolution of a `CaseInput` into a `Case`.
+
+use super::input::*;
+use super::CaseError;
+use serde::Serialize;
+use std::f64::consts::PI;
+
+/// A case with every default and derived value filled in; written to
+/// `case.resolved.toml` by a run.
+#[derive(Debug, Clone, Serialize)]
+pub struct Case {
+    pub case: CaseInfo,
+    pub flow: ResolvedFlow,
+    pub numerics: ResolvedNumerics,
+    pub tank: ResolvedTank,
+    pub run: ResolvedRun,
+    pub derived: Derived,
+    pub fluid_blocks: Vec<Block>,
+    pub bodies: Vec<ResolvedBody>,
+    pub gauges: Vec<GaugeSpec>,
+    pub line_probes: Vec<LineProbeSpec>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct CaseInfo {
+    pub name: String,
+    pub description: String,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct ResolvedFlow {
+    pub reynolds: f64,
+    pub keulegan_carpenter: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub froude: Option<f64>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct ResolvedNumerics {
+    pub dx: f64,
+    pub h_over_dx: f64,
+    pub delta: f64,
+    pub cfl: f64,
+    pub sound_speed_factor: f64,
+    pub correction_min_eigenvalue: f64,
+    pub body_outline_offset: f64,
+    pub wall_layers: usize,
+    pub density_ratio_band: [f64; 2],
+    pub max_particles: usize,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct ResolvedTank {
+    pub length: f64,
+    pub height: f64,
+    /// Still-water level (the top of the liquid at rest).
+    pub water_depth: f64,
+    pub lid: bool,
+    pub damping_length: f64,
+}
+
+#[derive(Debug, Clone, Copy, Serialize)]
+pub struct Block {
+    pub min: [f64; 2],
+    pub max: [f64; 2],
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum BodyMotion {
+    Oscillate,
+    Fixed,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct ResolvedBody {
+    pub name: String,
+    pub shape: String,
+    pub diameter: f64,
+    pub center: [f64; 2],
+    pub motion: BodyMotion,
+    pub direction: [f64; 2],
+    /// H/D: still-water level to the top of the body, over D (free-surface cases).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub submergence: Option<f64>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct ResolvedRun {
+    pub end_time: f64,
+    pub periods: f64,
+    pub sample_every: f64,
+    pub snapshot_every: f64,
+    pub snapshot_start: f64,
+    pub analysis_periods: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct GaugeSpec {
+    pub name: String,
+    pub x: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct LineProbeSpec {
+    pub name: String,
+    pub x: f64,
+    pub y: [f64; 2],
+    pub points: usize,
+    pub phases: Vec<f64>,
+}
+
+/// Quantities derived from the case (non-dimensional, D = 1st body's diameter, U = 1).
+#[derive(Debug, Clone, Serialize)]
+pub struct Derived {
+    pub reference_length: f64,
+    pub velocity_amplitude: f64,
+    pub period: f64,
+    pub omega: f64,
+    pub nu: f64,
+    pub gravity: [f64; 2],
+    pub h: f64,
+    pub c0: f64,
+    pub free_surface: bool,
+    /// Still-water depth used in Eq. 13 for c0.
+    pub depth_for_sound_speed: f64,
+    pub amplitude: f64,
+    pub dt_estimate: f64,
+    pub steps_estimate: f64,
+    pub particles_estimate: usize,
+    pub memory_estimate_bytes: f64,
+}
+
+fn err<T>(key: impl Into<String>, reason: impl Into<String>) -> Result<T, CaseError> {
+    Err(CaseError::invalid(key, reason))
+}
+
+fn positive(key: &str, v: f64) -> Result<f64, CaseError> {
+    if !v.is_finite() {
+        return err(key, format!("must be a finite number, got {v}"));
+    }
+    if v <= 0.0 {
+        return err(key, format!("must be positive, got {v}"));
+    }
+    Ok(v)
+}
+
+fn in_range(key: &str, v: f64, lo: f64, hi: f64) -> Result<f64, CaseError> {
+    if !v.is_finite() || v < lo || v > hi {
+        return err(key, format!("must lie in [{lo}, {hi}], got {v}"));
+    }
+    Ok(v)
+}
+
+fn required<T>(key: &str, v: Option<T>) -> Result<T, CaseError> {
+    v.ok_or_else(|| CaseError::invalid(key, "is required"))
+}
+
+/// Bytes per particle, measured roughly: particle arrays, Beeman history, scratch, and a
+/// neighbour list of ~40 entries of 12 bytes.
+const BYTES_PER_PARTICLE: f64 = 1100.0;
+
+impl CaseInput {
+    pub fn resolve(self) -> Result<Case, CaseError> {
+        let info = self.case.unwrap_or_default();
+        let flow = self.flow.unwrap_or_default();
+        let num = self.numerics.unwrap_or_default();
+        let tank = required("tank", self.tank)?;
+        let run = self.run.unwrap_or_default();
+
+        let reynolds = positive("flow.reynolds", required("flow.reynolds", flow.reynolds)?)?;
+        let kc = positive(
+            "flow.keulegan_carpenter",
+            required("flow.keulegan_carpenter", flow.keulegan_carpenter)?,
+        )?;
+        let froude = match flow.froude {
+            Some(f) => Some(positive("flow.froude", f)?),
+            None => None,
+        };
+
+        let dx = positive("numerics.dx", required("numerics.dx", num.dx)?)?;
+        let h_over_dx = in_range("numerics.h_over_dx", num.h_over_dx.unwrap_or(1.2), 1.0, 3.0)?;
+        let delta = in_range("numerics.delta", num.delta.unwrap_or(0.1), 0.0, 1.0)?;
+        let cfl = in_range("numerics.cfl", num.cfl.unwrap_or(0.2), 1e-3, 1.0)?;
+        let ssf = in_range(
+            "numerics.sound_speed_factor",
+            num.sound_speed_factor.unwrap_or(10.0),
+            1.0,
+            1000.0,
+        )?;
+        let min_eig = in_range(
+            "numerics.correction_min_eigenvalue",
+            num.correction_min_eigenvalue.unwrap_or(0.6),
+            1e-3,
+            1.0,
+        )?;
+        let outline_offset = in_range(
+            "numerics.body_outline_offset",
+            num.body_outline_offset.unwrap_or(0.5),
+            0.0,
+            1.0,
+        )?;
+        let h = h_over_dx * dx;
+        let min_layers = (2.0 * h / dx - 1e-9).ceil() as usize;
+        let wall_layers = match num.wall_layers {
+            None => min_layers,
+            Some(n) if n >= min_layers as i64 && n <= 20 => n as usize,
+            Some(n) => {
+                return err(
+                    "numerics.wall_layers",
+                    format!("must be at least ceil(2h/dx) = {min_layers} (and at most 20) so no kernel is truncated by a wall, got {n}"),
+                )
+            }
+        };
+        let band = num.density_ratio_band.unwrap_or([0.8, 1.25]);
+        if !(band[0].is_finite() && band[1].is_finite() && 0.0 < band[0] && band[0] < 1.0 && band[1] > 1.0)
+        {
+            return err(
+                "numerics.density_ratio_band",
+                format!("must be [low, high] with 0 < low < 1 < high, got {band:?}"),
+            );
+        }
+        let max_particles = match num.max_particles {
+            None => 50_000_000,
+            Some(n) if n > 0 => n as usize,
+            Some(n) => return err("numerics.max_particles", format!("must be positive, got {n}")),
+        };
+
+        // --- tank
+        let length = positive("tank.length", required("tank.length", tank.length)?)?;
+        let height = positive("tank.height", required("tank.height", tank.height)?)?;
+        let lid = tank.lid.unwrap_or(false);
+        let blocks: Vec<Block> = self
+            .fluid_blocks
+            .unwrap_or_default()
+            .into_iter()
+            .map(|b| Block { min: b.min, max: b.max })
+            .collect();
+        for (k, b) in blocks.iter().enumerate() {
+            let key = format!("fluid_blocks[{k}]");
+            if !(b.min.iter().chain(&b.max).all(|v| v.is_finite())) {
+                return err(key, "min and max must be finite");
+            }
+            if b.min[0] >= b.max[0] || b.min[1] >= b.max[1] {
+                return err(key, format!("min {:?} must be below and left of max {:?}", b.min, b.max));
+            }
+            if b.min[0] < 0.0 || b.min[1] < 0.0 || b.max[0] > length || b.max[1] > height {
+                return err(key, format!("must lie inside the tank [0, {length}] x [0, {height}]"));
+            }
+        }
+        let water_depth = match (tank.water_depth, blocks.is_empty()) {
+            (Some(d), _) => {
+                let d = positive("tank.water_depth", d)?;
+                if d > height {
+                    return err("tank.water_depth", format!("{d} exceeds tank.height {height}"));
+                }
+                d
+            }
+            (None, false) => blocks.iter().map(|b| b.max[1]).fold(0.0, f64::max),
+            (None, true) if lid || froude.is_none() => height,
+            (None, true) => {
+                return err(
+                    "tank.water_depth",
+                    "is required for a free-surface tank (no lid, gravity on) without fluid_blocks",
+                )
+            }
+        };
+        let damping_length = tank.damping_length.unwrap_or(0.0);
+        if !damping_length.is_finite() || damping_length < 0.0 || 2.0 * damping_length >= length {
+            return err(
+                "tank.damping_length",
+                format!("must be >= 0 and less than half the tank length, got {damping_length}"),
+            );
+        }
+        let free_surface = !(lid && blocks.is_empty() && water_depth >= height);
+        if lid && !blocks.is_empty() && froude.is_none() {
+            // a partly filled closed box without gravity is allowed; nothing to check
+        }
+        if dx > 0.25 * height.min(length) {
+            return err("numerics.dx", format!("{dx} is too coarse for a tank of {length} x {height}"));
+        }
+
+        // --- flow scales
+        let bodies_in = self.bodies.unwrap_or_default();
+        let reference_length = match bodies_in.first() {
+            Some(b) => positive("bodies[0].diameter", required("bodies[0].diameter", b.diameter)?)?,
+            None => 1.0,
+        };
+        let u_amp = 1.0;
+        let period = kc * reference_length / u_amp;
+        let omega = 2.0 * PI / period;
+        let amplitude = u_amp / omega;
+        let nu = u_amp * reference_length / reynolds;
+        let g = froude.map(|fr| u_amp * u_amp / (fr * fr * reference_length));
+        let gravity = [0.0, -g.unwrap_or(0.0)];
+
+        // --- bodies
+        let mut bodies = Vec::new();
+        for (k, b) in bodies_in.into_iter().enumerate() {
+            bodies.push(resolve_body(k, b, &BodyContext {
+                length,
+                height,
+                water_depth,
+                free_surface,
+                blocks: &blocks,
+                h,
+                dx,
+                amplitude,
+            })?);
+        }
+        let max_body_speed = if bodies.iter().any(|b| b.motion == BodyMotion::Oscillate) {
+            u_amp
+        } else {
+            0.0
+        };
+        let depth_for_sound_speed = if blocks.is_empty() {
+            water_depth
+        } else {
+            blocks.iter().map(|b| b.max[1] - b.min[1]).fold(0.0, f64::max)
+        };
+        let u_max = match g {
+            Some(g) => (g * depth_for_sound_speed).sqrt().max(max_body_speed),
+            None => max_body_speed.max(u_amp),
+        };
+        let c0 = ssf * u_max;
+
+        // --- run
+        if run.periods.is_some() && run.end_time.is_some() {
+            return err("run", "give either periods or end_time, not both");
+        }
+        let end_time = match (run.periods, run.end_time) {
+            (Some(p), None) => positive("run.periods", p)? * period,
+            (None, Some(t)) => positive("run.end_time", t)?,
+            _ => 6.0 * period,
+        };
+        let periods = end_time / period;
+        let sample_every = positive("run.sample_every", run.sample_every.unwrap_or(period / 200.0))?;
+        let snapshot_every = run.snapshot_every.unwrap_or(period / 4.0);
+        if !snapshot_every.is_finite() || snapshot_every < 0.0 {
+            return err("run.snapshot_every", format!("must be >= 0 (0: no snapshots), got {snapshot_every}"));
+        }
+        let snapshot_start = run.snapshot_start.unwrap_or((end_time - period).max(0.0));
+        if !snapshot_start.is_finite() || snapshot_start < 0.0 {
+            return err("run.snapshot_start", format!("must be >= 0, got {snapshot_start}"));
+        }
+        let analysis_periods = run.analysis_periods.unwrap_or(3.0f64.min(periods));
+        if !analysis_periods.is_finite() || analysis_periods <= 0.0 || analysis_periods > periods + 1e-9 {
+            return err(
+                "run.analysis_periods",
+                format!("must be positive and at most the run's {periods} periods, got {analysis_periods}"),
+            );
+        }
+
+        // --- probes
+        let mut gauges = Vec::new();
+        for (k, gsec) in self.gauges.unwrap_or_default().into_iter().enumerate() {
+            let key = format!("gauges[{k}].x");
+            let x = required(&key, gsec.x)?;
+            if !(x.is_finite() && x > 0.0 && x < length) {
+                return err(key, format!("{x} lies outside the tank (0, {length})"));
+            }
+            if !free_surface {
+                return err(format!("gauges[{k}]"), "needs a free surface (the tank is full and closed)");
+            }
+            gauges.push(GaugeSpec {
+                name: gsec.name.unwrap_or_else(|| format!("gauge{k}")),
+                x,
+            });
+        }
+        let mut line_probes = Vec::new();
+        for (k, l) in self.line_probes.unwrap_or_default().into_iter().enumerate() {
+            let key = |s: &str| format!("line_probes[{k}].{s}");
+            let x = required(&key("x"), l.x)?;
+            if !(x.is_finite() && x > 0.0 && x < length) {
+                return err(key("x"), format!("{x} lies outside the tank (0, {length})"));
+            }
+            let y = required(&key("y"), l.y)?;
+            if !(y[0].is_finite() && y[1].is_finite() && y[0] >= 0.0 && y[1] <= height && y[0] < y[1]) {
+                return err(key("y"), format!("must be [y0, y1] with 0 <= y0 < y1 <= {height}, got {y:?}"));
+            }
+            let points = l.points.unwrap_or(50);
+            if !(2..=100_000).contains(&points) {
+                return err(key("points"), format!("must be between 2 and 100000, got {points}"));
+            }
+            let phases = l.phases.unwrap_or_else(|| vec![0.0]);
+            if phases.is_empty() || phases.iter().any(|p| !(p.is_finite() && (0.0..360.0).contains(p))) {
+                return err(key("phases"), format!("must be a non-empty list of degrees in [0, 360), got {phases:?}"));
+            }
+            line_probes.push(LineProbeSpec {
+                name: l.name.unwrap_or_else(|| format!("line{k}")),
+                x,
+                y,
+                points: points as usize,
+                phases,
+            });
+        }
+
+        // --- size
+        let fluid_area = if blocks.is_empty() {
+            length * water_depth
+        } else {
+            blocks.iter().map(|b| (b.max[0] - b.min[0]) * (b.max[1] - b.min[1])).sum()
+        };
+        let wall_band = wall_layers as f64 * dx;
+        let wall_area = (length + 2.0 * wall_band) * wall_band * if lid { 2.0 } else { 1.0 }
+            + 2.0 * height * wall_band;
+        let particles_estimate = ((fluid_area + wall_area) / (dx * dx)).round() as usize;
+        let memory_estimate_bytes = particles_estimate as f64 * BYTES_PER_PARTICLE;
+        if particles_estimate > max_particles {
+            return err(
+                "numerics.dx",
+                format!("gives about {particles_estimate} particles, more than numerics.max_particles = {max_particles}"),
+            );
+        }
+        if let Some(avail) = available_memory_bytes() {
+            if memory_estimate_bytes > 0.8 * avail {
+                return err(
+                    "numerics.dx",
+                    format!(
+                        "case too large for memory: about {particles_estimate} particles need ~{:.1} GiB, {:.1} GiB available",
+                        memory_estimate_bytes / GIB,
+                        avail / GIB
+                    ),
+                );
+            }
+        }
+        let dt_estimate = (cfl * h / (c0 + u_amp)).min(0.125 * h * h / nu);
+
+        Ok(Case {
+            case: CaseInfo {
+                name: info.name.unwrap_or_else(|| "case".into()),
+                description: info.description.unwrap_or_default(),
+            },
+            flow: ResolvedFlow {
+                reynolds,
+                keulegan_carpenter: kc,
+                froude,
+            },
+            numerics: ResolvedNumerics {
+                dx,
+                h_over_dx,
+                delta,
+                cfl,
+                sound_speed_factor: ssf,
+                correction_min_eigenvalue: min_eig,
+                body_outline_offset: outline_offset,
+                wall_layers,
+                density_ratio_band: band,
+                max_particles,
+            },
+            tank: ResolvedTank {
+                length,
+                height,
+                water_depth,
+                lid,
+                damping_length,
+            },
+            run: ResolvedRun {
+                end_time,
+                periods,
+                sample_every,
+                snapshot_every,
+                snapshot_start,
+                analysis_periods,
+            },
+            derived: Derived {
+                reference_length,
+                velocity_amplitude: u_amp,
+                period,
+                omega,
+                nu,
+                gravity,
+                h,
+                c0,
+                free_surface,
+                depth_for_sound_speed,
+                amplitude,
+                dt_estimate,
+                steps_estimate: (end_time / dt_estimate).ceil(),
+                particles_estimate,
+                memory_estimate_bytes,
+            },
+            fluid_blocks: blocks,
+            bodies,
+            gauges,
+            line_probes,
+        })
+    }
+}
+
+const GIB: f64 = 1024.0 * 1024.0 * 1024.0;
+
+/// MemAvailable from /proc/meminfo, where there is one.
+fn available_memory_bytes() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kb: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kb * 1024.0)
+}
+
+struct BodyContext<'a> {
+    length: f64,
+    height: f64,
+    water_depth: f64,
+    free_surface: bool,
+    blocks: &'a [Block],
+    h: f64,
+    dx: f64,
+    amplitude: f64,
+}
+
+fn resolve_body(k: usize, b: BodySection, cx: &BodyContext) -> Result<ResolvedBody, CaseError> {
+    let key = |s: &str| format!("bodies[{k}].{s}");
+    let shape = b.shape.unwrap_or_else(|| "circle".into());
+    if shape != "circle" {
+        return err(key("shape"), format!("unknown shape {shape:?} (known: \"circle\")"));
+    }
+    let d = positive(&key("diameter"), required(&key("diameter"), b.diameter)?)?;
+    if d < 4.0 * cx.dx {
+        return err(key("diameter"), format!("{d} spans fewer than 4 particle spacings (dx = {})", cx.dx));
+    }
+    let r = 0.5 * d;
+    let (center, submergence) = match (b.center, b.center_x, b.submergence) {
+        (Some(c), None, None) => (c, None),
+        (None, Some(x), Some(s)) => {
+            if !cx.free_surface {
+                return err(key("submergence"), "needs a free surface (the tank is full and closed)");
+            }
+            if !s.is_finite() || s <= 0.0 {
+                return err(key("submergence"), format!("must be positive (H/D, still water to body top), got {s}"));
+            }
+            (
+                [x, cx.water_depth - s * d - r],
+                Some(s),
+            )
+        }
+        (Some(_), _, _) => return err(key("center"), "give either center or center_x with submergence, not both"),
+        (None, _, _) => return err(key("center"), "is required (or center_x together with submergence)"),
+    };
+    if !(center[0].is_finite() && center[1].is_finite()) {
+        return err(key("center"), "must be finite");
+    }
+    let motion = match b.motion.as_deref().unwrap_or("oscillate") {
+        "oscillate" => BodyMotion::Oscillate,
+        "fixed" => BodyMotion::Fixed,
+        other => return err(key("motion"), format!("unknown motion {other:?} (known: \"oscillate\", \"fixed\")")),
+    };
+    let dir = b.direction.unwrap_or([1.0, 0.0]);
+    let norm = (dir[0] * dir[0] + dir[1] * dir[1]).sqrt();
+    if !(norm.is_finite() && norm > 0.0) {
+        return err(key("direction"), format!("must be a non-zero vector, got {dir:?}"));
+    }
+    let dir = [dir[0] / norm, dir[1] / norm];
+    // The swept extent of the body over its motion must stay inside the tank, clear of
+    // the walls by one kernel support.
+    let excursion = if motion == BodyMotion::Oscillate { cx.amplitude } else { 0.0 };
+    let (ex, ey) = (excursion * dir[0].abs(), excursion * dir[1].abs());
+    let clear = 2.0 * cx.h;
+    if center[0] - r - ex < clear || center[0] + r + ex > cx.length - clear {
+        return err(
+            key("center"),
+            format!("the body (x from {:.3} to {:.3} over its motion) leaves the tank or comes within 2h of a side wall", center[0] - r - ex, center[0] + r + ex),
+        );
+    }
+    if center[1] - r - ey < clear || center[1] + r + ey > cx.height - clear {
+        return err(
+            key("center"),
+            format!("the body (y from {:.3} to {:.3} over its motion) leaves the tank or comes within 2h of the bottom or top", center[1] - r - ey, center[1] + r + ey),
+        );
+    }
+    let top = center[1] + r + ey;
+    let covered = if cx.blocks.is_empty() {
+        !cx.free_surface || top <= cx.water_depth - cx.dx
+    } else {
+        cx.blocks.iter().any(|bl| {
+            center[0] - r - ex >= bl.min[0]
+                && center[0] + r + ex <= bl.max[0]
+                && center[1] - r - ey >= bl.min[1]
+                && top <= bl.max[1] - cx.dx
+        })
+    };
+    if !covered {
+        return err(key("center"), format!("the body (top at y = {top:.3}) is not covered by liquid"));
+    }
+    Ok(ResolvedBody {
+        name: b.name.unwrap_or_else(|| format!("body{k}")),
+        shape,
+        diameter: d,
+        center,
+        motion,
+        direction: dir,
+        submergence,
+    })
+}

@@ -1,0 +1,46 @@
+//! Linear equation of state (paper Eqs. 4, 17, 21) and the reference sound speed
+//! (Eqs. 12-13), in units where rho0 = 1.
+
+/// p = c0^2 (rho - 1).
+#[inline]
+pub fn pressure(c0: f64, rho: f64) -> f64 {
+    c0 * c0 * (rho - 1.0)
+}
+
+/// The inverse: density for a given pressure.
+#[inline]
+pub fn density(c0: f64, p: f64) -> f64 {
+    1.0 + p / (c0 * c0)
+}
+
+/// c0 = factor * U_max (Eq. 12, factor >= 10), with U_max = sqrt(L / Fr^2) when gravity
+/// acts (Eq. 13, L the still-water depth) and the largest body speed otherwise.
+pub fn sound_speed(factor: f64, froude: Option<f64>, depth: f64, max_body_speed: f64) -> f64 {
+    let u_max = match froude {
+        Some(fr) => (depth / (fr * fr)).sqrt().max(max_body_speed),
+        None => max_body_speed,
+    };
+    factor * u_max
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn pressure_and_density_are_inverse() {
+        let c0 = 75.6;
+        for rho in [0.98, 1.0, 1.013] {
+            assert!((density(c0, pressure(c0, rho)) - rho).abs() < 1e-14);
+        }
+        assert_eq!(pressure(c0, 1.0), 0.0);
+    }
+
+    #[test]
+    fn sound_speed_follows_the_papers_rule() {
+        // Depth 7 D, Fr = 0.35: U_max = sqrt(7)/0.35 = 7.559...
+        let c0 = sound_speed(10.0, Some(0.35), 7.0, 1.0);
+        assert!((c0 - 10.0 * 7f64.sqrt() / 0.35).abs() < 1e-12);
+        assert_eq!(sound_speed(10.0, None, 0.0, 1.0), 10.0);
+    }
+}

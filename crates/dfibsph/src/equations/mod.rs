@@ -1,0 +1,139 @@
+//! The semi-discrete equations of the paper's Section 2, one small unit per term.
+//!
+//! Each term is a pure function of one particle pair (i, j) written in the paper's
+//! notation, with x_ij = x_j - x_i and the corrected kernel gradient grad~_i W_ij
+//! (Eq. 8). `scheme` assembles the terms into the rates of change used by the time
+//! integrator; nothing here knows about time stepping.
+
+pub mod continuity;
+pub mod correction;
+pub mod density_gradient;
+pub mod eos;
+pub mod momentum;
+pub mod vorticity;
+
+use crate::particles::Kind;
+use glam::DVec2;
+
+/// Read-only view of the particle state that the equations need.
+#[derive(Clone, Copy)]
+pub struct Fields<'a> {
+    pub x: &'a [DVec2],
+    pub v: &'a [DVec2],
+    pub rho: &'a [f64],
+    pub p: &'a [f64],
+    pub mass: &'a [f64],
+    pub kind: &'a [Kind],
+}
+
+impl Fields<'_> {
+    /// Particle volume V_j = m_j / rho_j.
+    #[inline]
+    pub fn volume(&self, j: usize) -> f64 {
+        self.mass[j] / self.rho[j]
+    }
+
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+}
+
+/// The uncorrected kernel gradient grad_i W_ij from the stored factor
+/// f = (dW/dr)/r and x_ij = x_j - x_i: grad_i W_ij = f (x_i - x_j).
+#[inline]
+pub fn kernel_gradient(f: f64, x_ij: DVec2) -> DVec2 {
+    -f * x_ij
+}
+
+#[cfg(test)]
+pub(crate) mod testing {
+    //! Hand-made particle sets for the equations' exact-result tests.
+    use crate::kernel::Wendland;
+    use crate::neighbours::{CellGrid, CellList, NeighbourList};
+    use crate::particles::Kind;
+    use glam::DVec2;
+
+    pub struct Lattice {
+        pub x: Vec<DVec2>,
+        pub v: Vec<DVec2>,
+        pub rho: Vec<f64>,
+        pub p: Vec<f64>,
+        pub mass: Vec<f64>,
+        pub kind: Vec<Kind>,
+        pub kernel: Wendland,
+        pub nl: NeighbourList,
+        pub dx: f64,
+        pub n: usize,
+    }
+
+    impl Lattice {
+        /// An n x n square lattice of spacing dx, h = 1.2 dx, optionally jittered by a
+        /// deterministic pseudo-random offset of up to `jitter` dx.
+        pub fn new(n: usize, dx: f64, jitter: f64) -> Self {
+            let mut x = Vec::new();
+            let mut seed: u64 = 12345;
+            let mut rnd = || {
+                seed = seed
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                ((seed >> 33) as f64 / (1u64 << 31) as f64) - 0.5
+            };
+            for iy in 0..n {
+                for ix in 0..n {
+                    let j = DVec2::new(rnd(), rnd()) * jitter * dx;
+                    x.push(DVec2::new(ix as f64 * dx, iy as f64 * dx) + j);
+                }
+            }
+            let m = x.len();
+            let kernel = Wendland::new(1.2 * dx);
+            let mut l = Lattice {
+                v: vec![DVec2::ZERO; m],
+                rho: vec![1.0; m],
+                p: vec![0.0; m],
+                mass: vec![dx * dx; m],
+                kind: vec![Kind::Fluid; m],
+                x,
+                kernel,
+                nl: NeighbourList::default(),
+                dx,
+                n,
+            };
+            l.rebuild();
+            l
+        }
+
+        pub fn rebuild(&mut self) {
+            let extent = DVec2::splat(self.n as f64 * self.dx);
+            let grid = CellGrid::covering(DVec2::splat(-self.dx), extent, self.kernel.support());
+            let cells = CellList::build(grid, &self.x);
+            self.nl.rebuild(&cells, &self.x, &self.kernel);
+        }
+
+        pub fn fields(&self) -> super::Fields<'_> {
+            super::Fields {
+                x: &self.x,
+                v: &self.v,
+                rho: &self.rho,
+                p: &self.p,
+                mass: &self.mass,
+                kind: &self.kind,
+            }
+        }
+
+        /// Particles at least `margin` kernel supports from every edge.
+        pub fn interior(&self, margin: f64) -> Vec<usize> {
+            let lo = margin * self.kernel.support();
+            let hi = (self.n - 1) as f64 * self.dx - lo;
+            (0..self.x.len())
+                .filter(|&i| {
+                    let p = self.x[i];
+                    p.x > lo && p.y > lo && p.x < hi && p.y < hi
+                })
+                .collect()
+        }
+    }
+}

@@ -1,0 +1,118 @@
+//! Momentum equation (paper Eq. 7), without the virtual force, which the integrator
+//! applies separately (Eqs. 22-23):
+//!   du_i/dt = - sum_j m_j (p_i/rho_i^2 + p_j/rho_j^2) grad~_i W_ij
+//!             + (2/Re) sum_j (u_j - u_i) [x_ij/|x_ij|^2 - G_i] . grad~_i W_ij V_j + g,
+//!   G_i = sum_k grad_i W_ik V_k (uncorrected).
+//! The viscous term is the Schwaiger (2008)-type corrected Laplacian; in a full uniform
+//! neighbourhood G_i = 0 and it reduces to the Morris et al. (1997) form.
+
+use glam::DVec2;
+
+/// Symmetric pressure-gradient term for one pair: -m_j (p_i/rho_i^2 + p_j/rho_j^2) grad~W.
+#[inline]
+pub fn pressure_term(m_j: f64, p_over_rho2_i: f64, p_over_rho2_j: f64, grad_w: DVec2) -> DVec2 {
+    -m_j * (p_over_rho2_i + p_over_rho2_j) * grad_w
+}
+
+/// Viscous term for one pair with `two_nu` = 2/Re:
+/// 2 nu (u_j - u_i) [(x_ij/|x_ij|^2 - G_i) . grad~W] V_j. `r2_eps` is |x_ij|^2 plus a
+/// tiny regularisation against coincident particles.
+#[inline]
+pub fn viscous_term(
+    two_nu: f64,
+    u_ji: DVec2,
+    x_ij: DVec2,
+    r2_eps: f64,
+    g_i: DVec2,
+    grad_w: DVec2,
+    v_j: f64,
+) -> DVec2 {
+    two_nu * (x_ij / r2_eps - g_i).dot(grad_w) * v_j * u_ji
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::equations::correction::correction_pass;
+    use crate::equations::kernel_gradient;
+    use crate::equations::testing::Lattice;
+
+    fn laplacian(lat: &Lattice, i: usize, corr: &[crate::equations::correction::Correction]) -> DVec2 {
+        let f = lat.fields();
+        let mut s = DVec2::ZERO;
+        for nb in lat.nl.of(i) {
+            let x_ij = f.x[nb.j] - f.x[i];
+            let gw = corr[i].l * kernel_gradient(nb.f, x_ij);
+            s += viscous_term(
+                1.0,
+                f.v[nb.j] - f.v[i],
+                x_ij,
+                x_ij.length_squared(),
+                corr[i].g,
+                gw,
+                f.volume(nb.j),
+            );
+        }
+        // viscous_term(2nu = 1) is sum (u_j - u_i)(-F_ij) V_j = nabla^2 u / 2
+        s * 2.0
+    }
+
+    /// nabla^2 of a quadratic field on a regular lattice: u = (x^2 + y^2, x y - 3 y^2)
+    /// has nabla^2 u = (4, -6).
+    #[test]
+    fn laplacian_of_quadratic_field() {
+        let mut lat = Lattice::new(30, 0.04, 0.0);
+        for i in 0..lat.x.len() {
+            let p = lat.x[i] - DVec2::splat(0.6);
+            lat.v[i] = DVec2::new(p.x * p.x + p.y * p.y, p.x * p.y - 3.0 * p.y * p.y);
+        }
+        let mut corr = Vec::new();
+        correction_pass(&lat.fields(), &lat.nl, 0.6, &mut corr);
+        for i in lat.interior(1.0) {
+            let l = laplacian(&lat, i, &corr);
+            assert!((l - DVec2::new(4.0, -6.0)).length() < 0.02 * 7.2, "{i}: {l}");
+        }
+    }
+
+    /// The Laplacian of a linear field vanishes, also on a disordered set (the G_i term
+    /// removes the first-order error of the plain Morris form).
+    #[test]
+    fn laplacian_of_linear_field_is_small_on_disordered_particles() {
+        let mut lat = Lattice::new(30, 0.04, 0.2);
+        for i in 0..lat.x.len() {
+            let p = lat.x[i];
+            lat.v[i] = DVec2::new(3.0 * p.x - p.y, 2.0 * p.y);
+        }
+        let mut corr = Vec::new();
+        correction_pass(&lat.fields(), &lat.nl, 0.6, &mut corr);
+        // scale: |grad u| / dx ~ 3 / 0.04 = 75
+        let worst = lat
+            .interior(1.0)
+            .into_iter()
+            .map(|i| laplacian(&lat, i, &corr).length())
+            .fold(0.0, f64::max);
+        assert!(worst < 0.1 * 75.0, "worst {worst}");
+    }
+
+    /// Uniform pressure exerts no net force on an interior particle of a regular lattice,
+    /// and a linear pressure field gives -grad p / rho.
+    #[test]
+    fn pressure_gradient_of_linear_field() {
+        let mut lat = Lattice::new(30, 0.04, 0.0);
+        for i in 0..lat.x.len() {
+            lat.p[i] = 5.0 - 2.0 * lat.x[i].y + 0.5 * lat.x[i].x;
+        }
+        let mut corr = Vec::new();
+        correction_pass(&lat.fields(), &lat.nl, 0.6, &mut corr);
+        let f = lat.fields();
+        for i in lat.interior(1.0) {
+            let mut a = DVec2::ZERO;
+            for nb in lat.nl.of(i) {
+                let x_ij = f.x[nb.j] - f.x[i];
+                let gw = corr[i].l * kernel_gradient(nb.f, x_ij);
+                a += pressure_term(f.mass[nb.j], f.p[i], f.p[nb.j], gw);
+            }
+            assert!((a - DVec2::new(-0.5, 2.0)).length() < 1e-9, "{a}");
+        }
+    }
+}

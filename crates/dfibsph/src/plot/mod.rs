@@ -1,0 +1,931 @@
+//! PNG figures drawn by the program itself (no Python, no system fonts).
+//!
+//! A [`Figure`] is a set of [`LineSeries`] on one pair of axes, with grid and legend.
+//! [`write_png`] draws one figure, [`write_grid_png`] lays several out in a grid (for
+//! example spectra arranged by KC and H/D). Images are rendered into memory with
+//! plotters' bitmap backend, encoded with the `png` crate and written atomically, so a
+//! figure on disk is always complete.
+//!
+//! Text uses DejaVu Sans, embedded in the binary and registered with plotters on first
+//! use, so rendering does not depend on fontconfig or installed fonts.
+
+use std::fmt;
+use std::io;
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+use plotters::coord::ranged1d::ValueFormatter;
+use plotters::coord::types::RangedCoordf64;
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+use plotters::style::{register_font, FontStyle};
+
+use crate::output::atomic::write_atomic;
+
+/// DejaVu Sans (Bitstream Vera licence), used for all text.
+static FONT_BYTES: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
+/// The family name every text style below refers to (plotters' `FontFamily::SansSerif`).
+const FONT_FAMILY: &str = "sans-serif";
+
+/// Smallest panel side in pixels (below it the axis labels no longer fit).
+pub const MIN_PANEL_PX: u32 = 64;
+/// Largest image side in pixels.
+pub const MAX_SIDE_PX: u32 = 16_384;
+/// Largest image area in pixels (the RGB buffer is 3 bytes per pixel).
+pub const MAX_PIXELS: u64 = 64 << 20;
+/// With `log_y` and no explicit `y_range`, the automatic range spans at most this many
+/// decades below the largest value (spectra otherwise stretch down to rounding noise).
+pub const LOG_AUTO_DECADES: f64 = 6.0;
+
+/// Fixed colour cycle (the "tab10" palette), as RGB.
+pub const PALETTE: [(u8, u8, u8); 10] = [
+    (31, 119, 180),
+    (255, 127, 14),
+    (44, 160, 44),
+    (214, 39, 40),
+    (148, 103, 189),
+    (140, 86, 75),
+    (227, 119, 194),
+    (127, 127, 127),
+    (188, 189, 34),
+    (23, 190, 207),
+];
+
+/// Colour of the series at `index` (cycles through [`PALETTE`]).
+pub fn palette(index: usize) -> (u8, u8, u8) {
+    PALETTE[index % PALETTE.len()]
+}
+
+/// How a series is drawn.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum SeriesStyle {
+    /// Straight segments between consecutive points.
+    #[default]
+    Line,
+    /// A filled circle at each point.
+    Markers,
+    /// Both.
+    LineAndMarkers,
+}
+
+/// One data series; its colour is [`palette`] of its index in [`Figure::series`].
+/// Points with a non-finite coordinate (or `y <= 0` on a log axis) are skipped and break
+/// the line. An empty `label` keeps the series out of the legend.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct LineSeries {
+    pub label: String,
+    pub x: Vec<f64>,
+    pub y: Vec<f64>,
+    pub style: SeriesStyle,
+}
+
+/// A figure: one pair of axes. Ranges left `None` are fitted to the data (with a small
+/// margin); `log_y` makes the y axis logarithmic.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Figure {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub series: Vec<LineSeries>,
+    pub x_range: Option<(f64, f64)>,
+    pub y_range: Option<(f64, f64)>,
+    pub log_y: bool,
+}
+
+/// Why a figure could not be written. Every message names the file.
+#[derive(Debug)]
+pub enum PlotError {
+    /// The figure has no series (or a grid has no panels).
+    NoSeries { path: PathBuf },
+    /// No series has a drawable point (all empty, NaN or non-positive on a log axis).
+    NoData { path: PathBuf },
+    /// A series' `x` and `y` differ in length.
+    LengthMismatch { path: PathBuf, label: String },
+    /// An explicit axis range is not finite and increasing (or not positive on a log axis).
+    InvalidRange { path: PathBuf, axis: &'static str },
+    /// Image or panel size out of bounds, or zero grid columns.
+    BadSize {
+        path: PathBuf,
+        width: u32,
+        height: u32,
+    },
+    /// The embedded font could not be registered.
+    Font { path: PathBuf },
+    /// Plotters failed while drawing.
+    Draw { path: PathBuf, message: String },
+    /// PNG encoding failed.
+    Encode { path: PathBuf, message: String },
+    /// Writing the file failed.
+    Io { path: PathBuf, source: io::Error },
+}
+
+impl fmt::Display for PlotError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        use PlotError::*;
+        match self {
+            NoSeries { path } => write!(f, "{}: nothing to plot (no series)", path.display()),
+            NoData { path } => write!(f, "{}: no finite data points to plot", path.display()),
+            LengthMismatch { path, label } => write!(
+                f,
+                "{}: series \"{label}\" has x and y of different lengths",
+                path.display()
+            ),
+            InvalidRange { path, axis } => {
+                write!(f, "{}: invalid {axis} axis range", path.display())
+            }
+            BadSize {
+                path,
+                width,
+                height,
+            } => write!(
+                f,
+                "{}: unsupported image size {width}x{height} (panels at least {MIN_PANEL_PX} px, \
+                 image at most {MAX_SIDE_PX} px a side and {MAX_PIXELS} px, columns >= 1)",
+                path.display()
+            ),
+            Font { path } => write!(f, "{}: cannot load the embedded font", path.display()),
+            Draw { path, message } => write!(f, "{}: drawing failed: {message}", path.display()),
+            Encode { path, message } => {
+                write!(f, "{}: PNG encoding failed: {message}", path.display())
+            }
+            Io { path, source } => write!(f, "{}: cannot write: {source}", path.display()),
+        }
+    }
+}
+
+impl std::error::Error for PlotError {
+    fn source(&self) -> Option<&(dyn std::error::Error + 'static)> {
+        match self {
+            PlotError::Io { source, .. } => Some(source),
+            _ => None,
+        }
+    }
+}
+
+/// Register the embedded font with plotters, once per process.
+fn ensure_font() -> bool {
+    static REGISTERED: OnceLock<bool> = OnceLock::new();
+    *REGISTERED.get_or_init(|| register_font(FONT_FAMILY, FontStyle::Normal, FONT_BYTES).is_ok())
+}
+
+/// Problems found in a figure before drawing (turned into [`PlotError`] with the path).
+enum Invalid {
+    NoSeries,
+    NoData,
+    LengthMismatch(String),
+    Range(&'static str),
+}
+
+impl Invalid {
+    fn at(self, path: &Path) -> PlotError {
+        let path = path.to_path_buf();
+        match self {
+            Invalid::NoSeries => PlotError::NoSeries { path },
+            Invalid::NoData => PlotError::NoData { path },
+            Invalid::LengthMismatch(label) => PlotError::LengthMismatch { path, label },
+            Invalid::Range(axis) => PlotError::InvalidRange { path, axis },
+        }
+    }
+}
+
+/// Axis ranges of a validated figure.
+#[derive(Debug)]
+struct Layout {
+    x: (f64, f64),
+    y: (f64, f64),
+}
+
+fn drawable(log_y: bool, x: f64, y: f64) -> bool {
+    x.is_finite() && y.is_finite() && (!log_y || y > 0.0)
+}
+
+/// Widen a data range by a margin; a zero-width range gets a unit (or relative) width.
+fn pad_linear(lo: f64, hi: f64) -> (f64, f64) {
+    let w = hi - lo;
+    if w > 0.0 {
+        (lo - 0.03 * w, hi + 0.03 * w)
+    } else {
+        let h = if lo != 0.0 { 0.1 * lo.abs() } else { 0.5 };
+        (lo - h, hi + h)
+    }
+}
+
+fn pad_log(lo: f64, hi: f64) -> (f64, f64) {
+    let lo = lo.max(hi * 10f64.powf(-LOG_AUTO_DECADES));
+    let (l0, l1) = (lo.log10(), hi.log10());
+    let m = if l1 > l0 { 0.03 * (l1 - l0) } else { 0.5 };
+    (10f64.powf(l0 - m), 10f64.powf(l1 + m))
+}
+
+fn check_range(r: (f64, f64), log: bool, axis: &'static str) -> Result<(f64, f64), Invalid> {
+    let ok = r.0.is_finite() && r.1.is_finite() && r.0 < r.1 && (!log || r.0 > 0.0);
+    if ok {
+        Ok(r)
+    } else {
+        Err(Invalid::Range(axis))
+    }
+}
+
+/// Validate a figure and fit its axis ranges.
+fn layout(fig: &Figure) -> Result<Layout, Invalid> {
+    if fig.series.is_empty() {
+        return Err(Invalid::NoSeries);
+    }
+    if let Some(s) = fig.series.iter().find(|s| s.x.len() != s.y.len()) {
+        return Err(Invalid::LengthMismatch(s.label.clone()));
+    }
+    let points = || {
+        fig.series
+            .iter()
+            .flat_map(|s| s.x.iter().copied().zip(s.y.iter().copied()))
+            .filter(|&(x, y)| drawable(fig.log_y, x, y))
+    };
+    let bounds = |vals: &mut dyn Iterator<Item = f64>| {
+        vals.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), v| {
+            (lo.min(v), hi.max(v))
+        })
+    };
+    let bx = bounds(&mut points().map(|p| p.0));
+    if bx.0 > bx.1 {
+        return Err(Invalid::NoData);
+    }
+    let x = match fig.x_range {
+        Some(r) => check_range(r, false, "x")?,
+        None => pad_linear(bx.0, bx.1),
+    };
+    // Fit y to the points inside the x range (all points if none is).
+    let mut by = bounds(&mut points().filter(|p| (x.0..=x.1).contains(&p.0)).map(|p| p.1));
+    if by.0 > by.1 {
+        by = bounds(&mut points().map(|p| p.1));
+    }
+    let y = match fig.y_range {
+        Some(r) => check_range(r, fig.log_y, "y")?,
+        None if fig.log_y => pad_log(by.0, by.1),
+        None => pad_linear(by.0, by.1),
+    };
+    Ok(Layout { x, y })
+}
+
+/// Tick label for a log axis: plain for moderate magnitudes, otherwise scientific.
+fn log_tick(v: &f64) -> String {
+    let a = v.abs();
+    if a == 0.0 || (1e-3..1e4).contains(&a) {
+        let s = format!("{v:.3}");
+        let s = s.trim_end_matches('0').trim_end_matches('.');
+        s.to_string()
+    } else {
+        format!("{v:.0e}")
+    }
+}
+
+/// Sizes scaled to the panel.
+struct Sizes {
+    title: f64,
+    label: f64,
+    desc: f64,
+    line: u32,
+    marker: i32,
+}
+
+fn sizes(w: u32, h: u32) -> Sizes {
+    let s = (f64::from(w.min(h)) / 500.0).clamp(0.5, 3.0);
+    Sizes {
+        title: (22.0 * s).max(10.0),
+        label: (14.0 * s).max(9.0),
+        desc: (16.0 * s).max(9.0),
+        line: (2.0 * s).round().max(1.0) as u32,
+        marker: (3.5 * s).round().max(2.0) as i32,
+    }
+}
+
+/// Draw one figure filling `area`.
+fn draw_figure<'a, DB: DrawingBackend + 'a>(
+    area: &'a DrawingArea<DB, Shift>,
+    fig: &Figure,
+    lay: &Layout,
+) -> Result<(), String> {
+    let (w, h) = area.dim_in_pixel();
+    let sz = sizes(w, h);
+    let mut builder = ChartBuilder::on(area);
+    builder
+        .margin((sz.label * 0.8) as u32)
+        .x_label_area_size((sz.label * 2.0 + sz.desc * 1.6) as u32)
+        .y_label_area_size((sz.label * 4.0 + sz.desc * 1.6) as u32);
+    if !fig.title.is_empty() {
+        builder.caption(&fig.title, (FONT_FAMILY, sz.title));
+    }
+    let xr = lay.x.0..lay.x.1;
+    let yr = lay.y.0..lay.y.1;
+    if fig.log_y {
+        let chart = builder
+            .build_cartesian_2d(xr, yr.log_scale())
+            .map_err(|e| e.to_string())?;
+        fill_chart(chart, fig, lay, &sz, true)
+    } else {
+        let chart = builder
+            .build_cartesian_2d(xr, yr)
+            .map_err(|e| e.to_string())?;
+        fill_chart(chart, fig, lay, &sz, false)
+    }
+}
+
+/// Parameter interval `[t0, t1]` of the segment `p + t (q - p)`, `0 <= t <= 1`, inside
+/// the rectangle `[x0, x1] x [y0, y1]` (Liang–Barsky), or `None` if it misses it.
+fn clip_segment(p: (f64, f64), q: (f64, f64), r: [f64; 4]) -> Option<(f64, f64)> {
+    let (dx, dy) = (q.0 - p.0, q.1 - p.1);
+    let (mut t0, mut t1) = (0.0f64, 1.0f64);
+    for (pk, qk) in [
+        (-dx, p.0 - r[0]),
+        (dx, r[1] - p.0),
+        (-dy, p.1 - r[2]),
+        (dy, r[3] - p.1),
+    ] {
+        if pk == 0.0 {
+            if qk < 0.0 {
+                return None;
+            }
+        } else {
+            let t = qk / pk;
+            if pk < 0.0 {
+                t0 = t0.max(t);
+            } else {
+                t1 = t1.min(t);
+            }
+        }
+    }
+    (t0 <= t1).then_some((t0, t1))
+}
+
+/// The visible pieces of a polyline, clipped to the axes' ranges (in axis space, i.e.
+/// with `log10 y` on a log axis, so clipped ends stay on the drawn lines). Plotters
+/// would otherwise pile points outside the range onto the frame.
+fn clip_polyline(pts: &[(f64, f64)], lay: &Layout, log_y: bool) -> Vec<Vec<(f64, f64)>> {
+    let fwd = |(x, y): (f64, f64)| (x, if log_y { y.log10() } else { y });
+    let back = |(x, y): (f64, f64)| (x, if log_y { 10f64.powf(y) } else { y });
+    let (ya, yb) = (fwd((0.0, lay.y.0)).1, fwd((0.0, lay.y.1)).1);
+    let rect = [lay.x.0, lay.x.1, ya, yb];
+    let mut out = vec![];
+    let mut cur: Vec<(f64, f64)> = vec![];
+    for w in pts.windows(2) {
+        let (p, q) = (fwd(w[0]), fwd(w[1]));
+        let Some((t0, t1)) = clip_segment(p, q, rect) else {
+            if !cur.is_empty() {
+                out.push(std::mem::take(&mut cur));
+            }
+            continue;
+        };
+        let at = |t: f64| back((p.0 + t * (q.0 - p.0), p.1 + t * (q.1 - p.1)));
+        if t0 > 0.0 || cur.is_empty() {
+            if !cur.is_empty() {
+                out.push(std::mem::take(&mut cur));
+            }
+            cur.push(if t0 > 0.0 { at(t0) } else { w[0] });
+        }
+        cur.push(if t1 < 1.0 { at(t1) } else { w[1] });
+        if t1 < 1.0 {
+            out.push(std::mem::take(&mut cur));
+        }
+    }
+    if !cur.is_empty() {
+        out.push(cur);
+    }
+    out
+}
+
+/// Maximal runs of consecutive drawable points.
+fn runs(s: &LineSeries, log_y: bool) -> Vec<Vec<(f64, f64)>> {
+    let mut out = vec![];
+    let mut cur = vec![];
+    for (&x, &y) in s.x.iter().zip(&s.y) {
+        if drawable(log_y, x, y) {
+            cur.push((x, y));
+        } else if !cur.is_empty() {
+            out.push(std::mem::take(&mut cur));
+        }
+    }
+    if !cur.is_empty() {
+        out.push(cur);
+    }
+    out
+}
+
+fn fill_chart<'a, DB, YC>(
+    mut chart: ChartContext<'a, DB, Cartesian2d<RangedCoordf64, YC>>,
+    fig: &Figure,
+    lay: &Layout,
+    sz: &Sizes,
+    log_y: bool,
+) -> Result<(), String>
+where
+    DB: DrawingBackend + 'a,
+    YC: Ranged<ValueType = f64> + ValueFormatter<f64>,
+{
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    {
+        let mut mesh = chart.configure_mesh();
+        mesh.x_desc(fig.x_label.as_str())
+            .y_desc(fig.y_label.as_str())
+            .label_style((FONT_FAMILY, sz.label))
+            .axis_desc_style((FONT_FAMILY, sz.desc))
+            .light_line_style(BLACK.mix(0.05))
+            .bold_line_style(BLACK.mix(0.15));
+        if log_y {
+            mesh.y_label_formatter(&log_tick);
+        }
+        mesh.draw().map_err(err)?;
+    }
+
+    let mut any_label = false;
+    for (i, s) in fig.series.iter().enumerate() {
+        let (r, g, b) = palette(i);
+        let color = RGBColor(r, g, b);
+        let line = color.stroke_width(sz.line);
+        let dot = color.filled();
+        let marker = sz.marker;
+        let lines = matches!(s.style, SeriesStyle::Line | SeriesStyle::LineAndMarkers);
+        let markers = matches!(s.style, SeriesStyle::Markers | SeriesStyle::LineAndMarkers);
+
+        // An empty anchor series carries the legend entry, even if nothing is visible.
+        let anno = chart
+            .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
+            .map_err(err)?;
+        if !s.label.is_empty() {
+            any_label = true;
+            let stub = if lines { vec![(0, 0), (20, 0)] } else { vec![] };
+            let radius = if markers { marker } else { 0 };
+            anno.label(s.label.as_str()).legend(move |(x, y)| {
+                EmptyElement::at((x, y))
+                    + PathElement::new(stub.clone(), line)
+                    + Circle::new((10, 0), radius, dot)
+            });
+        }
+        let runs = runs(s, log_y);
+        if lines {
+            for piece in runs.iter().flat_map(|r| clip_polyline(r, lay, log_y)) {
+                chart
+                    .draw_series(std::iter::once(PathElement::new(piece, line)))
+                    .map_err(err)?;
+            }
+        }
+        if markers {
+            let inside = |&(x, y): &(f64, f64)| {
+                (lay.x.0..=lay.x.1).contains(&x) && (lay.y.0..=lay.y.1).contains(&y)
+            };
+            let dots = runs.iter().flatten().filter(|p| inside(p));
+            chart
+                .draw_series(dots.map(|&p| Circle::new(p, marker, dot)))
+                .map_err(err)?;
+        }
+    }
+    if any_label {
+        chart
+            .configure_series_labels()
+            .position(SeriesLabelPosition::UpperRight)
+            .label_font((FONT_FAMILY, sz.label))
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK.mix(0.5))
+            .draw()
+            .map_err(err)?;
+    }
+    Ok(())
+}
+
+/// Placeholder for a grid panel without data: its title and "no data".
+fn draw_empty_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    fig: &Figure,
+) -> Result<(), String> {
+    let (w, h) = area.dim_in_pixel();
+    let sz = sizes(w, h);
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let center = Pos::new(HPos::Center, VPos::Center);
+    let title = TextStyle::from((FONT_FAMILY, sz.title).into_font()).pos(center);
+    let note = TextStyle::from((FONT_FAMILY, sz.label).into_font())
+        .pos(center)
+        .color(&RGBColor(128, 128, 128));
+    let (cx, cy) = ((w / 2) as i32, (h / 2) as i32);
+    if !fig.title.is_empty() {
+        area.draw(&Text::new(
+            fig.title.as_str(),
+            (cx, (sz.title * 1.2) as i32),
+            title,
+        ))
+        .map_err(err)?;
+    }
+    area.draw(&Text::new("no data", (cx, cy), note))
+        .map_err(err)
+}
+
+fn check_size(path: &Path, width: u32, height: u32, pw: u32, ph: u32) -> Result<(), PlotError> {
+    let ok = pw >= MIN_PANEL_PX
+        && ph >= MIN_PANEL_PX
+        && width <= MAX_SIDE_PX
+        && height <= MAX_SIDE_PX
+        && u64::from(width) * u64::from(height) <= MAX_PIXELS;
+    if ok {
+        Ok(())
+    } else {
+        Err(PlotError::BadSize {
+            path: path.to_path_buf(),
+            width,
+            height,
+        })
+    }
+}
+
+/// Render with `draw` into an in-memory RGB image, encode it as PNG and write it
+/// atomically to `path`.
+fn render<F>(path: &Path, width: u32, height: u32, draw: F) -> Result<(), PlotError>
+where
+    F: FnOnce(&DrawingArea<BitMapBackend<'_>, Shift>) -> Result<(), String>,
+{
+    if !ensure_font() {
+        return Err(PlotError::Font {
+            path: path.to_path_buf(),
+        });
+    }
+    let draw_err = |message: String| PlotError::Draw {
+        path: path.to_path_buf(),
+        message,
+    };
+    let mut rgb = vec![0u8; width as usize * height as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, (width, height)).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| draw_err(e.to_string()))?;
+        draw(&root).map_err(draw_err)?;
+        root.present().map_err(|e| draw_err(e.to_string()))?;
+    }
+    let bytes = encode_png(&rgb, width, height).map_err(|e| PlotError::Encode {
+        path: path.to_path_buf(),
+        message: e.to_string(),
+    })?;
+    write_atomic(path, |w| io::Write::write_all(w, &bytes)).map_err(|source| PlotError::Io {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+fn encode_png(rgb: &[u8], width: u32, height: u32) -> Result<Vec<u8>, png::EncodingError> {
+    let mut out = Vec::new();
+    {
+        let mut enc = png::Encoder::new(&mut out, width, height);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        enc.set_compression(png::Compression::Fast);
+        let mut writer = enc.write_header()?;
+        writer.write_image_data(rgb)?;
+        writer.finish()?;
+    }
+    Ok(out)
+}
+
+/// Draw `fig` as a `width` x `height` PNG at `path` (written atomically).
+///
+/// Errors (never panics) if the figure has no series, no drawable point, a series with
+/// `x`/`y` of different lengths, an invalid explicit range, an out-of-bounds size
+/// (sides from [`MIN_PANEL_PX`] to [`MAX_SIDE_PX`]), or if drawing or writing fails.
+pub fn write_png(fig: &Figure, path: &Path, width: u32, height: u32) -> Result<(), PlotError> {
+    check_size(path, width, height, width, height)?;
+    let lay = layout(fig).map_err(|e| e.at(path))?;
+    render(path, width, height, |root| draw_figure(root, fig, &lay))
+}
+
+/// Draw `panels` in a grid of `cols` columns (rows as needed, filled row by row), each
+/// `panel_w` x `panel_h` pixels, as one PNG at `path` (written atomically).
+///
+/// A panel with no series or no drawable point is shown as its title and "no data" (a
+/// missing case in a parameter sweep); it is an error only if no panel has data. Other
+/// problems in any panel (length mismatch, invalid range) are errors as in [`write_png`].
+pub fn write_grid_png(
+    panels: &[Figure],
+    cols: usize,
+    path: &Path,
+    panel_w: u32,
+    panel_h: u32,
+) -> Result<(), PlotError> {
+    if panels.is_empty() {
+        return Err(PlotError::NoSeries {
+            path: path.to_path_buf(),
+        });
+    }
+    let cols = cols.min(panels.len());
+    let rows = if cols == 0 {
+        0
+    } else {
+        panels.len().div_ceil(cols)
+    };
+    let dim = |n: usize, px: u32| u32::try_from(n).ok().and_then(|n| n.checked_mul(px));
+    let (width, height) = match (dim(cols, panel_w), dim(rows, panel_h)) {
+        (Some(w), Some(h)) if cols > 0 => (w, h),
+        _ => {
+            return Err(PlotError::BadSize {
+                path: path.to_path_buf(),
+                width: panel_w,
+                height: panel_h,
+            })
+        }
+    };
+    check_size(path, width, height, panel_w, panel_h)?;
+
+    let mut layouts = Vec::with_capacity(panels.len());
+    for fig in panels {
+        match layout(fig) {
+            Ok(l) => layouts.push(Some(l)),
+            Err(Invalid::NoSeries | Invalid::NoData) => layouts.push(None),
+            Err(e) => return Err(e.at(path)),
+        }
+    }
+    if layouts.iter().all(Option::is_none) {
+        return Err(PlotError::NoData {
+            path: path.to_path_buf(),
+        });
+    }
+
+    render(path, width, height, |root| {
+        let areas = root.split_evenly((rows, cols));
+        for ((fig, lay), area) in panels.iter().zip(&layouts).zip(&areas) {
+            match lay {
+                Some(lay) => draw_figure(area, fig, lay)?,
+                None => draw_empty_panel(area, fig)?,
+            }
+        }
+        Ok(())
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::PI;
+    use std::fs;
+
+    fn test_dir(name: &str) -> PathBuf {
+        let d = std::env::temp_dir().join(format!("dfibsph-plot-{}-{name}", std::process::id()));
+        fs::create_dir_all(&d).unwrap();
+        d
+    }
+
+    /// Decode a PNG file: (width, height, RGB bytes).
+    fn decode(path: &Path) -> (u32, u32, Vec<u8>) {
+        let bytes = fs::read(path).unwrap();
+        assert_eq!(&bytes[..8], b"\x89PNG\r\n\x1a\n", "PNG signature");
+        let mut reader = png::Decoder::new(io::Cursor::new(bytes))
+            .read_info()
+            .unwrap();
+        let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+        let info = reader.next_frame(&mut buf).unwrap();
+        assert_eq!(info.color_type, png::ColorType::Rgb);
+        buf.truncate(info.buffer_size());
+        (info.width, info.height, buf)
+    }
+
+    fn has_color(rgb: &[u8], c: (u8, u8, u8)) -> bool {
+        rgb.chunks_exact(3).any(|p| (p[0], p[1], p[2]) == c)
+    }
+
+    fn two_series(style: SeriesStyle) -> Figure {
+        let x: Vec<f64> = (0..200).map(|i| i as f64 * 0.05).collect();
+        Figure {
+            title: "Two series".into(),
+            x_label: "t U/D".into(),
+            y_label: "C_x".into(),
+            series: vec![
+                LineSeries {
+                    label: "sin".into(),
+                    x: x.clone(),
+                    y: x.iter().map(|v| v.sin()).collect(),
+                    style,
+                },
+                LineSeries {
+                    label: "cos".into(),
+                    y: x.iter().map(|v| 0.5 * v.cos()).collect(),
+                    x,
+                    style: SeriesStyle::Markers,
+                },
+            ],
+            ..Default::default()
+        }
+    }
+
+    #[test]
+    fn figure_renders_to_png_of_requested_size() {
+        let dir = test_dir("basic");
+        for (i, style) in [SeriesStyle::Line, SeriesStyle::LineAndMarkers]
+            .into_iter()
+            .enumerate()
+        {
+            let path = dir.join(format!("fig{i}.png"));
+            write_png(&two_series(style), &path, 640, 480).unwrap();
+            let (w, h, rgb) = decode(&path);
+            assert_eq!((w, h), (640, 480));
+            let first = &rgb[..3];
+            assert!(rgb.chunks_exact(3).any(|p| p != first), "flat image");
+            // Both series' colours and dark axis/text pixels are present.
+            assert!(has_color(&rgb, palette(0)), "series 0 not drawn");
+            assert!(has_color(&rgb, palette(1)), "series 1 not drawn");
+            assert!(rgb.chunks_exact(3).any(|p| p.iter().all(|&c| c < 60)));
+        }
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn title_text_is_rendered() {
+        // Same figure, different titles: the band holding the title must differ, which
+        // only happens if glyphs are actually drawn with the embedded font.
+        let dir = test_dir("title");
+        let mut a = two_series(SeriesStyle::Line);
+        let mut b = a.clone();
+        a.title = "A".into();
+        b.title = "Wholly different title".into();
+        let (pa, pb) = (dir.join("a.png"), dir.join("b.png"));
+        write_png(&a, &pa, 500, 400).unwrap();
+        write_png(&b, &pb, 500, 400).unwrap();
+        let (_, _, ra) = decode(&pa);
+        let (_, _, rb) = decode(&pb);
+        let band = 500 * 3 * 40;
+        assert_ne!(ra[..band], rb[..band]);
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn log_axis_and_explicit_ranges() {
+        let dir = test_dir("log");
+        let f: Vec<f64> = (0..300).map(|i| i as f64 / 50.0).collect();
+        let amp: Vec<f64> = f
+            .iter()
+            .map(|&x| 1e-17 + (-(x - 1.0) * (x - 1.0) * 20.0).exp())
+            .collect();
+        let fig = Figure {
+            title: "spectrum".into(),
+            x_label: "f/f0".into(),
+            y_label: "amplitude".into(),
+            series: vec![LineSeries {
+                label: String::new(),
+                x: f,
+                y: amp,
+                style: SeriesStyle::Line,
+            }],
+            x_range: Some((0.0, 4.0)),
+            log_y: true,
+            ..Default::default()
+        };
+        let path = dir.join("log.png");
+        write_png(&fig, &path, 600, 400).unwrap();
+        assert!(has_color(&decode(&path).2, palette(0)));
+
+        let mut bad = fig.clone();
+        bad.y_range = Some((0.0, 1.0)); // zero lower bound on a log axis
+        let e = write_png(&bad, &path, 600, 400).unwrap_err();
+        assert!(
+            matches!(e, PlotError::InvalidRange { axis: "y", .. }),
+            "{e}"
+        );
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn bad_input_is_an_error_not_a_panic() {
+        let dir = test_dir("bad");
+        let path = dir.join("x.png");
+        let e = write_png(&Figure::default(), &path, 400, 300).unwrap_err();
+        assert!(matches!(e, PlotError::NoSeries { .. }));
+        assert!(e.to_string().contains("x.png"), "{e}");
+
+        let nan = Figure {
+            series: vec![LineSeries {
+                label: "nan".into(),
+                x: vec![f64::NAN, 1.0, 2.0],
+                y: vec![1.0, f64::NAN, f64::INFINITY],
+                style: SeriesStyle::Line,
+            }],
+            ..Default::default()
+        };
+        let e = write_png(&nan, &path, 400, 300).unwrap_err();
+        assert!(matches!(e, PlotError::NoData { .. }), "{e}");
+
+        let mut mism = two_series(SeriesStyle::Line);
+        mism.series[1].y.pop();
+        let e = write_png(&mism, &path, 400, 300).unwrap_err();
+        assert!(e.to_string().contains("\"cos\""), "{e}");
+
+        let e = write_png(&two_series(SeriesStyle::Line), &path, 10, 300).unwrap_err();
+        assert!(matches!(e, PlotError::BadSize { .. }));
+
+        let missing = dir.join("no-such-dir").join("y.png");
+        let e = write_png(&two_series(SeriesStyle::Line), &missing, 400, 300).unwrap_err();
+        assert!(matches!(e, PlotError::Io { .. }) && e.to_string().contains("y.png"));
+        assert!(!path.exists());
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn nan_gaps_are_skipped() {
+        let dir = test_dir("gaps");
+        let mut fig = two_series(SeriesStyle::Line);
+        fig.series[0].y[50] = f64::NAN;
+        fig.series[1].x[3] = f64::INFINITY;
+        let path = dir.join("g.png");
+        write_png(&fig, &path, 400, 300).unwrap();
+        assert!(has_color(&decode(&path).2, palette(0)));
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn automatic_y_range_fits_points_inside_x_range() {
+        let mut fig = Figure {
+            series: vec![LineSeries {
+                x: vec![0.0, 1.0, 2.0, 3.0],
+                y: vec![100.0, 1.0, 2.0, -50.0],
+                ..Default::default()
+            }],
+            x_range: Some((0.5, 2.5)),
+            ..Default::default()
+        };
+        let lay = layout(&fig).ok().unwrap();
+        assert!(
+            lay.y.0 > 0.9 && lay.y.0 < 1.0 && lay.y.1 > 2.0 && lay.y.1 < 2.1,
+            "{lay:?}"
+        );
+        fig.x_range = None;
+        let lay = layout(&fig).ok().unwrap();
+        assert!(lay.y.0 < -50.0 && lay.y.1 > 100.0, "{lay:?}");
+    }
+
+    #[test]
+    fn polylines_are_clipped_to_the_axes() {
+        let lay = Layout {
+            x: (0.0, 1.0),
+            y: (0.0, 1.0),
+        };
+        // In, out through the right edge, back in through the top edge.
+        let pts = [(0.5, 0.5), (1.5, 0.5), (1.5, 1.5), (0.5, 1.5), (0.5, 0.5)];
+        let pieces = clip_polyline(&pts, &lay, false);
+        assert_eq!(
+            pieces,
+            vec![vec![(0.5, 0.5), (1.0, 0.5)], vec![(0.5, 1.0), (0.5, 0.5)]]
+        );
+        // Entirely outside: nothing.
+        assert!(clip_polyline(&[(2.0, 0.0), (3.0, 1.0)], &lay, false).is_empty());
+        // Log axis: clipped in log space; log10 y goes -3 -> 1, crossing -2 at t = 1/4.
+        let lay = Layout {
+            x: (0.0, 1.0),
+            y: (1e-2, 1e2),
+        };
+        let pieces = clip_polyline(&[(0.0, 1e-3), (1.0, 1e1)], &lay, true);
+        assert_eq!(pieces.len(), 1);
+        assert!((pieces[0][0].0 - 0.25).abs() < 1e-12 && (pieces[0][0].1 - 1e-2).abs() < 1e-14);
+        assert_eq!(pieces[0][1], (1.0, 1e1));
+    }
+
+    #[test]
+    fn grid_layout() {
+        let dir = test_dir("grid");
+        let panel = |k: f64| Figure {
+            title: format!("KC = {k}"),
+            x_label: "f/f0".into(),
+            y_label: "A".into(),
+            series: vec![LineSeries {
+                label: "C_x".into(),
+                x: (0..100).map(|i| i as f64 * 0.04).collect(),
+                y: (0..100).map(|i| (i as f64 * 0.04 * k * PI).sin()).collect(),
+                style: SeriesStyle::Line,
+            }],
+            ..Default::default()
+        };
+        let mut panels: Vec<Figure> = (1..=5).map(|k| panel(k as f64)).collect();
+        panels.push(Figure {
+            title: "missing case".into(),
+            ..Default::default()
+        });
+        let path = dir.join("grid.png");
+        write_grid_png(&panels, 3, &path, 300, 220).unwrap();
+        let (w, h, rgb) = decode(&path);
+        assert_eq!((w, h), (900, 440));
+        // Every filled panel shows the series colour.
+        for (r, c) in [(0, 0), (0, 1), (0, 2), (1, 0), (1, 1)] {
+            let found = (0..220).any(|y| {
+                (0..300).any(|x| {
+                    let i = (((r * 220 + y) * 900) + c * 300 + x) * 3;
+                    (rgb[i], rgb[i + 1], rgb[i + 2]) == palette(0)
+                })
+            });
+            assert!(found, "panel ({r}, {c}) empty");
+        }
+
+        let empty = [Figure::default(), Figure::default()];
+        assert!(matches!(
+            write_grid_png(&empty, 2, &path, 300, 220),
+            Err(PlotError::NoData { .. })
+        ));
+        assert!(matches!(
+            write_grid_png(&panels, 0, &path, 300, 220),
+            Err(PlotError::BadSize { .. })
+        ));
+        assert!(matches!(
+            write_grid_png(&[], 2, &path, 300, 220),
+            Err(PlotError::NoSeries { .. })
+        ));
+        fs::remove_dir_all(&dir).unwrap();
+    }
+}

@@ -1,0 +1,174 @@
+//! Case -> initial particles and bodies: a square lattice of fluid particles with
+//! hydrostatic density, layers of dynamic wall particles, and body-fitted particles
+//! filling each immersed body (METHOD.md, "Particles").
+
+use crate::body::{Body, Circle, Motion, Oscillation, Stationary};
+use crate::boundary::damping::DampingLayer;
+use crate::case::{BodyMotion, Case};
+use crate::particles::{Kind, Particles};
+use glam::DVec2;
+
+/// Everything `setup` builds from a case.
+#[derive(Debug)]
+pub struct Initial {
+    pub particles: Particles,
+    pub bodies: Vec<Body>,
+    pub damping: Vec<DampingLayer>,
+    /// Rectangle particles may occupy (tank plus its walls); outside it they have left.
+    pub domain: (DVec2, DVec2),
+}
+
+/// The lattice spacing count along a length, rounded to whole spacings.
+fn cells_along(length: f64, dx: f64) -> usize {
+    (length / dx).round().max(1.0) as usize
+}
+
+/// The bodies of a case with their motions.
+pub fn bodies(case: &Case) -> Vec<Body> {
+    case.bodies
+        .iter()
+        .map(|b| {
+            let motion: Box<dyn Motion> = match b.motion {
+                BodyMotion::Oscillate => Box::new(Oscillation {
+                    direction: DVec2::from(b.direction),
+                    amplitude_velocity: case.derived.velocity_amplitude,
+                    omega: case.derived.omega,
+                }),
+                BodyMotion::Fixed => Box::new(Stationary),
+            };
+            Body {
+                name: b.name.clone(),
+                shape: Box::new(Circle {
+                    radius: 0.5 * b.diameter,
+                }),
+                motion,
+                origin: DVec2::from(b.center),
+            }
+        })
+        .collect()
+}
+
+/// Hydrostatic density at height y under a free surface at y_s (rho0 = 1):
+/// rho = 1 + g (y_s - y) / c0^2, and 1 where there is no gravity or above y_s.
+pub fn hydrostatic_density(y: f64, y_surface: f64, g: f64, c0: f64) -> f64 {
+    1.0 + g * (y_surface - y).max(0.0) / (c0 * c0)
+}
+
+/// Build the initial particle set.
+pub fn initial_state(case: &Case) -> Initial {
+    let dx = case.numerics.dx;
+    let (length, height) = (case.tank.length, case.tank.height);
+    let (nx, ny) = (cells_along(length, dx), cells_along(height, dx));
+    let g = -case.derived.gravity[1];
+    let c0 = case.derived.c0;
+    let mass = dx * dx;
+    let bodies = bodies(case);
+    let fills: Vec<Vec<DVec2>> = bodies
+        .iter()
+        .map(|b| {
+            b.shape
+                .fill(dx, case.numerics.body_outline_offset)
+                .iter()
+                .map(|f| b.origin + f.offset)
+                .collect()
+        })
+        .collect();
+    let mut p = Particles::default();
+
+    // fluid: lattice points in the liquid, outside every body and clear of its particles
+    let surface_at = |x: DVec2| -> Option<f64> {
+        if case.fluid_blocks.is_empty() {
+            (x.y < case.tank.water_depth).then_some(case.tank.water_depth)
+        } else {
+            case.fluid_blocks
+                .iter()
+                .find(|b| x.x >= b.min[0] && x.x < b.max[0] && x.y >= b.min[1] && x.y < b.max[1])
+                .map(|b| b.max[1])
+        }
+    };
+    let clear_of_bodies = |x: DVec2| -> bool {
+        bodies.iter().zip(&fills).all(|(b, fill)| {
+            let local = x - b.origin;
+            let reach = b.shape.bounding_radius() + dx;
+            if local.length_squared() > reach * reach {
+                return true;
+            }
+            b.shape.volume_of_solid(local) == 0.0
+                && fill.iter().all(|f| (*f - x).length() >= 0.75 * dx)
+        })
+    };
+    for j in 0..ny {
+        for i in 0..nx {
+            let x = DVec2::new((i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx);
+            if let Some(ys) = surface_at(x) {
+                if clear_of_bodies(x) {
+                    let rho = hydrostatic_density(x.y, ys, g, c0);
+                    p.push(Kind::Fluid, x, DVec2::ZERO, mass, rho);
+                }
+            }
+        }
+    }
+
+    // body-fitted particles, moving with the body from t = 0
+    let ys = case.tank.water_depth;
+    for body in &bodies {
+        let u0 = body.motion.velocity(0.0);
+        for f in body.shape.fill(dx, case.numerics.body_outline_offset) {
+            let x = body.origin + f.offset;
+            let rho = hydrostatic_density(x.y, ys, g, c0);
+            p.push(Kind::Body, x, u0, f.area, rho);
+        }
+    }
+
+    // dynamic wall particles: bottom (with corners), sides, optional lid
+    let layers = case.numerics.wall_layers;
+    let wall_rho = |y: f64| hydrostatic_density(y, ys, g, c0);
+    for k in 0..layers {
+        let y = -(k as f64 + 0.5) * dx;
+        for i in 0..nx + 2 * layers {
+            let x = (i as f64 + 0.5) * dx - layers as f64 * dx;
+            p.push(Kind::Wall, DVec2::new(x, y), DVec2::ZERO, mass, wall_rho(y));
+        }
+    }
+    for k in 0..layers {
+        for j in 0..ny {
+            let y = (j as f64 + 0.5) * dx;
+            for x in [-(k as f64 + 0.5) * dx, length + (k as f64 + 0.5) * dx] {
+                p.push(Kind::Wall, DVec2::new(x, y), DVec2::ZERO, mass, wall_rho(y));
+            }
+        }
+    }
+    if case.tank.lid {
+        for k in 0..layers {
+            let y = height + (k as f64 + 0.5) * dx;
+            for i in 0..nx + 2 * layers {
+                let x = (i as f64 + 0.5) * dx - layers as f64 * dx;
+                p.push(Kind::Wall, DVec2::new(x, y), DVec2::ZERO, mass, wall_rho(y));
+            }
+        }
+    }
+    for i in 0..p.len() {
+        p.p[i] = crate::equations::eos::pressure(c0, p.rho[i]);
+    }
+
+    let lz = case.tank.damping_length;
+    let damping = if lz > 0.0 {
+        vec![
+            DampingLayer { inner: lz, wall: 0.0 },
+            DampingLayer {
+                inner: length - lz,
+                wall: length,
+            },
+        ]
+    } else {
+        Vec::new()
+    };
+    let band = (layers as f64 + 1.0) * dx;
+    let top = if case.tank.lid { height + band } else { height + band.max(0.5 * height) };
+    Initial {
+        particles: p,
+        bodies,
+        damping,
+        domain: (DVec2::new(-band, -band), DVec2::new(length + band, top)),
+    }
+}

@@ -1,0 +1,301 @@
+//! The solver: particles, bodies and the scheme advanced one Beeman step at a time
+//! (METHOD.md, "Time integration", steps 1-7). Observers (probes, output) read its state
+//! between steps.
+
+use crate::body::forcing::{apply_virtual_force, assign_volume_of_solid, BodyForce};
+use crate::body::Body;
+use crate::boundary::damping::{apply_damping, DampingLayer};
+use crate::case::Case;
+use crate::equations::Fields;
+use crate::integrate::{advance_history, correct, predict, StepStart, TimeStep, TimeStepRule};
+use crate::kernel::Wendland;
+use crate::neighbours::{CellGrid, CellList, NeighbourList};
+use crate::particles::{Kind, Particles};
+use crate::scheme::{Rates, Scheme};
+use crate::setup;
+use glam::DVec2;
+use rayon::prelude::*;
+
+/// Why a run stopped as unstable.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("unstable at step {step}, t = {time:.6}: particle {id} at ({x:.4}, {y:.4}): {quantity}")]
+pub struct Instability {
+    pub step: u64,
+    pub time: f64,
+    pub id: u32,
+    pub x: f64,
+    pub y: f64,
+    pub quantity: String,
+}
+
+/// The kinematics and force of one body after a step.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BodySample {
+    pub centre: DVec2,
+    pub velocity: DVec2,
+    pub acceleration: DVec2,
+    pub force: BodyForce,
+    /// F = F_ib + M_in a_s.
+    pub f: DVec2,
+}
+
+pub struct Solver {
+    pub particles: Particles,
+    pub bodies: Vec<Body>,
+    pub scheme: Scheme,
+    pub rule: TimeStepRule,
+    pub damping: Vec<DampingLayer>,
+    pub domain: (DVec2, DVec2),
+    pub density_band: [f64; 2],
+    pub time: f64,
+    pub step: u64,
+    pub last_dt: Option<TimeStep>,
+    pub body_samples: Vec<BodySample>,
+    /// Particles removed because they left the domain.
+    pub left_domain: usize,
+    grid: CellGrid,
+    cells: CellList,
+    nl: NeighbourList,
+    rates: Rates,
+    star: Rates,
+    start: StepStart,
+}
+
+impl Solver {
+    /// Set up the case's initial state and evaluate its rates (so a^(n-1) = a^n).
+    pub fn new(case: &Case) -> Self {
+        let init = setup::initial_state(case);
+        let kernel = Wendland::new(case.derived.h);
+        let scheme = Scheme {
+            kernel,
+            c0: case.derived.c0,
+            delta: case.numerics.delta,
+            nu: case.derived.nu,
+            gravity: DVec2::from(case.derived.gravity),
+            correction_min_eigenvalue: case.numerics.correction_min_eigenvalue,
+        };
+        let rule = TimeStepRule {
+            cfl: case.numerics.cfl,
+            h: case.derived.h,
+            c0: case.derived.c0,
+            dt_viscous: 0.125 * case.derived.h * case.derived.h / case.derived.nu,
+        };
+        let grid = CellGrid::covering(init.domain.0, init.domain.1, kernel.support());
+        let cells = CellList::build(grid, &init.particles.x);
+        let mut s = Solver {
+            particles: init.particles,
+            bodies: init.bodies,
+            scheme,
+            rule,
+            damping: init.damping,
+            domain: init.domain,
+            density_band: case.numerics.density_ratio_band,
+            time: 0.0,
+            step: 0,
+            last_dt: None,
+            body_samples: Vec::new(),
+            left_domain: 0,
+            grid,
+            cells,
+            nl: NeighbourList::default(),
+            rates: Rates::default(),
+            star: Rates::default(),
+            start: StepStart::default(),
+        };
+        assign_volume_of_solid(&mut s.particles, &s.bodies, 0.0);
+        s.sort_by_cell();
+        s.evaluate_current();
+        s.particles.acc.clone_from(&s.rates.acc);
+        s.particles.drho.clone_from(&s.rates.drho);
+        s.particles.acc_prev.clone_from(&s.rates.acc);
+        s.particles.drho_prev.clone_from(&s.rates.drho);
+        s.body_samples = s.sample_bodies(&vec![BodyForce::default(); s.bodies.len()]);
+        s
+    }
+
+    pub fn fields(&self) -> Fields<'_> {
+        Fields {
+            x: &self.particles.x,
+            v: &self.particles.v,
+            rho: &self.particles.rho,
+            p: &self.particles.p,
+            mass: &self.particles.mass,
+            kind: &self.particles.kind,
+        }
+    }
+
+    /// The neighbour list and corrections of the last evaluation (the current state).
+    pub fn neighbours(&self) -> &NeighbourList {
+        &self.nl
+    }
+    pub fn rates(&self) -> &Rates {
+        &self.rates
+    }
+    pub fn cells(&self) -> &CellList {
+        &self.cells
+    }
+
+    /// Reorder the particle arrays by cell for memory locality.
+    fn sort_by_cell(&mut self) {
+        let cells = CellList::build(self.grid, &self.particles.x);
+        self.particles.permute(cells.order());
+    }
+
+    /// Rebuild the cell and neighbour lists for the current positions and evaluate the
+    /// rates into `self.rates`.
+    fn evaluate_current(&mut self) {
+        self.cells = CellList::build(self.grid, &self.particles.x);
+        self.nl.rebuild(&self.cells, &self.particles.x, &self.scheme.kernel);
+        let fields = Fields {
+            x: &self.particles.x,
+            v: &self.particles.v,
+            rho: &self.particles.rho,
+            p: &self.particles.p,
+            mass: &self.particles.mass,
+            kind: &self.particles.kind,
+        };
+        self.scheme.evaluate(&fields, &self.nl, &mut self.rates);
+    }
+
+    /// Same, into `self.star` (the predicted state).
+    fn evaluate_predicted(&mut self) {
+        self.cells = CellList::build(self.grid, &self.particles.x);
+        self.nl.rebuild(&self.cells, &self.particles.x, &self.scheme.kernel);
+        let fields = Fields {
+            x: &self.particles.x,
+            v: &self.particles.v,
+            rho: &self.particles.rho,
+            p: &self.particles.p,
+            mass: &self.particles.mass,
+            kind: &self.particles.kind,
+        };
+        self.scheme.evaluate(&fields, &self.nl, &mut self.star);
+    }
+
+    /// Choose the next time step from the current state.
+    pub fn next_time_step(&self) -> TimeStep {
+        self.rule.choose(&self.particles, self.rates.mu_max)
+    }
+
+    /// Advance one Beeman step (two force evaluations).
+    pub fn step(&mut self) -> Result<TimeStep, Instability> {
+        let ts = self.next_time_step();
+        self.step_with(ts)
+    }
+
+    /// Advance one step with a given time step.
+    pub fn step_with(&mut self, ts: TimeStep) -> Result<TimeStep, Instability> {
+        let dt = ts.dt;
+        let c0 = self.scheme.c0;
+        // 1-2: predictor and the rates at the predicted state
+        self.start.save(&self.particles);
+        predict(&mut self.particles, dt, c0);
+        self.evaluate_predicted();
+        // 3: corrector
+        correct(&mut self.particles, &self.start, &self.star, dt, c0);
+        // 4-5: move the bodies, apply the virtual force
+        let t_new = self.time + dt;
+        let u_s: Vec<DVec2> = self.bodies.iter().map(|b| b.motion.velocity(t_new)).collect();
+        let dx_s: Vec<DVec2> = self
+            .bodies
+            .iter()
+            .map(|b| b.centre(t_new) - b.centre(self.time))
+            .collect();
+        let forces = apply_virtual_force(&mut self.particles, &u_s, &dx_s, dt);
+        self.time = t_new;
+        self.step += 1;
+        self.last_dt = Some(ts);
+        self.body_samples = self.sample_bodies(&forces);
+        // 6: damping layers; volume of solid at the new body positions
+        apply_damping(&mut self.particles, &self.damping);
+        self.remove_escaped();
+        assign_volume_of_solid(&mut self.particles, &self.bodies, self.time);
+        // 7: rates at the new state for the next step
+        self.sort_by_cell();
+        self.evaluate_current();
+        advance_history(&mut self.particles, &self.rates);
+        self.check_stability()?;
+        Ok(ts)
+    }
+
+    fn sample_bodies(&self, forces: &[BodyForce]) -> Vec<BodySample> {
+        self.bodies
+            .iter()
+            .zip(forces)
+            .map(|(b, f)| {
+                let a = b.motion.acceleration(self.time);
+                BodySample {
+                    centre: b.centre(self.time),
+                    velocity: b.motion.velocity(self.time),
+                    acceleration: a,
+                    force: *f,
+                    f: f.force(a),
+                }
+            })
+            .collect()
+    }
+
+    /// Remove particles that left the domain (splashes over the walls); counted.
+    fn remove_escaped(&mut self) {
+        let (lo, hi) = self.domain;
+        let inside = |x: DVec2| x.x >= lo.x && x.y >= lo.y && x.x <= hi.x && x.y <= hi.y;
+        if self.particles.x.par_iter().all(|&x| inside(x)) {
+            return;
+        }
+        let keep: Vec<u32> = (0..self.particles.len() as u32)
+            .filter(|&i| inside(self.particles.x[i as usize]))
+            .collect();
+        self.left_domain += self.particles.len() - keep.len();
+        self.particles.permute(&keep);
+    }
+
+    /// NaN, infinite or out-of-band values stop the run, naming the first particle.
+    fn check_stability(&self) -> Result<(), Instability> {
+        let p = &self.particles;
+        let [lo, hi] = self.density_band;
+        let bad = (0..p.len()).into_par_iter().find_first(|&i| {
+            !(p.x[i].is_finite() && p.v[i].is_finite() && p.rho[i].is_finite())
+                || p.rho[i] < lo
+                || p.rho[i] > hi
+        });
+        match bad {
+            None => Ok(()),
+            Some(i) => {
+                let quantity = if !p.x[i].is_finite() {
+                    "position is not finite".to_string()
+                } else if !p.v[i].is_finite() {
+                    "velocity is not finite".to_string()
+                } else if !p.rho[i].is_finite() {
+                    "density is not finite".to_string()
+                } else {
+                    format!(
+                        "density ratio {:.4} outside numerics.density_ratio_band [{lo}, {hi}] ({:?})",
+                        p.rho[i], p.kind[i]
+                    )
+                };
+                Err(Instability {
+                    step: self.step,
+                    time: self.time,
+                    id: p.id[i],
+                    x: p.x[i].x,
+                    y: p.x[i].y,
+                    quantity,
+                })
+            }
+        }
+    }
+
+    /// Number of particles of each kind (fluid, wall, body).
+    pub fn counts(&self) -> [usize; 3] {
+        [
+            self.particles.count(Kind::Fluid),
+            self.particles.count(Kind::Wall),
+            self.particles.count(Kind::Body),
+        ]
+    }
+
+    /// Vorticity of every particle at the current state.
+    pub fn vorticity(&self) -> Vec<f64> {
+        crate::equations::vorticity::vorticity(&self.fields(), &self.nl, &self.rates.corrections)
+    }
+}
