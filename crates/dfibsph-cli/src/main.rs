@@ -1,1 +1,226 @@
-fn main(){}
+//! `dfibsph`: the command line. Argument parsing, progress display and exit codes only;
+//! the physics lives in the `dfibsph` library.
+//!
+//! Exit status: 0 done, 1 I/O failure, 2 bad input, 3 the run went unstable.
+
+use clap::{Parser, Subcommand};
+use dfibsph::case::{self, Case};
+use dfibsph::runner::{self, Progress, RunError, RunOptions};
+use dfibsph::solver::Solver;
+use indicatif::{ProgressBar, ProgressStyle};
+use std::io::IsTerminal;
+use std::path::PathBuf;
+use std::process::ExitCode;
+use std::time::Instant;
+
+#[derive(Parser)]
+#[command(name = "dfibsph", version, about = "DFIB-SPH: free-surface flow around moving bodies")]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Subcommand)]
+enum Command {
+    /// Run a case and write its outputs to DIR.
+    Run {
+        case: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        /// Worker threads (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Validate a case and print derived quantities, without running it.
+    Check { case: PathBuf },
+    /// Time a fixed number of steps of the paper's free-surface case (KC = 10, H/D = 0.5).
+    Bench {
+        /// Particle spacing in diameters.
+        #[arg(long, default_value_t = 0.04)]
+        dx: f64,
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Time steps to time (after one untimed warm-up step).
+        #[arg(long, default_value_t = 20)]
+        steps: u64,
+    },
+}
+
+const BENCH_CASE: &str = include_str!("../../../cases/paper-kc10-h0.5.toml");
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    match cli.command {
+        Command::Run { case, out, threads } => {
+            if let Err(code) = set_threads(threads) {
+                return code;
+            }
+            let case = match case::load(&case) {
+                Ok(c) => c,
+                Err(e) => return bad_input(&e),
+            };
+            run(&case, out)
+        }
+        Command::Check { case } => match case::load(&case) {
+            Ok(c) => {
+                print_check(&c);
+                ExitCode::SUCCESS
+            }
+            Err(e) => bad_input(&e),
+        },
+        Command::Bench { dx, threads, steps } => {
+            if let Err(code) = set_threads(threads) {
+                return code;
+            }
+            bench(dx, steps)
+        }
+    }
+}
+
+fn bad_input(e: &dyn std::fmt::Display) -> ExitCode {
+    eprintln!("error: {e}");
+    ExitCode::from(2)
+}
+
+fn set_threads(threads: Option<usize>) -> Result<(), ExitCode> {
+    if let Some(n) = threads {
+        if n == 0 {
+            return Err(bad_input(&"--threads: must be at least 1"));
+        }
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build_global()
+            .map_err(|e| bad_input(&format!("--threads: {e}")))?;
+    }
+    Ok(())
+}
+
+fn run(case: &Case, out: PathBuf) -> ExitCode {
+    let terminal = std::io::stderr().is_terminal();
+    let bar = terminal.then(|| {
+        let b = ProgressBar::new(1000);
+        b.set_style(
+            ProgressStyle::with_template("{bar:30} {percent:>3}% {msg}")
+                .expect("valid template"),
+        );
+        b
+    });
+    let mut last_log = Instant::now();
+    eprintln!(
+        "dfibsph {}: case {} -> {}",
+        env!("CARGO_PKG_VERSION"),
+        case.case.name,
+        out.display()
+    );
+    let describe = |p: &Progress| {
+        format!(
+            "t = {:.4}/{:.4}  step {}  dt = {:.3e}  {:.3e} particle-steps/s  ETA {}",
+            p.time,
+            p.end_time,
+            p.step,
+            p.dt,
+            p.particle_steps_per_second,
+            format_seconds(p.eta_seconds())
+        )
+    };
+    let opts = RunOptions::new(&out);
+    let result = runner::run(case, &opts, |p| match &bar {
+        Some(b) => {
+            b.set_position((1000.0 * p.time / p.end_time) as u64);
+            b.set_message(describe(p));
+        }
+        None => {
+            if last_log.elapsed().as_secs_f64() >= 10.0 {
+                eprintln!("{}", describe(p));
+                last_log = Instant::now();
+            }
+        }
+    });
+    if let Some(b) = bar {
+        b.finish_and_clear();
+    }
+    match result {
+        Ok(s) => {
+            eprintln!(
+                "done: {} steps, {:.1} s wall, {:.3e} particle-steps/s",
+                s.steps, s.wall_seconds, s.particle_steps_per_second
+            );
+            for b in &s.bodies {
+                eprintln!(
+                    "{}: c_d = {:.4}, c_i = {:.4} (F_ib alone: c_d = {:.4}, c_i = {:.4}), C_l rms = {:.4}, C_l mean = {:.4}",
+                    b.name, b.morison.c_d, b.morison.c_i, b.morison_ib.c_d, b.morison_ib.c_i, b.cl_rms, b.cl_mean
+                );
+            }
+            for g in &s.gauges {
+                eprintln!("{}: elevation rms = {:.5}", g.name, g.eta_rms);
+            }
+            ExitCode::SUCCESS
+        }
+        Err(RunError::Unstable(e)) => {
+            eprintln!("error: {e}; outputs up to the last good sample are in {}, the unstable state in vtk/unstable.vtu", out.display());
+            ExitCode::from(3)
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+fn format_seconds(s: f64) -> String {
+    if !s.is_finite() {
+        return "-".into();
+    }
+    let s = s.round() as u64;
+    format!("{}:{:02}:{:02}", s / 3600, (s / 60) % 60, s % 60)
+}
+
+fn print_check(c: &Case) {
+    let init = dfibsph::setup::initial_state(c);
+    let p = &init.particles;
+    use dfibsph::particles::Kind;
+    let (fluid, wall, body) = (p.count(Kind::Fluid), p.count(Kind::Wall), p.count(Kind::Body));
+    let d = &c.derived;
+    let steps = d.steps_estimate;
+    println!("case: {} ({})", c.case.name, c.case.description);
+    println!("particles: fluid {fluid}, wall {wall}, body {body}, total {}", p.len());
+    println!("dx = {}, h = {:.5}, c0 = {:.4}, nu = {:.5}, g = {:.4}", c.numerics.dx, d.h, d.c0, d.nu, -d.gravity[1]);
+    println!("period T = {:.4}, end time = {:.4} ({:.2} periods)", d.period, c.run.end_time, c.run.periods);
+    println!("dt estimate = {:.4e}, steps ~ {:.0}", d.dt_estimate, steps);
+    println!(
+        "particle-steps ~ {:.3e}, memory ~ {:.2} GiB",
+        steps * p.len() as f64,
+        p.len() as f64 * 1100.0 / (1024.0f64.powi(3))
+    );
+}
+
+fn bench(dx: f64, steps: u64) -> ExitCode {
+    let text = BENCH_CASE.replace("dx = 0.04", &format!("dx = {dx}"));
+    let case = match case::parse(&text, "bench case") {
+        Ok(c) => c,
+        Err(e) => return bad_input(&e),
+    };
+    let mut solver = Solver::new(&case);
+    let n = solver.particles.len();
+    println!(
+        "bench: paper case KC = 10, H/D = 0.5, dx = {dx}: {n} particles, {} threads, {steps} steps",
+        rayon::current_num_threads()
+    );
+    if let Err(e) = solver.step() {
+        eprintln!("error: {e}");
+        return ExitCode::from(3);
+    }
+    let t = Instant::now();
+    let mut particle_steps = 0.0;
+    for _ in 0..steps {
+        particle_steps += solver.particles.len() as f64;
+        if let Err(e) = solver.step() {
+            eprintln!("error: {e}");
+            return ExitCode::from(3);
+        }
+    }
+    let wall = t.elapsed().as_secs_f64();
+    println!("wall seconds: {wall:.3}");
+    println!("particle-steps/s: {:.0}", particle_steps / wall);
+    ExitCode::SUCCESS
+}

@@ -9,25 +9,43 @@ use crate::kernel::Wendland;
 use glam::DVec2;
 use rayon::prelude::*;
 
-/// A uniform grid of square cells covering a rectangle.
+/// A uniform grid of cells covering a rectangle, optionally periodic along x and/or y.
 #[derive(Clone, Copy, Debug)]
 pub struct CellGrid {
     pub origin: DVec2,
-    pub cell: f64,
+    pub cell: DVec2,
     pub nx: usize,
     pub ny: usize,
+    /// Period along each axis (0: not periodic).
+    pub period: DVec2,
 }
 
 impl CellGrid {
     /// A grid of cells of side `cell` covering [min, max], with one spare cell each side.
     pub fn covering(min: DVec2, max: DVec2, cell: f64) -> Self {
-        let origin = min - DVec2::splat(cell);
-        let span = max - origin + DVec2::splat(cell);
+        Self::with_period(min, max, cell, DVec2::ZERO)
+    }
+
+    /// As `covering`, but an axis with a positive period spans exactly [0, period) with
+    /// at least 3 cells of at least `cell` (callers check the period is long enough).
+    pub fn with_period(min: DVec2, max: DVec2, cell: f64, period: DVec2) -> Self {
+        let axis = |lo: f64, hi: f64, per: f64| -> (f64, f64, usize) {
+            if per > 0.0 {
+                let n = ((per / cell).floor() as usize).max(3);
+                (0.0, per / n as f64, n)
+            } else {
+                let o = lo - cell;
+                (o, cell, (((hi - o + cell) / cell).ceil() as usize).max(1))
+            }
+        };
+        let (ox, cx, nx) = axis(min.x, max.x, period.x);
+        let (oy, cy, ny) = axis(min.y, max.y, period.y);
         CellGrid {
-            origin,
-            cell,
-            nx: ((span.x / cell).ceil() as usize).max(1),
-            ny: ((span.y / cell).ceil() as usize).max(1),
+            origin: DVec2::new(ox, oy),
+            cell: DVec2::new(cx, cy),
+            nx,
+            ny,
+            period,
         }
     }
 
@@ -35,13 +53,18 @@ impl CellGrid {
         self.nx * self.ny
     }
 
-    /// Cell coordinates of a point, clamped to the grid (a point outside lands in an edge cell).
+    /// Cell coordinates of a point: wrapped on a periodic axis, clamped to the grid
+    /// otherwise (a point outside lands in an edge cell).
     #[inline]
     pub fn cell_of(&self, x: DVec2) -> (usize, usize) {
-        let c = (x - self.origin) / self.cell;
-        let cx = (c.x.max(0.0) as usize).min(self.nx - 1);
-        let cy = (c.y.max(0.0) as usize).min(self.ny - 1);
-        (cx, cy)
+        let axis = |v: f64, o: f64, c: f64, n: usize, per: f64| -> usize {
+            let v = if per > 0.0 { v.rem_euclid(per) } else { v };
+            (((v - o) / c).max(0.0) as usize).min(n - 1)
+        };
+        (
+            axis(x.x, self.origin.x, self.cell.x, self.nx, self.period.x),
+            axis(x.y, self.origin.y, self.cell.y, self.ny, self.period.y),
+        )
     }
 
     #[inline]
@@ -49,13 +72,21 @@ impl CellGrid {
         cy * self.nx + cx
     }
 
-    /// Whether a point lies inside the grid's rectangle.
-    pub fn contains(&self, x: DVec2) -> bool {
-        let c = (x - self.origin) / self.cell;
-        c.x >= 0.0 && c.y >= 0.0 && c.x < self.nx as f64 && c.y < self.ny as f64
+    /// The cells next to c along one axis (c itself included), in increasing order
+    /// of offset: wrapped if periodic, clipped at the edges otherwise.
+    #[inline]
+    pub(crate) fn adjacent(c: usize, n: usize, periodic: bool) -> ([usize; 3], usize) {
+        if periodic {
+            ([(c + n - 1) % n, c, (c + 1) % n], 3)
+        } else if c == 0 {
+            ([0, (1).min(n - 1), 0], n.min(2))
+        } else if c + 1 >= n {
+            ([c - 1, c, 0], 2)
+        } else {
+            ([c - 1, c, c + 1], 3)
+        }
     }
 }
-
 /// Particles binned by cell: `sorted[start[c]..start[c+1]]` are the particles in cell c.
 #[derive(Clone, Debug)]
 pub struct CellList {
@@ -113,12 +144,19 @@ impl CellList {
         radius: f64,
         mut f: impl FnMut(usize, DVec2, f64),
     ) {
-        let (cx, cy) = self.grid.cell_of(x);
+        let g = &self.grid;
+        let (cx, cy) = g.cell_of(x);
         let r2max = radius * radius;
-        for ny in cy.saturating_sub(1)..=(cy + 1).min(self.grid.ny - 1) {
-            for nx in cx.saturating_sub(1)..=(cx + 1).min(self.grid.nx - 1) {
-                for &j in self.cell(self.grid.index(nx, ny)) {
-                    let d = positions[j as usize] - x;
+        let (ys, ny) = CellGrid::adjacent(cy, g.ny, g.period.y > 0.0);
+        let (xs, nx) = CellGrid::adjacent(cx, g.nx, g.period.x > 0.0);
+        let periodic = g.period != DVec2::ZERO;
+        for &yy in &ys[..ny] {
+            for &xx in &xs[..nx] {
+                for &j in self.cell(g.index(xx, yy)) {
+                    let mut d = positions[j as usize] - x;
+                    if periodic {
+                        d = crate::equations::minimum_image(d, g.period);
+                    }
                     let r2 = d.length_squared();
                     if r2 < r2max {
                         f(j as usize, d, r2);
@@ -254,6 +292,32 @@ mod tests {
                 .collect();
             assert_eq!(got, want, "particle {i}");
         }
+    }
+
+    #[test]
+    fn periodic_neighbours_wrap_around() {
+        let dx = 0.1;
+        let x = lattice(20, dx); // spans [0, 2) in x (jittered) and [0, 1.9] in y
+        let k = Wendland::new(1.2 * dx);
+        let period = DVec2::new(2.0, 0.0);
+        let grid = CellGrid::with_period(DVec2::ZERO, DVec2::splat(2.0), k.support(), period);
+        let cells = CellList::build(grid, &x);
+        let mut nl = NeighbourList::default();
+        nl.rebuild(&cells, &x, &k);
+        for i in 0..x.len() {
+            let mut got: Vec<usize> = nl.of(i).map(|n| n.j).collect();
+            got.sort();
+            let want: Vec<usize> = (0..x.len())
+                .filter(|&j| {
+                    let d = crate::equations::minimum_image(x[j] - x[i], period);
+                    j != i && d.length() < k.support()
+                })
+                .collect();
+            assert_eq!(got, want, "particle {i}");
+        }
+        // a particle on the left edge sees particles on the right edge
+        let left = (0..x.len()).find(|&i| x[i].x < 0.05 && x[i].y > 0.5).unwrap();
+        assert!(nl.of(left).any(|n| x[n.j].x > 1.8));
     }
 
     #[test]

@@ -92,7 +92,7 @@ impl Scheme {
         if f.kind[i] == Kind::Wall {
             let mut drho = 0.0;
             for nb in nl.of(i) {
-                let gw = l * kernel_gradient(nb.f, f.x[nb.j] - xi);
+                let gw = l * kernel_gradient(nb.f, f.x_ij(xi, nb.j));
                 drho += divergence_term(rho_i, f.v[nb.j] - ui, gw, f.volume(nb.j));
             }
             return (DVec2::ZERO, drho, 0.0);
@@ -107,7 +107,7 @@ impl Scheme {
         let mut mu_max: f64 = 0.0;
         for nb in nl.of(i) {
             let j = nb.j;
-            let x_ij = f.x[j] - xi;
+            let x_ij = f.x_ij(xi, j);
             let r2 = x_ij.length_squared();
             let gw = l * kernel_gradient(nb.f, x_ij);
             let rho_j = f.rho[j];

@@ -15,7 +15,10 @@ pub struct Initial {
     pub bodies: Vec<Body>,
     pub damping: Vec<DampingLayer>,
     /// Rectangle particles may occupy (tank plus its walls); outside it they have left.
+    /// Not checked along a periodic axis.
     pub domain: (DVec2, DVec2),
+    /// Period along x and y (0 where the axis is not periodic).
+    pub period: DVec2,
 }
 
 /// The lattice spacing count along a length, rounded to whole spacings.
@@ -123,14 +126,23 @@ pub fn initial_state(case: &Case) -> Initial {
     // dynamic wall particles: bottom (with corners), sides, optional lid
     let layers = case.numerics.wall_layers;
     let wall_rho = |y: f64| hydrostatic_density(y, ys, g, c0);
+    let (px, py) = (case.tank.periodic_x, case.tank.periodic_y);
+    // horizontal walls run under the side walls (corners) unless x is periodic
+    let corner = if px { 0 } else { layers };
     for k in 0..layers {
+        if py {
+            break;
+        }
         let y = -(k as f64 + 0.5) * dx;
-        for i in 0..nx + 2 * layers {
-            let x = (i as f64 + 0.5) * dx - layers as f64 * dx;
+        for i in 0..nx + 2 * corner {
+            let x = (i as f64 + 0.5) * dx - corner as f64 * dx;
             p.push(Kind::Wall, DVec2::new(x, y), DVec2::ZERO, mass, wall_rho(y));
         }
     }
     for k in 0..layers {
+        if px {
+            break;
+        }
         for j in 0..ny {
             let y = (j as f64 + 0.5) * dx;
             for x in [-(k as f64 + 0.5) * dx, length + (k as f64 + 0.5) * dx] {
@@ -141,8 +153,8 @@ pub fn initial_state(case: &Case) -> Initial {
     if case.tank.lid {
         for k in 0..layers {
             let y = height + (k as f64 + 0.5) * dx;
-            for i in 0..nx + 2 * layers {
-                let x = (i as f64 + 0.5) * dx - layers as f64 * dx;
+            for i in 0..nx + 2 * corner {
+                let x = (i as f64 + 0.5) * dx - corner as f64 * dx;
                 p.push(Kind::Wall, DVec2::new(x, y), DVec2::ZERO, mass, wall_rho(y));
             }
         }
@@ -170,5 +182,9 @@ pub fn initial_state(case: &Case) -> Initial {
         bodies,
         damping,
         domain: (DVec2::new(-band, -band), DVec2::new(length + band, top)),
+        period: DVec2::new(
+            if px { nx as f64 * dx } else { 0.0 },
+            if py { ny as f64 * dx } else { 0.0 },
+        ),
     }
 }

@@ -46,6 +46,7 @@ pub struct Solver {
     pub rule: TimeStepRule,
     pub damping: Vec<DampingLayer>,
     pub domain: (DVec2, DVec2),
+    pub period: DVec2,
     pub density_band: [f64; 2],
     pub time: f64,
     pub step: u64,
@@ -80,7 +81,7 @@ impl Solver {
             c0: case.derived.c0,
             dt_viscous: 0.125 * case.derived.h * case.derived.h / case.derived.nu,
         };
-        let grid = CellGrid::covering(init.domain.0, init.domain.1, kernel.support());
+        let grid = CellGrid::with_period(init.domain.0, init.domain.1, kernel.support(), init.period);
         let cells = CellList::build(grid, &init.particles.x);
         let mut s = Solver {
             particles: init.particles,
@@ -89,6 +90,7 @@ impl Solver {
             rule,
             damping: init.damping,
             domain: init.domain,
+            period: init.period,
             density_band: case.numerics.density_ratio_band,
             time: 0.0,
             step: 0,
@@ -121,6 +123,7 @@ impl Solver {
             p: &self.particles.p,
             mass: &self.particles.mass,
             kind: &self.particles.kind,
+            period: self.period,
         }
     }
 
@@ -153,6 +156,7 @@ impl Solver {
             p: &self.particles.p,
             mass: &self.particles.mass,
             kind: &self.particles.kind,
+            period: self.period,
         };
         self.scheme.evaluate(&fields, &self.nl, &mut self.rates);
     }
@@ -168,6 +172,7 @@ impl Solver {
             p: &self.particles.p,
             mass: &self.particles.mass,
             kind: &self.particles.kind,
+            period: self.period,
         };
         self.scheme.evaluate(&fields, &self.nl, &mut self.star);
     }
@@ -238,7 +243,22 @@ impl Solver {
     /// Remove particles that left the domain (splashes over the walls); counted.
     fn remove_escaped(&mut self) {
         let (lo, hi) = self.domain;
-        let inside = |x: DVec2| x.x >= lo.x && x.y >= lo.y && x.x <= hi.x && x.y <= hi.y;
+        let per = self.period;
+        if per != DVec2::ZERO {
+            // wrap positions back into [0, period) along periodic axes
+            self.particles.x.par_iter_mut().for_each(|x| {
+                if per.x > 0.0 {
+                    x.x = x.x.rem_euclid(per.x);
+                }
+                if per.y > 0.0 {
+                    x.y = x.y.rem_euclid(per.y);
+                }
+            });
+        }
+        let inside = |x: DVec2| {
+            (per.x > 0.0 || (x.x >= lo.x && x.x <= hi.x))
+                && (per.y > 0.0 || (x.y >= lo.y && x.y <= hi.y))
+        };
         if self.particles.x.par_iter().all(|&x| inside(x)) {
             return;
         }

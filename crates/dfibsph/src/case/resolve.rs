@@ -57,6 +57,9 @@ pub struct ResolvedTank {
     pub water_depth: f64,
     pub lid: bool,
     pub damping_length: f64,
+    /// Periodic along x (no side walls) / along y (no bottom wall or lid).
+    pub periodic_x: bool,
+    pub periodic_y: bool,
 }
 
 #[derive(Debug, Clone, Copy, Serialize)]
@@ -230,6 +233,33 @@ impl CaseInput {
         let length = positive("tank.length", required("tank.length", tank.length)?)?;
         let height = positive("tank.height", required("tank.height", tank.height)?)?;
         let lid = tank.lid.unwrap_or(false);
+        let periodic_x = tank.periodic_x.unwrap_or(false);
+        let periodic_y = tank.periodic_y.unwrap_or(false);
+        let whole_spacings = |key: &str, l: f64| -> Result<(), CaseError> {
+            let n = l / dx;
+            if (n - n.round()).abs() > 1e-6 * n.max(1.0) {
+                return err(key, format!("{l} must be a whole number of spacings dx = {dx} along a periodic axis"));
+            }
+            if l < 6.0 * h_over_dx * dx {
+                return err(key, format!("{l} is shorter than three kernel supports, too short to be periodic"));
+            }
+            Ok(())
+        };
+        if periodic_x {
+            whole_spacings("tank.length", length)?;
+        }
+        if periodic_y {
+            whole_spacings("tank.height", height)?;
+            if lid {
+                return err("tank.lid", "cannot be combined with tank.periodic_y");
+            }
+            if froude.is_some() {
+                return err("tank.periodic_y", "cannot be combined with gravity (flow.froude)");
+            }
+            if tank.water_depth.is_some() || self.fluid_blocks.as_ref().is_some_and(|b| !b.is_empty()) {
+                return err("tank.periodic_y", "fills the tank: give neither tank.water_depth nor fluid_blocks");
+            }
+        }
         let blocks: Vec<Block> = self
             .fluid_blocks
             .unwrap_or_default()
@@ -257,7 +287,7 @@ impl CaseInput {
                 d
             }
             (None, false) => blocks.iter().map(|b| b.max[1]).fold(0.0, f64::max),
-            (None, true) if lid || froude.is_none() => height,
+            (None, true) if lid || periodic_y || froude.is_none() => height,
             (None, true) => {
                 return err(
                     "tank.water_depth",
@@ -272,7 +302,10 @@ impl CaseInput {
                 format!("must be >= 0 and less than half the tank length, got {damping_length}"),
             );
         }
-        let free_surface = !(lid && blocks.is_empty() && water_depth >= height);
+        if periodic_x && damping_length > 0.0 {
+            return err("tank.damping_length", "damping layers need end walls; the tank is periodic along x");
+        }
+        let free_surface = !periodic_y && !(lid && blocks.is_empty() && water_depth >= height);
         if lid && !blocks.is_empty() && froude.is_none() {
             // a partly filled closed box without gravity is allowed; nothing to check
         }
@@ -402,8 +435,10 @@ impl CaseInput {
             blocks.iter().map(|b| (b.max[0] - b.min[0]) * (b.max[1] - b.min[1])).sum()
         };
         let wall_band = wall_layers as f64 * dx;
-        let wall_area = (length + 2.0 * wall_band) * wall_band * if lid { 2.0 } else { 1.0 }
-            + 2.0 * height * wall_band;
+        let horizontal_walls = if periodic_y { 0.0 } else if lid { 2.0 } else { 1.0 };
+        let vertical_walls = if periodic_x { 0.0 } else { 2.0 };
+        let wall_area = (length + 2.0 * wall_band) * wall_band * horizontal_walls
+            + vertical_walls * height * wall_band;
         let particles_estimate = ((fluid_area + wall_area) / (dx * dx)).round() as usize;
         let memory_estimate_bytes = particles_estimate as f64 * BYTES_PER_PARTICLE;
         if particles_estimate > max_particles {
@@ -454,6 +489,8 @@ impl CaseInput {
                 water_depth,
                 lid,
                 damping_length,
+                periodic_x,
+                periodic_y,
             },
             run: ResolvedRun {
                 end_time,

@@ -45,7 +45,7 @@ pub fn moment_matrix(fields: &Fields, nl: &NeighbourList, i: usize) -> (DMat2, D
     let mut a = DMat2::ZERO;
     let mut g = DVec2::ZERO;
     for nb in nl.of(i) {
-        let x_ij = fields.x[nb.j] - xi;
+        let x_ij = fields.x_ij(xi, nb.j);
         let gw = kernel_gradient(nb.f, x_ij) * fields.volume(nb.j);
         // outer product gw (x) x_ij: column k holds gw * x_ij[k]
         a += DMat2::from_cols(gw * x_ij.x, gw * x_ij.y);

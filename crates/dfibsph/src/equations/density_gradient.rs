@@ -19,7 +19,7 @@ pub fn density_gradient_at(
     let (xi, rho_i) = (fields.x[i], fields.rho[i]);
     let mut s = DVec2::ZERO;
     for nb in nl.of(i) {
-        let x_ij = fields.x[nb.j] - xi;
+        let x_ij = fields.x_ij(xi, nb.j);
         s += (fields.rho[nb.j] - rho_i) * fields.volume(nb.j) * kernel_gradient(nb.f, x_ij);
     }
     corr[i].l * s

@@ -24,9 +24,30 @@ pub struct Fields<'a> {
     pub p: &'a [f64],
     pub mass: &'a [f64],
     pub kind: &'a [Kind],
+    /// Period of a periodic domain along x and y (0: not periodic along that axis).
+    pub period: DVec2,
+}
+
+/// The minimum-image form of a separation in a domain with the given period
+/// (0 on an axis that is not periodic).
+#[inline]
+pub fn minimum_image(mut d: DVec2, period: DVec2) -> DVec2 {
+    if period.x > 0.0 {
+        d.x -= period.x * (d.x / period.x).round();
+    }
+    if period.y > 0.0 {
+        d.y -= period.y * (d.y / period.y).round();
+    }
+    d
 }
 
 impl Fields<'_> {
+    /// x_ij = x_j - x_i (minimum image in a periodic domain).
+    #[inline]
+    pub fn x_ij(&self, xi: DVec2, j: usize) -> DVec2 {
+        minimum_image(self.x[j] - xi, self.period)
+    }
+
     /// Particle volume V_j = m_j / rho_j.
     #[inline]
     pub fn volume(&self, j: usize) -> f64 {
@@ -121,6 +142,7 @@ pub(crate) mod testing {
                 p: &self.p,
                 mass: &self.mass,
                 kind: &self.kind,
+                period: DVec2::ZERO,
             }
         }
 

@@ -14,7 +14,7 @@ pub fn vorticity(fields: &Fields, nl: &NeighbourList, corr: &[Correction]) -> Ve
             let xi = fields.x[i];
             let mut w = 0.0;
             for nb in nl.of(i) {
-                let gw = corr[i].l * kernel_gradient(nb.f, fields.x[nb.j] - xi);
+                let gw = corr[i].l * kernel_gradient(nb.f, fields.x_ij(xi, nb.j));
                 let du = fields.v[nb.j] - fields.v[i];
                 w += (gw.x * du.y - gw.y * du.x) * fields.volume(nb.j);
             }

@@ -1,0 +1,151 @@
+//! `summary.json`: run statistics and, over the analysis window (the last
+//! `run.analysis_periods` periods), the reduced quantities per body and gauge.
+
+use crate::analysis::{
+    morison_coefficients, peak_f_over_f0, spectrum, time_mean, time_rms, window, Morison,
+};
+use crate::case::Case;
+use crate::runner::Records;
+use crate::solver::Solver;
+use serde::Serialize;
+
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    pub version: String,
+    pub case: String,
+    pub particles: ParticleCounts,
+    pub steps: u64,
+    pub simulated_time: f64,
+    pub wall_seconds: f64,
+    pub particle_steps_per_second: f64,
+    pub left_domain: usize,
+    pub analysis_window: [f64; 2],
+    pub bodies: Vec<BodySummary>,
+    pub gauges: Vec<GaugeSummary>,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct ParticleCounts {
+    pub fluid: usize,
+    pub wall: usize,
+    pub body: usize,
+    pub total: usize,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct MorisonFit {
+    pub c_d: f64,
+    pub c_i: f64,
+}
+
+impl From<Morison> for MorisonFit {
+    fn from(m: Morison) -> Self {
+        MorisonFit { c_d: m.cd, c_i: m.ci }
+    }
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct BodySummary {
+    pub name: String,
+    pub cd_rms: f64,
+    pub cl_rms: f64,
+    pub cl_mean: f64,
+    /// Morison c_d, c_i from F = F_ib + M_in a_s (the force on the body).
+    pub morison: MorisonFit,
+    /// The same from F_ib alone (without the inertia of the fluid inside the body).
+    pub morison_ib: MorisonFit,
+    pub cd_peak_f_over_f0: Option<f64>,
+    pub cl_peak_f_over_f0: Option<f64>,
+    pub inside_mass: f64,
+}
+
+#[derive(Debug, Clone, Serialize)]
+pub struct GaugeSummary {
+    pub name: String,
+    pub x: f64,
+    pub eta_rms: f64,
+    pub peak_f_over_f0: Option<f64>,
+}
+
+/// Frequencies below this (in f/f0) are not taken as spectral peaks (slow drift).
+const MIN_PEAK_F: f64 = 0.25;
+
+pub fn summarise(
+    case: &Case,
+    solver: &Solver,
+    rec: &Records,
+    wall_seconds: f64,
+    particle_steps: f64,
+) -> Summary {
+    let end = solver.time;
+    let t0 = (end - case.run.analysis_periods * case.derived.period).max(0.0);
+    let f0 = 1.0 / case.derived.period;
+    let kc = case.flow.keulegan_carpenter;
+    let q = 0.5 * case.derived.reference_length;
+    let bodies = case
+        .bodies
+        .iter()
+        .enumerate()
+        .map(|(b, spec)| {
+            let rows: Vec<_> = rec.forces.iter().filter(|r| r.body == b).collect();
+            let t: Vec<f64> = rows.iter().map(|r| r.t).collect();
+            let w = window(&t, t0, end);
+            let t = &t[w.clone()];
+            let rows = &rows[w];
+            let cd: Vec<f64> = rows.iter().map(|r| r.cd).collect();
+            let cl: Vec<f64> = rows.iter().map(|r| r.cl).collect();
+            let cd_ib: Vec<f64> = rows.iter().map(|r| r.fx_ib / q).collect();
+            BodySummary {
+                name: spec.name.clone(),
+                cd_rms: time_rms(t, &cd),
+                cl_rms: time_rms(t, &cl),
+                cl_mean: time_mean(t, &cl),
+                morison: morison_coefficients(t, &cd, kc).into(),
+                morison_ib: morison_coefficients(t, &cd_ib, kc).into(),
+                cd_peak_f_over_f0: peak_f_over_f0(&spectrum(t, &cd, f0), MIN_PEAK_F),
+                cl_peak_f_over_f0: peak_f_over_f0(&spectrum(t, &cl, f0), MIN_PEAK_F),
+                inside_mass: solver.body_samples.get(b).map(|s| s.force.inside_mass).unwrap_or(0.0),
+            }
+        })
+        .collect();
+    let gauges = case
+        .gauges
+        .iter()
+        .enumerate()
+        .map(|(g, spec)| {
+            let w = window(&rec.gauge_t, t0, end);
+            // drop samples where no surface was found
+            let (t, y): (Vec<f64>, Vec<f64>) = rec.gauge_t[w.clone()]
+                .iter()
+                .zip(&rec.gauge_eta[g][w])
+                .filter(|(_, y)| y.is_finite())
+                .map(|(t, y)| (*t, *y))
+                .unzip();
+            GaugeSummary {
+                name: spec.name.clone(),
+                x: spec.x,
+                eta_rms: time_rms(&t, &y),
+                peak_f_over_f0: peak_f_over_f0(&spectrum(&t, &y, f0), MIN_PEAK_F),
+            }
+        })
+        .collect();
+    let [fluid, wall, body] = solver.counts();
+    Summary {
+        version: env!("CARGO_PKG_VERSION").to_string(),
+        case: case.case.name.clone(),
+        particles: ParticleCounts {
+            fluid,
+            wall,
+            body,
+            total: fluid + wall + body,
+        },
+        steps: solver.step,
+        simulated_time: solver.time,
+        wall_seconds,
+        particle_steps_per_second: if wall_seconds > 0.0 { particle_steps / wall_seconds } else { 0.0 },
+        left_domain: solver.left_domain,
+        analysis_window: [t0, end],
+        bodies,
+        gauges,
+    }
+}
