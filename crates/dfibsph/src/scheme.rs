@@ -13,7 +13,7 @@
 //! the renormalised gradient is not defined on the wall's outer layers.
 
 use crate::equations::continuity::{diffusion_term, divergence_term, psi};
-use crate::equations::correction::{correction_pass, Correction};
+use crate::equations::correction::{correction_pass, Correction, CorrectionMode};
 use crate::equations::density_gradient::density_gradient_pass;
 use crate::equations::momentum::{pressure_term, viscous_term};
 use crate::equations::{kernel_gradient, Fields};
@@ -37,6 +37,8 @@ pub struct Scheme {
     pub gravity: DVec2,
     /// Smallest eigenvalue of A_i for which the gradient correction is applied.
     pub correction_min_eigenvalue: f64,
+    /// Where the kernel gradient correction applies.
+    pub correction_mode: CorrectionMode,
 }
 
 /// Rates of change from one evaluation, plus scratch that later passes and output reuse.
@@ -56,7 +58,13 @@ const R2_EPS: f64 = 1e-4;
 impl Scheme {
     /// One force evaluation at the state `fields` with neighbour list `nl`.
     pub fn evaluate(&self, fields: &Fields, nl: &NeighbourList, out: &mut Rates) {
-        correction_pass(fields, nl, self.correction_min_eigenvalue, &mut out.corrections);
+        correction_pass(
+            fields,
+            nl,
+            self.correction_min_eigenvalue,
+            self.correction_mode,
+            &mut out.corrections,
+        );
         density_gradient_pass(fields, nl, &out.corrections, &mut out.grad_rho);
         let n = fields.len();
         out.acc.resize(n, DVec2::ZERO);

@@ -2,7 +2,7 @@
 //! (METHOD.md, "Time integration", steps 1-7). Observers (probes, output) read its state
 //! between steps.
 
-use crate::body::forcing::{apply_virtual_force, assign_volume_of_solid, BodyForce};
+use crate::body::forcing::{apply_virtual_force, assign_volume_of_solid, BodyForce, Forcing};
 use crate::body::Body;
 use crate::boundary::damping::{apply_damping, DampingLayer};
 use crate::case::Case;
@@ -48,6 +48,7 @@ pub struct Solver {
     pub domain: (DVec2, DVec2),
     pub period: DVec2,
     pub density_band: [f64; 2],
+    pub forcing: Forcing,
     pub time: f64,
     pub step: u64,
     pub last_dt: Option<TimeStep>,
@@ -74,6 +75,7 @@ impl Solver {
             nu: case.derived.nu,
             gravity: DVec2::from(case.derived.gravity),
             correction_min_eigenvalue: case.numerics.correction_min_eigenvalue,
+            correction_mode: case.numerics.kernel_correction,
         };
         let rule = TimeStepRule {
             cfl: case.numerics.cfl,
@@ -92,6 +94,7 @@ impl Solver {
             domain: init.domain,
             period: init.period,
             density_band: case.numerics.density_ratio_band,
+            forcing: case.numerics.forcing,
             time: 0.0,
             step: 0,
             last_dt: None,
@@ -104,7 +107,7 @@ impl Solver {
             star: Rates::default(),
             start: StepStart::default(),
         };
-        assign_volume_of_solid(&mut s.particles, &s.bodies, 0.0);
+        assign_volume_of_solid(&mut s.particles, &s.bodies, 0.0, s.forcing);
         s.sort_by_cell();
         s.evaluate_current();
         s.particles.acc.clone_from(&s.rates.acc);
@@ -214,7 +217,7 @@ impl Solver {
         // 6: damping layers; volume of solid at the new body positions
         apply_damping(&mut self.particles, &self.damping);
         self.remove_escaped();
-        assign_volume_of_solid(&mut self.particles, &self.bodies, self.time);
+        assign_volume_of_solid(&mut self.particles, &self.bodies, self.time, self.forcing);
         // 7: rates at the new state for the next step
         self.sort_by_cell();
         self.evaluate_current();

@@ -2,16 +2,29 @@
 //! each body (paper Eqs. 9-11, 22-24; METHOD.md, "Force on the body").
 
 use super::Body;
-use crate::particles::{Particles, NO_BODY};
+use crate::particles::{Kind, Particles, NO_BODY};
 use glam::DVec2;
 use rayon::prelude::*;
 
 /// Fixed chunk size for deterministic parallel sums (independent of the thread count).
 const SUM_CHUNK: usize = 4096;
 
+/// Which particles the virtual force acts on.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Forcing {
+    /// The body-fitted particles only: eta is 1 for them and 0 for every fluid particle.
+    /// The forced particle set, and so M_in, stays exactly the body's.
+    BodyParticles,
+    /// Every moving particle by position (Eq. 10 applied to all particles): a fluid
+    /// particle that crosses the outline is captured and moves with the body from then on.
+    Volume,
+}
+
 /// Set eta_i (Eq. 10) and the owning body of every moving particle for the bodies'
-/// positions at time t. Where bodies overlap the first one listed wins.
-pub fn assign_volume_of_solid(particles: &mut Particles, bodies: &[Body], t: f64) {
+/// positions at time t, for the particles `forcing` selects. Where bodies overlap the
+/// first one listed wins.
+pub fn assign_volume_of_solid(particles: &mut Particles, bodies: &[Body], t: f64, forcing: Forcing) {
     let centres: Vec<(DVec2, f64)> = bodies
         .iter()
         .map(|b| (b.centre(t), b.shape.bounding_radius()))
@@ -25,7 +38,7 @@ pub fn assign_volume_of_solid(particles: &mut Particles, bodies: &[Body], t: f64
         .for_each(|(i, (eta, owner))| {
             *eta = 0.0;
             *owner = NO_BODY;
-            if !kind[i].moves() {
+            if !kind[i].moves() || (forcing == Forcing::BodyParticles && kind[i] != Kind::Body) {
                 return;
             }
             for (bi, (b, (c, r))) in bodies.iter().zip(&centres).enumerate() {
@@ -115,7 +128,6 @@ pub fn apply_virtual_force(
 mod tests {
     use super::*;
     use crate::body::{Circle, Oscillation};
-    use crate::particles::Kind;
 
     fn one_body() -> Vec<Body> {
         vec![Body {
@@ -144,7 +156,7 @@ mod tests {
         }
         p.push(Kind::Fluid, DVec2::new(2.0, 0.0), DVec2::new(0.1, 0.0), 0.0016, 1.0);
         let bodies = one_body();
-        assign_volume_of_solid(&mut p, &bodies, 0.0);
+        assign_volume_of_solid(&mut p, &bodies, 0.0, Forcing::Volume);
         assert_eq!(p.owner[10], NO_BODY);
         let a_s = DVec2::new(2.0, 0.0);
         let u_new = u_old + dt * a_s;
@@ -176,7 +188,7 @@ mod tests {
             );
         }
         let bodies = one_body();
-        assign_volume_of_solid(&mut p, &bodies, 0.0);
+        assign_volume_of_solid(&mut p, &bodies, 0.0, Forcing::Volume);
         let run = |threads: usize| {
             let mut q = p.clone();
             rayon::ThreadPoolBuilder::new()

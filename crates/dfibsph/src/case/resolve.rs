@@ -43,7 +43,9 @@ pub struct ResolvedNumerics {
     pub cfl: f64,
     pub sound_speed_factor: f64,
     pub correction_min_eigenvalue: f64,
+    pub kernel_correction: crate::equations::correction::CorrectionMode,
     pub body_outline_offset: f64,
+    pub forcing: crate::body::forcing::Forcing,
     pub wall_layers: usize,
     pub density_ratio_band: [f64; 2],
     pub max_particles: usize,
@@ -478,7 +480,13 @@ impl CaseInput {
                 cfl,
                 sound_speed_factor: ssf,
                 correction_min_eigenvalue: min_eig,
+                kernel_correction: num
+                    .kernel_correction
+                    .unwrap_or(crate::equations::correction::CorrectionMode::All),
                 body_outline_offset: outline_offset,
+                forcing: num
+                    .forcing
+                    .unwrap_or(crate::body::forcing::Forcing::BodyParticles),
                 wall_layers,
                 density_ratio_band: band,
                 max_particles,

@@ -1,1 +1,161 @@
-#[test] fn placeholder(){}
+//! Case-file tests: the shipped cases load, and bad input is refused with a one-line
+//! message that names the key.
+
+use super::*;
+
+const BASE: &str = r#"
+[flow]
+reynolds = 100
+keulegan_carpenter = 10
+froude = 0.35
+[numerics]
+dx = 0.1
+[tank]
+length = 20
+height = 10
+water_depth = 7
+damping_length = 4
+[[bodies]]
+diameter = 1
+center_x = 10
+submergence = 0.5
+[[gauges]]
+x = 10
+"#;
+
+fn refusal(text: &str) -> String {
+    let e = parse(text, "test.toml").expect_err("must be refused");
+    let msg = e.to_string();
+    assert!(!msg.contains('\n'), "message must be one line: {msg}");
+    msg
+}
+
+fn with(extra_replace: &[(&str, &str)]) -> String {
+    let mut t = BASE.to_string();
+    for (a, b) in extra_replace {
+        assert!(t.contains(a), "{a}");
+        t = t.replacen(a, b, 1);
+    }
+    t
+}
+
+#[test]
+fn shipped_cases_load() {
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../cases");
+    let mut n = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_some_and(|e| e == "toml") && !path.to_string_lossy().contains("study") {
+            load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            n += 1;
+        }
+    }
+    assert!(n >= 3);
+}
+
+#[test]
+fn defaults_are_the_papers_values() {
+    let c = parse(BASE, "t").unwrap();
+    assert_eq!(c.numerics.h_over_dx, 1.2);
+    assert_eq!(c.numerics.delta, 0.1);
+    assert_eq!(c.numerics.sound_speed_factor, 10.0);
+    assert_eq!(c.numerics.wall_layers, 3);
+    // H/D = 0.5 below a 7 D still-water level: centre at 7 - 0.5 - 0.5
+    assert!((c.bodies[0].center[1] - 6.0).abs() < 1e-12);
+    assert!((c.derived.c0 - 10.0 * (7.0f64).sqrt() / 0.35).abs() < 1e-9);
+    assert!((c.derived.period - 10.0).abs() < 1e-12);
+    assert!((c.derived.gravity[1] + 1.0 / 0.35f64.powi(2)).abs() < 1e-12);
+}
+
+#[test]
+fn resolved_case_is_valid_toml() {
+    let c = parse(BASE, "t").unwrap();
+    let text = toml::to_string(&c).unwrap();
+    let back: toml::Table = toml::from_str(&text).unwrap();
+    assert!(back.contains_key("derived") && back.contains_key("bodies"));
+}
+
+#[test]
+fn unknown_key_is_refused_by_name() {
+    let msg = refusal(&with(&[("dx = 0.1", "dx = 0.1\nsmoothing = 2")]));
+    assert!(msg.contains("smoothing") && msg.starts_with("test.toml:"), "{msg}");
+}
+
+#[test]
+fn wrong_type_is_refused_with_line() {
+    let msg = refusal(&with(&[("dx = 0.1", "dx = \"fine\"")]));
+    assert!(msg.starts_with("test.toml:8:"), "{msg}");
+}
+
+#[test]
+fn negative_spacing_is_refused() {
+    let msg = refusal(&with(&[("dx = 0.1", "dx = -0.1")]));
+    assert_eq!(msg, "numerics.dx: must be positive, got -0.1");
+}
+
+#[test]
+fn missing_required_key() {
+    let msg = refusal(&with(&[("reynolds = 100\n", "")]));
+    assert_eq!(msg, "flow.reynolds: is required");
+}
+
+#[test]
+fn body_outside_the_tank_is_refused() {
+    let msg = refusal(&with(&[("center_x = 10", "center_x = 19.8")]));
+    assert!(msg.starts_with("bodies[0].center:"), "{msg}");
+}
+
+#[test]
+fn body_not_covered_by_liquid_is_refused() {
+    let msg = refusal(&with(&[("center_x = 10\nsubmergence = 0.5", "center = [10, 6.8]")]));
+    assert!(msg.contains("not covered by liquid"), "{msg}");
+}
+
+#[test]
+fn gauge_outside_the_tank_is_refused() {
+    let msg = refusal(&with(&[("x = 10\n", "x = 25\n")]));
+    assert!(msg.starts_with("gauges[0].x:"), "{msg}");
+}
+
+#[test]
+fn case_too_large_is_refused() {
+    let msg = refusal(&with(&[("dx = 0.1", "dx = 0.0005")]));
+    assert!(msg.starts_with("numerics.dx:") && msg.contains("particles"), "{msg}");
+}
+
+#[test]
+fn periods_and_end_time_together_are_refused() {
+    let msg = refusal(&format!("{BASE}\n[run]\nperiods = 2\nend_time = 5\n"));
+    assert!(msg.starts_with("run:"), "{msg}");
+}
+
+#[test]
+fn unknown_shape_and_motion_are_refused() {
+    let msg = refusal(&with(&[("diameter = 1", "diameter = 1\nshape = \"square\"")]));
+    assert!(msg.starts_with("bodies[0].shape:"), "{msg}");
+    let msg = refusal(&with(&[("diameter = 1", "diameter = 1\nmotion = \"spin\"")]));
+    assert!(msg.starts_with("bodies[0].motion:"), "{msg}");
+}
+
+#[test]
+fn periodic_axis_needs_whole_spacings() {
+    let msg = refusal(&with(&[
+        ("length = 20", "length = 20.05\nperiodic_x = true"),
+        ("damping_length = 4", "damping_length = 0"),
+    ]));
+    assert!(msg.starts_with("tank.length:"), "{msg}");
+    let msg = refusal(&with(&[("length = 20", "length = 20\nperiodic_x = true")]));
+    assert!(msg.starts_with("tank.damping_length:"), "{msg}");
+}
+
+#[test]
+fn too_few_wall_layers_are_refused() {
+    let msg = refusal(&with(&[("dx = 0.1", "dx = 0.1\nwall_layers = 2")]));
+    assert!(msg.starts_with("numerics.wall_layers:"), "{msg}");
+}
+
+#[test]
+fn unreadable_file_is_one_line() {
+    let e = load(std::path::Path::new("/nonexistent/case.toml")).unwrap_err();
+    assert!(e.to_string().starts_with("/nonexistent/case.toml: cannot read"));
+}

@@ -28,7 +28,7 @@ pub fn diffusion_term(delta_h_c0: f64, psi_ij: DVec2, grad_w: DVec2, v_j: f64) -
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::equations::correction::correction_pass;
+    use crate::equations::correction::{correction_pass, CorrectionMode};
     use crate::equations::density_gradient::density_gradient_pass;
     use crate::equations::kernel_gradient;
     use crate::equations::testing::Lattice;
@@ -43,7 +43,7 @@ mod tests {
         }
         let f = lat.fields();
         let mut corr = Vec::new();
-        correction_pass(&f, &lat.nl, 0.6, &mut corr);
+        correction_pass(&f, &lat.nl, 0.6, CorrectionMode::All, &mut corr);
         for i in 0..f.len() {
             if !corr[i].corrected {
                 continue;
@@ -70,7 +70,7 @@ mod tests {
         }
         let f = lat.fields();
         let mut corr = Vec::new();
-        correction_pass(&f, &lat.nl, 0.6, &mut corr);
+        correction_pass(&f, &lat.nl, 0.6, CorrectionMode::All, &mut corr);
         let mut g = Vec::new();
         density_gradient_pass(&f, &lat.nl, &corr, &mut g);
         for i in lat.interior(1.0) {
@@ -92,7 +92,7 @@ mod tests {
         lat.rho[centre] = 1.01;
         let f = lat.fields();
         let mut corr = Vec::new();
-        correction_pass(&f, &lat.nl, 0.6, &mut corr);
+        correction_pass(&f, &lat.nl, 0.6, CorrectionMode::All, &mut corr);
         let mut g = Vec::new();
         density_gradient_pass(&f, &lat.nl, &corr, &mut g);
         let mut rate = 0.0;

@@ -15,6 +15,7 @@
 
 use super::{kernel_gradient, Fields};
 use crate::neighbours::NeighbourList;
+use crate::particles::Kind;
 use glam::{DMat2, DVec2};
 use rayon::prelude::*;
 
@@ -65,11 +66,25 @@ pub fn correction_from_moment(a: DMat2, min_eigenvalue: f64) -> (DMat2, bool) {
     }
 }
 
+/// Where the correction is applied.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum CorrectionMode {
+    /// Every particle (the paper's Eqs. 5 and 7 as written).
+    All,
+    /// Every particle except the body-fitted ones, whose pair forces then stay
+    /// antisymmetric among themselves, so the internal forces of the rigid set cancel.
+    OutsideBodies,
+    /// Nowhere (plain SPH gradients; conservative pressure term).
+    None,
+}
+
 /// The correction pass over all particles.
 pub fn correction_pass(
     fields: &Fields,
     nl: &NeighbourList,
     min_eigenvalue: f64,
+    mode: CorrectionMode,
     out: &mut Vec<Correction>,
 ) {
     out.resize(
@@ -82,7 +97,16 @@ pub fn correction_pass(
     );
     out.par_iter_mut().enumerate().for_each(|(i, c)| {
         let (a, g) = moment_matrix(fields, nl, i);
-        let (l, corrected) = correction_from_moment(a, min_eigenvalue);
+        let applies = match mode {
+            CorrectionMode::All => true,
+            CorrectionMode::OutsideBodies => fields.kind[i] != Kind::Body,
+            CorrectionMode::None => false,
+        };
+        let (l, corrected) = if applies {
+            correction_from_moment(a, min_eigenvalue)
+        } else {
+            (DMat2::IDENTITY, false)
+        };
         *c = Correction { l, g, corrected };
     });
 }
@@ -99,7 +123,7 @@ mod tests {
         let lat = Lattice::new(30, 0.04, 0.3);
         let f = lat.fields();
         let mut corr = Vec::new();
-        correction_pass(&f, &lat.nl, 0.6, &mut corr);
+        correction_pass(&f, &lat.nl, 0.6, CorrectionMode::All, &mut corr);
         let grad = DVec2::new(1.7, -0.4);
         let phi = |x: DVec2| 3.0 + grad.dot(x);
         let mut checked = 0;
@@ -138,7 +162,7 @@ mod tests {
         let lat = Lattice::new(20, 0.1, 0.0);
         let f = lat.fields();
         let mut corr = Vec::new();
-        correction_pass(&f, &lat.nl, 0.6, &mut corr);
+        correction_pass(&f, &lat.nl, 0.6, CorrectionMode::All, &mut corr);
         let at = |ix: usize, iy: usize| corr[iy * 20 + ix];
         assert!(!at(0, 10).corrected, "edge particle must fall back");
         assert!(!at(0, 0).corrected, "corner particle must fall back");

@@ -41,7 +41,7 @@ pub fn density_gradient_pass(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::equations::correction::correction_pass;
+    use crate::equations::correction::{correction_pass, CorrectionMode};
     use crate::equations::testing::Lattice;
 
     #[test]
@@ -55,7 +55,7 @@ mod tests {
         }
         let f = lat.fields();
         let mut corr = Vec::new();
-        correction_pass(&f, &lat.nl, 0.6, &mut corr);
+        correction_pass(&f, &lat.nl, 0.6, CorrectionMode::All, &mut corr);
         let mut g = Vec::new();
         density_gradient_pass(&f, &lat.nl, &corr, &mut g);
         for i in 0..f.len() {

@@ -31,14 +31,21 @@ pub struct Fields<'a> {
 /// The minimum-image form of a separation in a domain with the given period
 /// (0 on an axis that is not periodic).
 #[inline]
-pub fn minimum_image(mut d: DVec2, period: DVec2) -> DVec2 {
-    if period.x > 0.0 {
-        d.x -= period.x * (d.x / period.x).round();
+pub fn minimum_image(d: DVec2, period: DVec2) -> DVec2 {
+    // positions are kept in [0, period), so one shift suffices (and is cheaper than round)
+    #[inline]
+    fn wrap(v: f64, l: f64) -> f64 {
+        if l > 0.0 {
+            if v > 0.5 * l {
+                return v - l;
+            }
+            if v < -0.5 * l {
+                return v + l;
+            }
+        }
+        v
     }
-    if period.y > 0.0 {
-        d.y -= period.y * (d.y / period.y).round();
-    }
-    d
+    DVec2::new(wrap(d.x, period.x), wrap(d.y, period.y))
 }
 
 impl Fields<'_> {

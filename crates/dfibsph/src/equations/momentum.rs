@@ -33,7 +33,7 @@ pub fn viscous_term(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::equations::correction::correction_pass;
+    use crate::equations::correction::{correction_pass, CorrectionMode};
     use crate::equations::kernel_gradient;
     use crate::equations::testing::Lattice;
 
@@ -67,7 +67,7 @@ mod tests {
             lat.v[i] = DVec2::new(p.x * p.x + p.y * p.y, p.x * p.y - 3.0 * p.y * p.y);
         }
         let mut corr = Vec::new();
-        correction_pass(&lat.fields(), &lat.nl, 0.6, &mut corr);
+        correction_pass(&lat.fields(), &lat.nl, 0.6, CorrectionMode::All, &mut corr);
         for i in lat.interior(1.0) {
             let l = laplacian(&lat, i, &corr);
             assert!((l - DVec2::new(4.0, -6.0)).length() < 0.02 * 7.2, "{i}: {l}");
@@ -84,7 +84,7 @@ mod tests {
             lat.v[i] = DVec2::new(3.0 * p.x - p.y, 2.0 * p.y);
         }
         let mut corr = Vec::new();
-        correction_pass(&lat.fields(), &lat.nl, 0.6, &mut corr);
+        correction_pass(&lat.fields(), &lat.nl, 0.6, CorrectionMode::All, &mut corr);
         // scale: |grad u| / dx ~ 3 / 0.04 = 75
         let worst = lat
             .interior(1.0)
@@ -103,7 +103,7 @@ mod tests {
             lat.p[i] = 5.0 - 2.0 * lat.x[i].y + 0.5 * lat.x[i].x;
         }
         let mut corr = Vec::new();
-        correction_pass(&lat.fields(), &lat.nl, 0.6, &mut corr);
+        correction_pass(&lat.fields(), &lat.nl, 0.6, CorrectionMode::All, &mut corr);
         let f = lat.fields();
         for i in lat.interior(1.0) {
             let mut a = DVec2::ZERO;

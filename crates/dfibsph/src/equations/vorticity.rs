@@ -26,7 +26,7 @@ pub fn vorticity(fields: &Fields, nl: &NeighbourList, corr: &[Correction]) -> Ve
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::equations::correction::correction_pass;
+    use crate::equations::correction::{correction_pass, CorrectionMode};
     use crate::equations::testing::Lattice;
     use glam::DVec2;
 
@@ -38,7 +38,7 @@ mod tests {
             lat.v[i] = 1.5 * DVec2::new(-p.y, p.x);
         }
         let mut corr = Vec::new();
-        correction_pass(&lat.fields(), &lat.nl, 0.6, &mut corr);
+        correction_pass(&lat.fields(), &lat.nl, 0.6, CorrectionMode::All, &mut corr);
         let w = vorticity(&lat.fields(), &lat.nl, &corr);
         for i in 0..w.len() {
             if corr[i].corrected {
