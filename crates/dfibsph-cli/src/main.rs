@@ -14,7 +14,11 @@ use std::process::ExitCode;
 use std::time::Instant;
 
 #[derive(Parser)]
-#[command(name = "dfibsph", version, about = "DFIB-SPH: free-surface flow around moving bodies")]
+#[command(
+    name = "dfibsph",
+    version,
+    about = "DFIB-SPH: free-surface flow around moving bodies"
+)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -33,6 +37,11 @@ enum Command {
     },
     /// Validate a case and print derived quantities, without running it.
     Check { case: PathBuf },
+    /// Figures from a finished run.
+    Plot {
+        #[command(subcommand)]
+        what: PlotCommand,
+    },
     /// Time a fixed number of steps of the paper's free-surface case (KC = 10, H/D = 0.5).
     Bench {
         /// Particle spacing in diameters.
@@ -43,6 +52,23 @@ enum Command {
         /// Time steps to time (after one untimed warm-up step).
         #[arg(long, default_value_t = 20)]
         steps: u64,
+    },
+}
+
+#[derive(Subcommand)]
+enum PlotCommand {
+    /// C_d over one limit cycle (the analysed cycles folded onto one period), optionally
+    /// against a reference curve of (t/T, F_x/(rho U^2 D)).
+    Cycle {
+        run: PathBuf,
+        #[arg(long)]
+        reference: Option<PathBuf>,
+        /// Label of the reference curve.
+        #[arg(long, default_value = "reference")]
+        reference_label: String,
+        /// Output PNG (default RUN/cd-cycle.png).
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
 }
 
@@ -67,6 +93,14 @@ fn main() -> ExitCode {
                 ExitCode::SUCCESS
             }
             Err(e) => bad_input(&e),
+        },
+        Command::Plot { what } => match what {
+            PlotCommand::Cycle {
+                run,
+                reference,
+                reference_label,
+                out,
+            } => plot_cycle(&run, reference.as_deref(), &reference_label, out),
         },
         Command::Bench { dx, threads, steps } => {
             if let Err(code) = set_threads(threads) {
@@ -100,8 +134,7 @@ fn run(case: &Case, out: PathBuf) -> ExitCode {
     let bar = terminal.then(|| {
         let b = ProgressBar::new(1000);
         b.set_style(
-            ProgressStyle::with_template("{bar:30} {percent:>3}% {msg}")
-                .expect("valid template"),
+            ProgressStyle::with_template("{bar:30} {percent:>3}% {msg}").expect("valid template"),
         );
         b
     });
@@ -179,13 +212,26 @@ fn print_check(c: &Case) {
     let init = dfibsph::setup::initial_state(c);
     let p = &init.particles;
     use dfibsph::particles::Kind;
-    let (fluid, wall, body) = (p.count(Kind::Fluid), p.count(Kind::Wall), p.count(Kind::Body));
+    let (fluid, wall, body) = (
+        p.count(Kind::Fluid),
+        p.count(Kind::Wall),
+        p.count(Kind::Body),
+    );
     let d = &c.derived;
     let steps = d.steps_estimate;
     println!("case: {} ({})", c.case.name, c.case.description);
-    println!("particles: fluid {fluid}, wall {wall}, body {body}, total {}", p.len());
-    println!("dx = {}, h = {:.5}, c0 = {:.4}, nu = {:.5}, g = {:.4}", c.numerics.dx, d.h, d.c0, d.nu, -d.gravity[1]);
-    println!("period T = {:.4}, end time = {:.4} ({:.2} periods)", d.period, c.run.end_time, c.run.periods);
+    println!(
+        "particles: fluid {fluid}, wall {wall}, body {body}, total {}",
+        p.len()
+    );
+    println!(
+        "dx = {}, h = {:.5}, c0 = {:.4}, nu = {:.5}, g = {:.4}",
+        c.numerics.dx, d.h, d.c0, d.nu, -d.gravity[1]
+    );
+    println!(
+        "period T = {:.4}, end time = {:.4} ({:.2} periods)",
+        d.period, c.run.end_time, c.run.periods
+    );
     println!("dt estimate = {:.4e}, steps ~ {:.0}", d.dt_estimate, steps);
     println!(
         "particle-steps ~ {:.3e}, memory ~ {:.2} GiB",
@@ -223,4 +269,38 @@ fn bench(dx: f64, steps: u64) -> ExitCode {
     println!("wall seconds: {wall:.3}");
     println!("particle-steps/s: {:.0}", particle_steps / wall);
     ExitCode::SUCCESS
+}
+
+fn plot_cycle(
+    run: &std::path::Path,
+    reference: Option<&std::path::Path>,
+    label: &str,
+    out: Option<PathBuf>,
+) -> ExitCode {
+    use dfibsph::postprocess;
+    let result = (|| -> Result<PathBuf, postprocess::PostError> {
+        let (period, name, cycles) = postprocess::run_info(run)?;
+        let forces = postprocess::read_forces(&run.join("forces.csv"), None)?;
+        let curve = reference.map(postprocess::read_curve).transpose()?;
+        let out = out.unwrap_or_else(|| run.join("cd-cycle.png"));
+        let reference = curve
+            .as_ref()
+            .map(|(x, y)| (x.as_slice(), y.as_slice(), label));
+        postprocess::plot_cycle(
+            &forces,
+            period,
+            cycles,
+            reference,
+            &format!("{name}: in-line force over one cycle"),
+            &out,
+        )?;
+        Ok(out)
+    })();
+    match result {
+        Ok(out) => {
+            eprintln!("wrote {}", out.display());
+            ExitCode::SUCCESS
+        }
+        Err(e) => bad_input(&e),
+    }
 }

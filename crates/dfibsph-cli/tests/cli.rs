@@ -28,7 +28,10 @@ fn refused(case_text: &str, expect: &str) {
         assert_eq!(out.status.code(), Some(2), "{sub}: {err}");
         assert_eq!(err.trim().lines().count(), 1, "{sub}: not one line: {err}");
         assert!(err.contains(expect), "{sub}: {err}");
-        assert!(!err.contains("panicked") && !err.contains("backtrace"), "{err}");
+        assert!(
+            !err.contains("panicked") && !err.contains("backtrace"),
+            "{err}"
+        );
     }
 }
 
@@ -36,16 +39,31 @@ const GOOD: &str = include_str!("../../../cases/dutsch-kc5-quick.toml");
 
 #[test]
 fn bad_inputs_are_refused_with_one_line() {
-    refused(&GOOD.replace("dx = 0.1", "dx = -1"), "numerics.dx: must be positive");
-    refused(&GOOD.replace("dx = 0.1", "dx = 0.1\nspeed = 3"), "unknown field");
-    refused(&GOOD.replace("center = [4, 3]", "center = [7.9, 3]"), "bodies[0].center");
-    refused(&GOOD.replace("reynolds = 100", "reynolds = \"high\""), "bad.toml:");
+    refused(
+        &GOOD.replace("\ndx = 0.1\n", "\ndx = -1\n"),
+        "numerics.dx: must be positive",
+    );
+    refused(
+        &GOOD.replace("\ndx = 0.1\n", "\ndx = 0.1\nspeed = 3\n"),
+        "unknown field",
+    );
+    refused(
+        &GOOD.replace("center = [3, 3]", "center = [5.9, 3]"),
+        "bodies[0].center",
+    );
+    refused(
+        &GOOD.replace("reynolds = 100", "reynolds = \"high\""),
+        "bad.toml:",
+    );
     refused("not toml at all [", "bad.toml:");
 }
 
 #[test]
 fn missing_file_is_refused() {
-    let out = dfibsph().args(["check", "/nonexistent/case.toml"]).output().unwrap();
+    let out = dfibsph()
+        .args(["check", "/nonexistent/case.toml"])
+        .output()
+        .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read"));
 }
@@ -53,12 +71,18 @@ fn missing_file_is_refused() {
 #[test]
 fn check_prints_derived_quantities() {
     let out = dfibsph()
-        .args(["check", concat!(env!("CARGO_MANIFEST_DIR"), "/../../cases/dutsch-kc5.toml")])
+        .args([
+            "check",
+            concat!(env!("CARGO_MANIFEST_DIR"), "/../../cases/dutsch-kc5.toml"),
+        ])
         .output()
         .unwrap();
     assert!(out.status.success());
     let s = String::from_utf8_lossy(&out.stdout);
-    assert!(s.contains("particles: fluid") && s.contains("c0 = 10.0000") && s.contains("steps ~"), "{s}");
+    assert!(
+        s.contains("particles: fluid") && s.contains("c0 = 10.0000") && s.contains("steps ~"),
+        "{s}"
+    );
 }
 
 #[test]
@@ -69,13 +93,35 @@ fn short_run_writes_every_output() {
         &case,
         GOOD.replace("periods = 2", "end_time = 0.3")
             .replace("analysis_periods = 1", "analysis_periods = 0.05")
-            .replace("snapshot_every = 1.25", "snapshot_every = 0.1\nsnapshot_start = 0"),
+            .replace(
+                "snapshot_every = 1.25",
+                "snapshot_every = 0.1\nsnapshot_start = 0",
+            ),
     )
     .unwrap();
     let out_dir = dir.join("out");
-    let out = dfibsph().arg("run").arg(&case).arg("--out").arg(&out_dir).args(["--threads", "2"]).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    for f in ["case.resolved.toml", "forces.csv", "gauges.csv", "probes.csv", "summary.json", "vtk/particles.pvd", "vtk/snapshot_00000.vtu"] {
+    let out = dfibsph()
+        .arg("run")
+        .arg(&case)
+        .arg("--out")
+        .arg(&out_dir)
+        .args(["--threads", "2"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    for f in [
+        "case.resolved.toml",
+        "forces.csv",
+        "gauges.csv",
+        "probes.csv",
+        "summary.json",
+        "vtk/particles.pvd",
+        "vtk/snapshot_00000.vtu",
+    ] {
         assert!(out_dir.join(f).is_file(), "{f} missing");
     }
     let forces = std::fs::read_to_string(out_dir.join("forces.csv")).unwrap();
@@ -91,8 +137,15 @@ fn short_run_writes_every_output() {
 
 #[test]
 fn bench_prints_particle_steps_per_second_last() {
-    let out = dfibsph().args(["bench", "--dx", "0.2", "--steps", "3", "--threads", "1"]).output().unwrap();
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let out = dfibsph()
+        .args(["bench", "--dx", "0.2", "--steps", "3", "--threads", "1"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     let s = String::from_utf8_lossy(&out.stdout);
     let last = s.trim().lines().last().unwrap();
     assert!(last.starts_with("particle-steps/s: "), "{last}");

@@ -3,7 +3,7 @@
 //! `Scheme::evaluate` through the `Solver` for rates, and the body module for the
 //! virtual force.
 
-use crate::equations::eos;
+use crate::equations::eos::EquationOfState;
 use crate::particles::Particles;
 use crate::scheme::Rates;
 use glam::DVec2;
@@ -26,22 +26,16 @@ impl StepStart {
 }
 
 /// Beeman predictor (Eqs. 14-17): u*, rho*, x* (x moves only where 1 - eta > 0), p*.
-pub fn predict(p: &mut Particles, dt: f64, c0: f64) {
-    let (acc, acc_prev, drho, drho_prev, eta, kind) = (
-        &p.acc,
-        &p.acc_prev,
-        &p.drho,
-        &p.drho_prev,
-        &p.eta,
-        &p.kind,
-    );
+pub fn predict(p: &mut Particles, dt: f64, eos: &EquationOfState) {
+    let (acc, acc_prev, drho, drho_prev, eta, kind) =
+        (&p.acc, &p.acc_prev, &p.drho, &p.drho_prev, &p.eta, &p.kind);
     p.x.par_iter_mut()
         .zip(p.v.par_iter_mut())
         .zip(p.rho.par_iter_mut().zip(p.p.par_iter_mut()))
         .enumerate()
         .for_each(|(i, ((x, v), (rho, pr)))| {
             *rho += 0.5 * dt * (3.0 * drho[i] - drho_prev[i]);
-            *pr = eos::pressure(c0, *rho);
+            *pr = eos.pressure(*rho);
             if !kind[i].moves() {
                 return;
             }
@@ -53,22 +47,16 @@ pub fn predict(p: &mut Particles, dt: f64, c0: f64) {
 
 /// Beeman corrector (Eqs. 18-21): u**, rho^(n+1), x**, p^(n+1) from the start-of-step
 /// state `s` and the rates `star` at the predicted state.
-pub fn correct(p: &mut Particles, s: &StepStart, star: &Rates, dt: f64, c0: f64) {
-    let (acc, acc_prev, drho, drho_prev, eta, kind) = (
-        &p.acc,
-        &p.acc_prev,
-        &p.drho,
-        &p.drho_prev,
-        &p.eta,
-        &p.kind,
-    );
+pub fn correct(p: &mut Particles, s: &StepStart, star: &Rates, dt: f64, eos: &EquationOfState) {
+    let (acc, acc_prev, drho, drho_prev, eta, kind) =
+        (&p.acc, &p.acc_prev, &p.drho, &p.drho_prev, &p.eta, &p.kind);
     p.x.par_iter_mut()
         .zip(p.v.par_iter_mut())
         .zip(p.rho.par_iter_mut().zip(p.p.par_iter_mut()))
         .enumerate()
         .for_each(|(i, ((x, v), (rho, pr)))| {
             *rho = s.rho[i] + dt / 12.0 * (5.0 * star.drho[i] + 8.0 * drho[i] - drho_prev[i]);
-            *pr = eos::pressure(c0, *rho);
+            *pr = eos.pressure(*rho);
             if !kind[i].moves() {
                 return;
             }
@@ -138,6 +126,11 @@ mod tests {
     use super::*;
     use crate::particles::Kind;
 
+    const EOS: EquationOfState = EquationOfState {
+        c0: 10.0,
+        background: 0.0,
+    };
+
     /// With constant acceleration the Beeman predictor-corrector integrates a uniformly
     /// accelerated particle exactly (x = x0 + u0 t + a t^2/2).
     #[test]
@@ -156,8 +149,8 @@ mod tests {
         let mut s = StepStart::default();
         for _ in 0..100 {
             s.save(&p);
-            predict(&mut p, dt, 10.0);
-            correct(&mut p, &s, &rates, dt, 10.0);
+            predict(&mut p, dt, &EOS);
+            correct(&mut p, &s, &rates, dt, &EOS);
             advance_history(&mut p, &rates);
         }
         let t = 1.0;
@@ -169,19 +162,25 @@ mod tests {
     #[test]
     fn particles_inside_the_body_are_not_moved_by_the_fluid_update() {
         let mut p = Particles::default();
-        p.push(Kind::Body, DVec2::new(1.0, 1.0), DVec2::new(1.0, 0.0), 1.0, 1.0);
+        p.push(
+            Kind::Body,
+            DVec2::new(1.0, 1.0),
+            DVec2::new(1.0, 0.0),
+            1.0,
+            1.0,
+        );
         p.eta[0] = 1.0;
         p.acc[0] = DVec2::new(5.0, 5.0);
         let mut s = StepStart::default();
         s.save(&p);
-        predict(&mut p, 0.1, 10.0);
+        predict(&mut p, 0.1, &EOS);
         assert_eq!(p.x[0], DVec2::new(1.0, 1.0));
         let rates = Rates {
             acc: vec![DVec2::new(5.0, 5.0)],
             drho: vec![0.0],
             ..Default::default()
         };
-        correct(&mut p, &s, &rates, 0.1, 10.0);
+        correct(&mut p, &s, &rates, 0.1, &EOS);
         assert_eq!(p.x[0], DVec2::new(1.0, 1.0));
     }
 

@@ -17,6 +17,7 @@ pub mod neighbours;
 pub mod output;
 pub mod particles;
 pub mod plot;
+pub mod postprocess;
 pub mod probes;
 pub mod runner;
 pub mod scheme;

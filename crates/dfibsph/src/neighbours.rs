@@ -257,6 +257,7 @@ impl NeighbourList {
 }
 
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)] // index loops read like the equations
 mod tests {
     use super::*;
 
@@ -316,7 +317,9 @@ mod tests {
             assert_eq!(got, want, "particle {i}");
         }
         // a particle on the left edge sees particles on the right edge
-        let left = (0..x.len()).find(|&i| x[i].x < 0.05 && x[i].y > 0.5).unwrap();
+        let left = (0..x.len())
+            .find(|&i| x[i].x < 0.05 && x[i].y > 0.5)
+            .unwrap();
         assert!(nl.of(left).any(|n| x[n.j].x > 1.8));
     }
 

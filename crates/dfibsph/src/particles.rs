@@ -118,7 +118,13 @@ mod tests {
     fn permute_and_restore_id_order() {
         let mut p = Particles::default();
         for k in 0..5 {
-            p.push(Kind::Fluid, DVec2::new(k as f64, 0.0), DVec2::ZERO, 1.0, 1.0);
+            p.push(
+                Kind::Fluid,
+                DVec2::new(k as f64, 0.0),
+                DVec2::ZERO,
+                1.0,
+                1.0,
+            );
         }
         p.permute(&[3, 1, 4, 0, 2]);
         assert_eq!(p.id, vec![3, 1, 4, 0, 2]);

@@ -164,9 +164,7 @@ pub fn run(
         write_particles(&solver, &path)?;
         return Err(RunError::Unstable(e));
     }
-    if case.run.snapshot_every > 0.0
-        && pvd.entries().last().map(|e| e.0) != Some(solver.time)
-    {
+    if case.run.snapshot_every > 0.0 && pvd.entries().last().map(|e| e.0) != Some(solver.time) {
         snapshot(&solver, out, &mut pvd)?;
     }
     let summary = summarise(case, &solver, &rec, wall, particle_steps);
@@ -289,13 +287,34 @@ pub fn write_particles(solver: &Solver, path: &Path) -> Result<(), RunError> {
     let id: Vec<i32> = order.iter().map(|&i| p.id[i] as i32).collect();
     let (pr, rho, eta, w) = (pick(&p.p), pick(&p.rho), pick(&p.eta), pick(&vort));
     let fields = [
-        Field { name: "velocity", data: PointData::Vector(&vel) },
-        Field { name: "pressure", data: PointData::Scalar(&pr) },
-        Field { name: "density", data: PointData::Scalar(&rho) },
-        Field { name: "kind", data: PointData::Int(&kind) },
-        Field { name: "eta", data: PointData::Scalar(&eta) },
-        Field { name: "vorticity", data: PointData::Scalar(&w) },
-        Field { name: "id", data: PointData::Int(&id) },
+        Field {
+            name: "velocity",
+            data: PointData::Vector(&vel),
+        },
+        Field {
+            name: "pressure",
+            data: PointData::Scalar(&pr),
+        },
+        Field {
+            name: "density",
+            data: PointData::Scalar(&rho),
+        },
+        Field {
+            name: "kind",
+            data: PointData::Int(&kind),
+        },
+        Field {
+            name: "eta",
+            data: PointData::Scalar(&eta),
+        },
+        Field {
+            name: "vorticity",
+            data: PointData::Scalar(&w),
+        },
+        Field {
+            name: "id",
+            data: PointData::Int(&id),
+        },
     ];
     write_vtu(path, &x, &fields).map_err(io_err(path))
 }

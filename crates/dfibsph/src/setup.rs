@@ -160,13 +160,16 @@ pub fn initial_state(case: &Case) -> Initial {
         }
     }
     for i in 0..p.len() {
-        p.p[i] = crate::equations::eos::pressure(c0, p.rho[i]);
+        p.p[i] = crate::equations::eos::pressure(c0, p.rho[i]) + case.numerics.background_pressure;
     }
 
     let lz = case.tank.damping_length;
     let damping = if lz > 0.0 {
         vec![
-            DampingLayer { inner: lz, wall: 0.0 },
+            DampingLayer {
+                inner: lz,
+                wall: 0.0,
+            },
             DampingLayer {
                 inner: length - lz,
                 wall: length,
@@ -176,7 +179,11 @@ pub fn initial_state(case: &Case) -> Initial {
         Vec::new()
     };
     let band = (layers as f64 + 1.0) * dx;
-    let top = if case.tank.lid { height + band } else { height + band.max(0.5 * height) };
+    let top = if case.tank.lid {
+        height + band
+    } else {
+        height + band.max(0.5 * height)
+    };
     Initial {
         particles: p,
         bodies,

@@ -2,10 +2,13 @@
 //! (METHOD.md, "Time integration", steps 1-7). Observers (probes, output) read its state
 //! between steps.
 
-use crate::body::forcing::{apply_virtual_force, assign_volume_of_solid, BodyForce, Forcing};
+use crate::body::forcing::{
+    apply_virtual_force, assign_volume_of_solid, capture_inside_fluid, BodyForce, Forcing,
+};
 use crate::body::Body;
 use crate::boundary::damping::{apply_damping, DampingLayer};
 use crate::case::Case;
+use crate::equations::eos::EquationOfState;
 use crate::equations::Fields;
 use crate::integrate::{advance_history, correct, predict, StepStart, TimeStep, TimeStepRule};
 use crate::kernel::Wendland;
@@ -43,6 +46,7 @@ pub struct Solver {
     pub particles: Particles,
     pub bodies: Vec<Body>,
     pub scheme: Scheme,
+    pub eos: EquationOfState,
     pub rule: TimeStepRule,
     pub damping: Vec<DampingLayer>,
     pub domain: (DVec2, DVec2),
@@ -55,6 +59,8 @@ pub struct Solver {
     pub body_samples: Vec<BodySample>,
     /// Particles removed because they left the domain.
     pub left_domain: usize,
+    /// Fluid particles captured by a body (forcing = "volume").
+    pub captured: usize,
     grid: CellGrid,
     cells: CellList,
     nl: NeighbourList,
@@ -83,12 +89,17 @@ impl Solver {
             c0: case.derived.c0,
             dt_viscous: 0.125 * case.derived.h * case.derived.h / case.derived.nu,
         };
-        let grid = CellGrid::with_period(init.domain.0, init.domain.1, kernel.support(), init.period);
+        let grid =
+            CellGrid::with_period(init.domain.0, init.domain.1, kernel.support(), init.period);
         let cells = CellList::build(grid, &init.particles.x);
         let mut s = Solver {
             particles: init.particles,
             bodies: init.bodies,
             scheme,
+            eos: EquationOfState {
+                c0: case.derived.c0,
+                background: case.numerics.background_pressure,
+            },
             rule,
             damping: init.damping,
             domain: init.domain,
@@ -100,6 +111,7 @@ impl Solver {
             last_dt: None,
             body_samples: Vec::new(),
             left_domain: 0,
+            captured: 0,
             grid,
             cells,
             nl: NeighbourList::default(),
@@ -151,7 +163,8 @@ impl Solver {
     /// rates into `self.rates`.
     fn evaluate_current(&mut self) {
         self.cells = CellList::build(self.grid, &self.particles.x);
-        self.nl.rebuild(&self.cells, &self.particles.x, &self.scheme.kernel);
+        self.nl
+            .rebuild(&self.cells, &self.particles.x, &self.scheme.kernel);
         let fields = Fields {
             x: &self.particles.x,
             v: &self.particles.v,
@@ -167,7 +180,8 @@ impl Solver {
     /// Same, into `self.star` (the predicted state).
     fn evaluate_predicted(&mut self) {
         self.cells = CellList::build(self.grid, &self.particles.x);
-        self.nl.rebuild(&self.cells, &self.particles.x, &self.scheme.kernel);
+        self.nl
+            .rebuild(&self.cells, &self.particles.x, &self.scheme.kernel);
         let fields = Fields {
             x: &self.particles.x,
             v: &self.particles.v,
@@ -194,16 +208,20 @@ impl Solver {
     /// Advance one step with a given time step.
     pub fn step_with(&mut self, ts: TimeStep) -> Result<TimeStep, Instability> {
         let dt = ts.dt;
-        let c0 = self.scheme.c0;
+        let eos = self.eos;
         // 1-2: predictor and the rates at the predicted state
         self.start.save(&self.particles);
-        predict(&mut self.particles, dt, c0);
+        predict(&mut self.particles, dt, &eos);
         self.evaluate_predicted();
         // 3: corrector
-        correct(&mut self.particles, &self.start, &self.star, dt, c0);
+        correct(&mut self.particles, &self.start, &self.star, dt, &eos);
         // 4-5: move the bodies, apply the virtual force
         let t_new = self.time + dt;
-        let u_s: Vec<DVec2> = self.bodies.iter().map(|b| b.motion.velocity(t_new)).collect();
+        let u_s: Vec<DVec2> = self
+            .bodies
+            .iter()
+            .map(|b| b.motion.velocity(t_new))
+            .collect();
         let dx_s: Vec<DVec2> = self
             .bodies
             .iter()
@@ -218,6 +236,9 @@ impl Solver {
         apply_damping(&mut self.particles, &self.damping);
         self.remove_escaped();
         assign_volume_of_solid(&mut self.particles, &self.bodies, self.time, self.forcing);
+        if self.forcing == Forcing::Volume {
+            self.captured += capture_inside_fluid(&mut self.particles);
+        }
         // 7: rates at the new state for the next step
         self.sort_by_cell();
         self.evaluate_current();

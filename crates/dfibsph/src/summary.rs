@@ -19,6 +19,7 @@ pub struct Summary {
     pub wall_seconds: f64,
     pub particle_steps_per_second: f64,
     pub left_domain: usize,
+    pub captured_by_bodies: usize,
     pub analysis_window: [f64; 2],
     pub bodies: Vec<BodySummary>,
     pub gauges: Vec<GaugeSummary>,
@@ -40,7 +41,10 @@ pub struct MorisonFit {
 
 impl From<Morison> for MorisonFit {
     fn from(m: Morison) -> Self {
-        MorisonFit { c_d: m.cd, c_i: m.ci }
+        MorisonFit {
+            c_d: m.cd,
+            c_i: m.ci,
+        }
     }
 }
 
@@ -104,7 +108,11 @@ pub fn summarise(
                 morison_ib: morison_coefficients(t, &cd_ib, kc).into(),
                 cd_peak_f_over_f0: peak_f_over_f0(&spectrum(t, &cd, f0), MIN_PEAK_F),
                 cl_peak_f_over_f0: peak_f_over_f0(&spectrum(t, &cl, f0), MIN_PEAK_F),
-                inside_mass: solver.body_samples.get(b).map(|s| s.force.inside_mass).unwrap_or(0.0),
+                inside_mass: solver
+                    .body_samples
+                    .get(b)
+                    .map(|s| s.force.inside_mass)
+                    .unwrap_or(0.0),
             }
         })
         .collect();
@@ -142,8 +150,13 @@ pub fn summarise(
         steps: solver.step,
         simulated_time: solver.time,
         wall_seconds,
-        particle_steps_per_second: if wall_seconds > 0.0 { particle_steps / wall_seconds } else { 0.0 },
+        particle_steps_per_second: if wall_seconds > 0.0 {
+            particle_steps / wall_seconds
+        } else {
+            0.0
+        },
         left_domain: solver.left_domain,
+        captured_by_bodies: solver.captured,
         analysis_window: [t0, end],
         bodies,
         gauges,

@@ -4,16 +4,28 @@ use dfibsph::case;
 use dfibsph::solver::Solver;
 
 fn run(threads: usize, steps: usize) -> (Vec<u64>, Vec<u64>) {
-    let text = std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/../../cases/dutsch-kc5-quick.toml")).unwrap();
+    let text = std::fs::read_to_string(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../cases/dutsch-kc5-quick.toml"
+    ))
+    .unwrap();
     let c = case::parse(&text, "quick").unwrap();
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .unwrap();
     pool.install(|| {
         let mut s = Solver::new(&c);
         let mut forces = Vec::new();
         for _ in 0..steps {
             s.step().unwrap();
             let b = s.body_samples[0];
-            forces.extend([s.time.to_bits(), b.f.x.to_bits(), b.f.y.to_bits(), b.force.f_ib.x.to_bits()]);
+            forces.extend([
+                s.time.to_bits(),
+                b.f.x.to_bits(),
+                b.f.y.to_bits(),
+                b.force.f_ib.x.to_bits(),
+            ]);
         }
         let order = s.particles.id_order();
         let state: Vec<u64> = order

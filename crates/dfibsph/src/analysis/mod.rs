@@ -331,6 +331,7 @@ pub fn peak_f_over_f0(s: &Spectrum, min_f_over_f0: f64) -> Option<f64> {
 }
 
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)] // index loops read like the equations
 mod tests {
     use super::*;
     use approx::assert_relative_eq;

@@ -17,14 +17,34 @@ pub enum Forcing {
     /// The forced particle set, and so M_in, stays exactly the body's.
     BodyParticles,
     /// Every moving particle by position (Eq. 10 applied to all particles): a fluid
-    /// particle that crosses the outline is captured and moves with the body from then on.
+    /// particle that crosses the outline is captured: it becomes a body particle and
+    /// moves with the body from then on (Eq. 24 moves it rigidly, so it never leaves).
     Volume,
+}
+
+/// Under `Forcing::Volume`, turn every fluid particle that lies inside a body into a body
+/// particle (it is captured: forced to the body's velocity and moved rigidly with it).
+/// Returns the number captured.
+pub fn capture_inside_fluid(particles: &mut Particles) -> usize {
+    let mut n = 0;
+    for (k, o) in particles.kind.iter_mut().zip(&particles.owner) {
+        if *k == Kind::Fluid && *o != NO_BODY {
+            *k = Kind::Body;
+            n += 1;
+        }
+    }
+    n
 }
 
 /// Set eta_i (Eq. 10) and the owning body of every moving particle for the bodies'
 /// positions at time t, for the particles `forcing` selects. Where bodies overlap the
 /// first one listed wins.
-pub fn assign_volume_of_solid(particles: &mut Particles, bodies: &[Body], t: f64, forcing: Forcing) {
+pub fn assign_volume_of_solid(
+    particles: &mut Particles,
+    bodies: &[Body],
+    t: f64,
+    forcing: Forcing,
+) {
     let centres: Vec<(DVec2, f64)> = bodies
         .iter()
         .map(|b| (b.centre(t), b.shape.bounding_radius()))
@@ -152,9 +172,21 @@ mod tests {
         let dt = 1e-3;
         let u_old = DVec2::new(-0.3, 0.0);
         for k in 0..10 {
-            p.push(Kind::Body, DVec2::new(0.04 * k as f64, 0.0), u_old, 0.0016, 1.0);
+            p.push(
+                Kind::Body,
+                DVec2::new(0.04 * k as f64, 0.0),
+                u_old,
+                0.0016,
+                1.0,
+            );
         }
-        p.push(Kind::Fluid, DVec2::new(2.0, 0.0), DVec2::new(0.1, 0.0), 0.0016, 1.0);
+        p.push(
+            Kind::Fluid,
+            DVec2::new(2.0, 0.0),
+            DVec2::new(0.1, 0.0),
+            0.0016,
+            1.0,
+        );
         let bodies = one_body();
         assign_volume_of_solid(&mut p, &bodies, 0.0, Forcing::Volume);
         assert_eq!(p.owner[10], NO_BODY);

@@ -134,7 +134,11 @@ mod tests {
             assert!((area - c.area()).abs() < 0.2 * dx * dx, "dx {dx}: {area}");
             // particle areas close to dx^2
             for p in &parts[..parts.len() - 1] {
-                assert!((p.area / (dx * dx) - 1.0).abs() < 0.25, "{}", p.area / (dx * dx));
+                assert!(
+                    (p.area / (dx * dx) - 1.0).abs() < 0.25,
+                    "{}",
+                    p.area / (dx * dx)
+                );
             }
         }
     }

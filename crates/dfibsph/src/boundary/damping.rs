@@ -69,8 +69,14 @@ mod tests {
 
     #[test]
     fn layer_orientation_either_side() {
-        let right = DampingLayer { inner: 8.0, wall: 10.0 };
-        let left = DampingLayer { inner: 2.0, wall: 0.0 };
+        let right = DampingLayer {
+            inner: 8.0,
+            wall: 10.0,
+        };
+        let left = DampingLayer {
+            inner: 2.0,
+            wall: 0.0,
+        };
         assert!((right.s(9.0) - 0.5).abs() < 1e-15);
         assert!((left.s(1.0) - 0.5).abs() < 1e-15);
         assert!(right.s(5.0) < 0.0 && left.s(5.0) < 0.0);

@@ -40,6 +40,7 @@ pub struct NumericsSection {
     pub delta: Option<f64>,
     pub cfl: Option<f64>,
     pub sound_speed_factor: Option<f64>,
+    pub background_pressure: Option<f64>,
     pub correction_min_eigenvalue: Option<f64>,
     pub kernel_correction: Option<crate::equations::correction::CorrectionMode>,
     pub body_outline_offset: Option<f64>,

@@ -42,6 +42,7 @@ pub struct ResolvedNumerics {
     pub delta: f64,
     pub cfl: f64,
     pub sound_speed_factor: f64,
+    pub background_pressure: f64,
     pub correction_min_eigenvalue: f64,
     pub kernel_correction: crate::equations::correction::CorrectionMode,
     pub body_outline_offset: f64,
@@ -195,7 +196,7 @@ impl CaseInput {
         )?;
         let min_eig = in_range(
             "numerics.correction_min_eigenvalue",
-            num.correction_min_eigenvalue.unwrap_or(0.6),
+            num.correction_min_eigenvalue.unwrap_or(0.3),
             1e-3,
             1.0,
         )?;
@@ -218,7 +219,11 @@ impl CaseInput {
             }
         };
         let band = num.density_ratio_band.unwrap_or([0.8, 1.25]);
-        if !(band[0].is_finite() && band[1].is_finite() && 0.0 < band[0] && band[0] < 1.0 && band[1] > 1.0)
+        if !(band[0].is_finite()
+            && band[1].is_finite()
+            && 0.0 < band[0]
+            && band[0] < 1.0
+            && band[1] > 1.0)
         {
             return err(
                 "numerics.density_ratio_band",
@@ -228,7 +233,12 @@ impl CaseInput {
         let max_particles = match num.max_particles {
             None => 50_000_000,
             Some(n) if n > 0 => n as usize,
-            Some(n) => return err("numerics.max_particles", format!("must be positive, got {n}")),
+            Some(n) => {
+                return err(
+                    "numerics.max_particles",
+                    format!("must be positive, got {n}"),
+                )
+            }
         };
 
         // --- tank
@@ -240,10 +250,18 @@ impl CaseInput {
         let whole_spacings = |key: &str, l: f64| -> Result<(), CaseError> {
             let n = l / dx;
             if (n - n.round()).abs() > 1e-6 * n.max(1.0) {
-                return err(key, format!("{l} must be a whole number of spacings dx = {dx} along a periodic axis"));
+                return err(
+                    key,
+                    format!(
+                        "{l} must be a whole number of spacings dx = {dx} along a periodic axis"
+                    ),
+                );
             }
             if l < 6.0 * h_over_dx * dx {
-                return err(key, format!("{l} is shorter than three kernel supports, too short to be periodic"));
+                return err(
+                    key,
+                    format!("{l} is shorter than three kernel supports, too short to be periodic"),
+                );
             }
             Ok(())
         };
@@ -256,17 +274,28 @@ impl CaseInput {
                 return err("tank.lid", "cannot be combined with tank.periodic_y");
             }
             if froude.is_some() {
-                return err("tank.periodic_y", "cannot be combined with gravity (flow.froude)");
+                return err(
+                    "tank.periodic_y",
+                    "cannot be combined with gravity (flow.froude)",
+                );
             }
-            if tank.water_depth.is_some() || self.fluid_blocks.as_ref().is_some_and(|b| !b.is_empty()) {
-                return err("tank.periodic_y", "fills the tank: give neither tank.water_depth nor fluid_blocks");
+            if tank.water_depth.is_some()
+                || self.fluid_blocks.as_ref().is_some_and(|b| !b.is_empty())
+            {
+                return err(
+                    "tank.periodic_y",
+                    "fills the tank: give neither tank.water_depth nor fluid_blocks",
+                );
             }
         }
         let blocks: Vec<Block> = self
             .fluid_blocks
             .unwrap_or_default()
             .into_iter()
-            .map(|b| Block { min: b.min, max: b.max })
+            .map(|b| Block {
+                min: b.min,
+                max: b.max,
+            })
             .collect();
         for (k, b) in blocks.iter().enumerate() {
             let key = format!("fluid_blocks[{k}]");
@@ -274,29 +303,37 @@ impl CaseInput {
                 return err(key, "min and max must be finite");
             }
             if b.min[0] >= b.max[0] || b.min[1] >= b.max[1] {
-                return err(key, format!("min {:?} must be below and left of max {:?}", b.min, b.max));
+                return err(
+                    key,
+                    format!("min {:?} must be below and left of max {:?}", b.min, b.max),
+                );
             }
             if b.min[0] < 0.0 || b.min[1] < 0.0 || b.max[0] > length || b.max[1] > height {
-                return err(key, format!("must lie inside the tank [0, {length}] x [0, {height}]"));
+                return err(
+                    key,
+                    format!("must lie inside the tank [0, {length}] x [0, {height}]"),
+                );
             }
         }
-        let water_depth = match (tank.water_depth, blocks.is_empty()) {
-            (Some(d), _) => {
-                let d = positive("tank.water_depth", d)?;
-                if d > height {
-                    return err("tank.water_depth", format!("{d} exceeds tank.height {height}"));
+        let water_depth =
+            match (tank.water_depth, blocks.is_empty()) {
+                (Some(d), _) => {
+                    let d = positive("tank.water_depth", d)?;
+                    if d > height {
+                        return err(
+                            "tank.water_depth",
+                            format!("{d} exceeds tank.height {height}"),
+                        );
+                    }
+                    d
                 }
-                d
-            }
-            (None, false) => blocks.iter().map(|b| b.max[1]).fold(0.0, f64::max),
-            (None, true) if lid || periodic_y || froude.is_none() => height,
-            (None, true) => {
-                return err(
+                (None, false) => blocks.iter().map(|b| b.max[1]).fold(0.0, f64::max),
+                (None, true) if lid || periodic_y || froude.is_none() => height,
+                (None, true) => return err(
                     "tank.water_depth",
                     "is required for a free-surface tank (no lid, gravity on) without fluid_blocks",
-                )
-            }
-        };
+                ),
+            };
         let damping_length = tank.damping_length.unwrap_or(0.0);
         if !damping_length.is_finite() || damping_length < 0.0 || 2.0 * damping_length >= length {
             return err(
@@ -305,20 +342,40 @@ impl CaseInput {
             );
         }
         if periodic_x && damping_length > 0.0 {
-            return err("tank.damping_length", "damping layers need end walls; the tank is periodic along x");
+            return err(
+                "tank.damping_length",
+                "damping layers need end walls; the tank is periodic along x",
+            );
         }
-        let free_surface = !periodic_y && !(lid && blocks.is_empty() && water_depth >= height);
-        if lid && !blocks.is_empty() && froude.is_none() {
-            // a partly filled closed box without gravity is allowed; nothing to check
+        let closed_and_full = lid && blocks.is_empty() && water_depth >= height;
+        let free_surface = !(periodic_y || closed_and_full);
+        let background_pressure = num.background_pressure.unwrap_or(0.0);
+        if !background_pressure.is_finite() || background_pressure < 0.0 {
+            return err(
+                "numerics.background_pressure",
+                format!("must be >= 0, got {background_pressure}"),
+            );
+        }
+        if background_pressure > 0.0 && free_surface {
+            return err(
+                "numerics.background_pressure",
+                "must be 0 with a free surface (p = 0 there)",
+            );
         }
         if dx > 0.25 * height.min(length) {
-            return err("numerics.dx", format!("{dx} is too coarse for a tank of {length} x {height}"));
+            return err(
+                "numerics.dx",
+                format!("{dx} is too coarse for a tank of {length} x {height}"),
+            );
         }
 
         // --- flow scales
         let bodies_in = self.bodies.unwrap_or_default();
         let reference_length = match bodies_in.first() {
-            Some(b) => positive("bodies[0].diameter", required("bodies[0].diameter", b.diameter)?)?,
+            Some(b) => positive(
+                "bodies[0].diameter",
+                required("bodies[0].diameter", b.diameter)?,
+            )?,
             None => 1.0,
         };
         let u_amp = 1.0;
@@ -332,16 +389,20 @@ impl CaseInput {
         // --- bodies
         let mut bodies = Vec::new();
         for (k, b) in bodies_in.into_iter().enumerate() {
-            bodies.push(resolve_body(k, b, &BodyContext {
-                length,
-                height,
-                water_depth,
-                free_surface,
-                blocks: &blocks,
-                h,
-                dx,
-                amplitude,
-            })?);
+            bodies.push(resolve_body(
+                k,
+                b,
+                &BodyContext {
+                    length,
+                    height,
+                    water_depth,
+                    free_surface,
+                    blocks: &blocks,
+                    h,
+                    dx,
+                    amplitude,
+                },
+            )?);
         }
         let max_body_speed = if bodies.iter().any(|b| b.motion == BodyMotion::Oscillate) {
             u_amp
@@ -351,7 +412,10 @@ impl CaseInput {
         let depth_for_sound_speed = if blocks.is_empty() {
             water_depth
         } else {
-            blocks.iter().map(|b| b.max[1] - b.min[1]).fold(0.0, f64::max)
+            blocks
+                .iter()
+                .map(|b| b.max[1] - b.min[1])
+                .fold(0.0, f64::max)
         };
         let u_max = match g {
             Some(g) => (g * depth_for_sound_speed).sqrt().max(max_body_speed),
@@ -369,17 +433,29 @@ impl CaseInput {
             _ => 6.0 * period,
         };
         let periods = end_time / period;
-        let sample_every = positive("run.sample_every", run.sample_every.unwrap_or(period / 200.0))?;
+        let sample_every = positive(
+            "run.sample_every",
+            run.sample_every.unwrap_or(period / 200.0),
+        )?;
         let snapshot_every = run.snapshot_every.unwrap_or(period / 4.0);
         if !snapshot_every.is_finite() || snapshot_every < 0.0 {
-            return err("run.snapshot_every", format!("must be >= 0 (0: no snapshots), got {snapshot_every}"));
+            return err(
+                "run.snapshot_every",
+                format!("must be >= 0 (0: no snapshots), got {snapshot_every}"),
+            );
         }
         let snapshot_start = run.snapshot_start.unwrap_or((end_time - period).max(0.0));
         if !snapshot_start.is_finite() || snapshot_start < 0.0 {
-            return err("run.snapshot_start", format!("must be >= 0, got {snapshot_start}"));
+            return err(
+                "run.snapshot_start",
+                format!("must be >= 0, got {snapshot_start}"),
+            );
         }
         let analysis_periods = run.analysis_periods.unwrap_or(3.0f64.min(periods));
-        if !analysis_periods.is_finite() || analysis_periods <= 0.0 || analysis_periods > periods + 1e-9 {
+        if !analysis_periods.is_finite()
+            || analysis_periods <= 0.0
+            || analysis_periods > periods + 1e-9
+        {
             return err(
                 "run.analysis_periods",
                 format!("must be positive and at most the run's {periods} periods, got {analysis_periods}"),
@@ -395,7 +471,10 @@ impl CaseInput {
                 return err(key, format!("{x} lies outside the tank (0, {length})"));
             }
             if !free_surface {
-                return err(format!("gauges[{k}]"), "needs a free surface (the tank is full and closed)");
+                return err(
+                    format!("gauges[{k}]"),
+                    "needs a free surface (the tank is full and closed)",
+                );
             }
             gauges.push(GaugeSpec {
                 name: gsec.name.unwrap_or_else(|| format!("gauge{k}")),
@@ -410,16 +489,34 @@ impl CaseInput {
                 return err(key("x"), format!("{x} lies outside the tank (0, {length})"));
             }
             let y = required(&key("y"), l.y)?;
-            if !(y[0].is_finite() && y[1].is_finite() && y[0] >= 0.0 && y[1] <= height && y[0] < y[1]) {
-                return err(key("y"), format!("must be [y0, y1] with 0 <= y0 < y1 <= {height}, got {y:?}"));
+            if !(y[0].is_finite()
+                && y[1].is_finite()
+                && y[0] >= 0.0
+                && y[1] <= height
+                && y[0] < y[1])
+            {
+                return err(
+                    key("y"),
+                    format!("must be [y0, y1] with 0 <= y0 < y1 <= {height}, got {y:?}"),
+                );
             }
             let points = l.points.unwrap_or(50);
             if !(2..=100_000).contains(&points) {
-                return err(key("points"), format!("must be between 2 and 100000, got {points}"));
+                return err(
+                    key("points"),
+                    format!("must be between 2 and 100000, got {points}"),
+                );
             }
             let phases = l.phases.unwrap_or_else(|| vec![0.0]);
-            if phases.is_empty() || phases.iter().any(|p| !(p.is_finite() && (0.0..360.0).contains(p))) {
-                return err(key("phases"), format!("must be a non-empty list of degrees in [0, 360), got {phases:?}"));
+            if phases.is_empty()
+                || phases
+                    .iter()
+                    .any(|p| !(p.is_finite() && (0.0..360.0).contains(p)))
+            {
+                return err(
+                    key("phases"),
+                    format!("must be a non-empty list of degrees in [0, 360), got {phases:?}"),
+                );
             }
             line_probes.push(LineProbeSpec {
                 name: l.name.unwrap_or_else(|| format!("line{k}")),
@@ -434,10 +531,19 @@ impl CaseInput {
         let fluid_area = if blocks.is_empty() {
             length * water_depth
         } else {
-            blocks.iter().map(|b| (b.max[0] - b.min[0]) * (b.max[1] - b.min[1])).sum()
+            blocks
+                .iter()
+                .map(|b| (b.max[0] - b.min[0]) * (b.max[1] - b.min[1]))
+                .sum()
         };
         let wall_band = wall_layers as f64 * dx;
-        let horizontal_walls = if periodic_y { 0.0 } else if lid { 2.0 } else { 1.0 };
+        let horizontal_walls = if periodic_y {
+            0.0
+        } else if lid {
+            2.0
+        } else {
+            1.0
+        };
         let vertical_walls = if periodic_x { 0.0 } else { 2.0 };
         let wall_area = (length + 2.0 * wall_band) * wall_band * horizontal_walls
             + vertical_walls * height * wall_band;
@@ -479,14 +585,13 @@ impl CaseInput {
                 delta,
                 cfl,
                 sound_speed_factor: ssf,
+                background_pressure,
                 correction_min_eigenvalue: min_eig,
                 kernel_correction: num
                     .kernel_correction
-                    .unwrap_or(crate::equations::correction::CorrectionMode::All),
+                    .unwrap_or(crate::equations::correction::CorrectionMode::OutsideBodies),
                 body_outline_offset: outline_offset,
-                forcing: num
-                    .forcing
-                    .unwrap_or(crate::body::forcing::Forcing::BodyParticles),
+                forcing: num.forcing.unwrap_or(crate::body::forcing::Forcing::Volume),
                 wall_layers,
                 density_ratio_band: band,
                 max_particles,
@@ -558,29 +663,48 @@ fn resolve_body(k: usize, b: BodySection, cx: &BodyContext) -> Result<ResolvedBo
     let key = |s: &str| format!("bodies[{k}].{s}");
     let shape = b.shape.unwrap_or_else(|| "circle".into());
     if shape != "circle" {
-        return err(key("shape"), format!("unknown shape {shape:?} (known: \"circle\")"));
+        return err(
+            key("shape"),
+            format!("unknown shape {shape:?} (known: \"circle\")"),
+        );
     }
     let d = positive(&key("diameter"), required(&key("diameter"), b.diameter)?)?;
     if d < 4.0 * cx.dx {
-        return err(key("diameter"), format!("{d} spans fewer than 4 particle spacings (dx = {})", cx.dx));
+        return err(
+            key("diameter"),
+            format!("{d} spans fewer than 4 particle spacings (dx = {})", cx.dx),
+        );
     }
     let r = 0.5 * d;
     let (center, submergence) = match (b.center, b.center_x, b.submergence) {
         (Some(c), None, None) => (c, None),
         (None, Some(x), Some(s)) => {
             if !cx.free_surface {
-                return err(key("submergence"), "needs a free surface (the tank is full and closed)");
+                return err(
+                    key("submergence"),
+                    "needs a free surface (the tank is full and closed)",
+                );
             }
             if !s.is_finite() || s <= 0.0 {
-                return err(key("submergence"), format!("must be positive (H/D, still water to body top), got {s}"));
+                return err(
+                    key("submergence"),
+                    format!("must be positive (H/D, still water to body top), got {s}"),
+                );
             }
-            (
-                [x, cx.water_depth - s * d - r],
-                Some(s),
+            ([x, cx.water_depth - s * d - r], Some(s))
+        }
+        (Some(_), _, _) => {
+            return err(
+                key("center"),
+                "give either center or center_x with submergence, not both",
             )
         }
-        (Some(_), _, _) => return err(key("center"), "give either center or center_x with submergence, not both"),
-        (None, _, _) => return err(key("center"), "is required (or center_x together with submergence)"),
+        (None, _, _) => {
+            return err(
+                key("center"),
+                "is required (or center_x together with submergence)",
+            )
+        }
     };
     if !(center[0].is_finite() && center[1].is_finite()) {
         return err(key("center"), "must be finite");
@@ -588,17 +712,29 @@ fn resolve_body(k: usize, b: BodySection, cx: &BodyContext) -> Result<ResolvedBo
     let motion = match b.motion.as_deref().unwrap_or("oscillate") {
         "oscillate" => BodyMotion::Oscillate,
         "fixed" => BodyMotion::Fixed,
-        other => return err(key("motion"), format!("unknown motion {other:?} (known: \"oscillate\", \"fixed\")")),
+        other => {
+            return err(
+                key("motion"),
+                format!("unknown motion {other:?} (known: \"oscillate\", \"fixed\")"),
+            )
+        }
     };
     let dir = b.direction.unwrap_or([1.0, 0.0]);
     let norm = (dir[0] * dir[0] + dir[1] * dir[1]).sqrt();
     if !(norm.is_finite() && norm > 0.0) {
-        return err(key("direction"), format!("must be a non-zero vector, got {dir:?}"));
+        return err(
+            key("direction"),
+            format!("must be a non-zero vector, got {dir:?}"),
+        );
     }
     let dir = [dir[0] / norm, dir[1] / norm];
     // The swept extent of the body over its motion must stay inside the tank, clear of
     // the walls by one kernel support.
-    let excursion = if motion == BodyMotion::Oscillate { cx.amplitude } else { 0.0 };
+    let excursion = if motion == BodyMotion::Oscillate {
+        cx.amplitude
+    } else {
+        0.0
+    };
     let (ex, ey) = (excursion * dir[0].abs(), excursion * dir[1].abs());
     let clear = 2.0 * cx.h;
     if center[0] - r - ex < clear || center[0] + r + ex > cx.length - clear {
@@ -625,7 +761,10 @@ fn resolve_body(k: usize, b: BodySection, cx: &BodyContext) -> Result<ResolvedBo
         })
     };
     if !covered {
-        return err(key("center"), format!("the body (top at y = {top:.3}) is not covered by liquid"));
+        return err(
+            key("center"),
+            format!("the body (top at y = {top:.3}) is not covered by liquid"),
+        );
     }
     Ok(ResolvedBody {
         name: b.name.unwrap_or_else(|| format!("body{k}")),

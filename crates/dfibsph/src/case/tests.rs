@@ -45,7 +45,9 @@ fn shipped_cases_load() {
     let mut n = 0;
     for entry in std::fs::read_dir(&dir).unwrap() {
         let path = entry.unwrap().path();
-        if path.extension().is_some_and(|e| e == "toml") && !path.to_string_lossy().contains("study") {
+        if path.extension().is_some_and(|e| e == "toml")
+            && !path.to_string_lossy().contains("study")
+        {
             load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
             n += 1;
         }
@@ -78,13 +80,16 @@ fn resolved_case_is_valid_toml() {
 #[test]
 fn unknown_key_is_refused_by_name() {
     let msg = refusal(&with(&[("dx = 0.1", "dx = 0.1\nsmoothing = 2")]));
-    assert!(msg.contains("smoothing") && msg.starts_with("test.toml:"), "{msg}");
+    assert!(
+        msg.contains("smoothing") && msg.starts_with("test.toml:"),
+        "{msg}"
+    );
 }
 
 #[test]
 fn wrong_type_is_refused_with_line() {
     let msg = refusal(&with(&[("dx = 0.1", "dx = \"fine\"")]));
-    assert!(msg.starts_with("test.toml:8:"), "{msg}");
+    assert!(msg.starts_with("test.toml:7:"), "{msg}");
 }
 
 #[test]
@@ -107,20 +112,26 @@ fn body_outside_the_tank_is_refused() {
 
 #[test]
 fn body_not_covered_by_liquid_is_refused() {
-    let msg = refusal(&with(&[("center_x = 10\nsubmergence = 0.5", "center = [10, 6.8]")]));
+    let msg = refusal(&with(&[(
+        "center_x = 10\nsubmergence = 0.5",
+        "center = [10, 6.8]",
+    )]));
     assert!(msg.contains("not covered by liquid"), "{msg}");
 }
 
 #[test]
 fn gauge_outside_the_tank_is_refused() {
-    let msg = refusal(&with(&[("x = 10\n", "x = 25\n")]));
+    let msg = refusal(&with(&[("[[gauges]]\nx = 10", "[[gauges]]\nx = 25")]));
     assert!(msg.starts_with("gauges[0].x:"), "{msg}");
 }
 
 #[test]
 fn case_too_large_is_refused() {
     let msg = refusal(&with(&[("dx = 0.1", "dx = 0.0005")]));
-    assert!(msg.starts_with("numerics.dx:") && msg.contains("particles"), "{msg}");
+    assert!(
+        msg.starts_with("numerics.dx:") && msg.contains("particles"),
+        "{msg}"
+    );
 }
 
 #[test]
@@ -131,9 +142,15 @@ fn periods_and_end_time_together_are_refused() {
 
 #[test]
 fn unknown_shape_and_motion_are_refused() {
-    let msg = refusal(&with(&[("diameter = 1", "diameter = 1\nshape = \"square\"")]));
+    let msg = refusal(&with(&[(
+        "diameter = 1",
+        "diameter = 1\nshape = \"square\"",
+    )]));
     assert!(msg.starts_with("bodies[0].shape:"), "{msg}");
-    let msg = refusal(&with(&[("diameter = 1", "diameter = 1\nmotion = \"spin\"")]));
+    let msg = refusal(&with(&[(
+        "diameter = 1",
+        "diameter = 1\nmotion = \"spin\"",
+    )]));
     assert!(msg.starts_with("bodies[0].motion:"), "{msg}");
 }
 
@@ -157,5 +174,7 @@ fn too_few_wall_layers_are_refused() {
 #[test]
 fn unreadable_file_is_one_line() {
     let e = load(std::path::Path::new("/nonexistent/case.toml")).unwrap_err();
-    assert!(e.to_string().starts_with("/nonexistent/case.toml: cannot read"));
+    assert!(e
+        .to_string()
+        .starts_with("/nonexistent/case.toml: cannot read"));
 }

@@ -26,6 +26,7 @@ pub fn diffusion_term(delta_h_c0: f64, psi_ij: DVec2, grad_w: DVec2, v_j: f64) -
 }
 
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)] // index loops read like the equations
 mod tests {
     use super::*;
     use crate::equations::correction::{correction_pass, CorrectionMode};
@@ -77,7 +78,13 @@ mod tests {
             for nb in lat.nl.of(i) {
                 let x_ij = f.x[nb.j] - f.x[i];
                 let gw = corr[i].l * kernel_gradient(nb.f, x_ij);
-                let ps = psi(f.rho[nb.j] - f.rho[i], x_ij, x_ij.length_squared(), g[i], g[nb.j]);
+                let ps = psi(
+                    f.rho[nb.j] - f.rho[i],
+                    x_ij,
+                    x_ij.length_squared(),
+                    g[i],
+                    g[nb.j],
+                );
                 let t = diffusion_term(0.1 * 0.048 * 10.0, ps, gw, f.volume(nb.j));
                 assert!(t.abs() < 1e-9, "{t}"); // individual parts are O(1e-1)
             }

@@ -6,8 +6,10 @@
 //! Fallback: where the neighbourhood is truncated (free surface, splashes, the outer
 //! layers of walls) A_i is near singular and its inverse would amplify noise. There
 //! L_i = I is used. The test is on the smallest eigenvalue of A_i: the correction is
-//! applied only when lambda_min(A_i) >= `min_eigenvalue` (default 0.6; see
-//! `docs/method-notes.md`), which keeps |L_i| <= 1/0.6.
+//! applied only when lambda_min(A_i) >= `min_eigenvalue` (default 0.3; see
+//! `docs/method-notes.md`), which keeps |L_i| <= 1/0.3. A particle on the free edge of a
+//! lattice has lambda_min = 0.48 and stays corrected; corners, thin splashes and lone
+//! particles fall back.
 //!
 //! The same pass also returns the uncorrected kernel-gradient sum
 //!   G_i = sum_k grad_i W_ik V_k,
@@ -28,7 +30,17 @@ pub struct Correction {
     pub g: DVec2,
     /// Whether L_i = A_i^-1 (true) or the fallback I (false).
     pub corrected: bool,
+    /// The renormalisation used for the density gradient <grad rho>_i of the delta-SPH
+    /// term (Eq. 6): A_i^-1 wherever A_i is safely invertible (lambda_min >=
+    /// `RENORMALISATION_MIN_EIGENVALUE`), also at the free surface, where an
+    /// unrenormalised gradient of a hydrostatic density would be about half its value and
+    /// the diffusion term would then feed density into the surface particles.
+    pub l_rho: DMat2,
 }
+
+/// Smallest eigenvalue of A_i for the density-gradient renormalisation (a free-surface
+/// particle of a lattice has 0.48; a lone particle or a thin splash has far less).
+pub const RENORMALISATION_MIN_EIGENVALUE: f64 = 0.25;
 
 /// The smaller eigenvalue of a symmetric 2x2 matrix.
 #[inline]
@@ -93,6 +105,7 @@ pub fn correction_pass(
             l: DMat2::IDENTITY,
             g: DVec2::ZERO,
             corrected: false,
+            l_rho: DMat2::IDENTITY,
         },
     );
     out.par_iter_mut().enumerate().for_each(|(i, c)| {
@@ -107,11 +120,22 @@ pub fn correction_pass(
         } else {
             (DMat2::IDENTITY, false)
         };
-        *c = Correction { l, g, corrected };
+        let l_rho = if corrected {
+            l
+        } else {
+            correction_from_moment(a, RENORMALISATION_MIN_EIGENVALUE).0
+        };
+        *c = Correction {
+            l,
+            g,
+            corrected,
+            l_rho,
+        };
     });
 }
 
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)] // index loops read like the equations
 mod tests {
     use super::*;
     use crate::equations::testing::Lattice;
@@ -150,7 +174,10 @@ mod tests {
         for i in lat.interior(1.0) {
             let (a, g) = moment_matrix(&f, &lat.nl, i);
             // the lattice sum differs from the continuum value 1 by a few per cent at h = 1.2 dx
-            assert!((a.x_axis.x - 1.0).abs() < 0.05 && (a.y_axis.y - 1.0).abs() < 0.05, "{a}");
+            assert!(
+                (a.x_axis.x - 1.0).abs() < 0.05 && (a.y_axis.y - 1.0).abs() < 0.05,
+                "{a}"
+            );
             assert!(a.x_axis.y.abs() < 1e-12 && g.length() < 1e-10);
         }
     }

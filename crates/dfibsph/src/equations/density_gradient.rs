@@ -1,6 +1,7 @@
 //! Renormalised density gradient used by the delta-SPH diffusion term (paper Eq. 6):
 //!   <grad rho>_i = sum_j (rho_j - rho_i) grad~_i W_ij V_j.
-//! With the corrected gradient it is exact for a linear (e.g. hydrostatic) density field.
+//! With the renormalisation (`Correction::l_rho`) it is exact for a linear (e.g.
+//! hydrostatic) density field, also on a free edge.
 
 use super::correction::Correction;
 use super::{kernel_gradient, Fields};
@@ -22,7 +23,7 @@ pub fn density_gradient_at(
         let x_ij = fields.x_ij(xi, nb.j);
         s += (fields.rho[nb.j] - rho_i) * fields.volume(nb.j) * kernel_gradient(nb.f, x_ij);
     }
-    corr[i].l * s
+    corr[i].l_rho * s
 }
 
 /// The pass over all particles.
@@ -39,6 +40,7 @@ pub fn density_gradient_pass(
 }
 
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)] // index loops read like the equations
 mod tests {
     use super::*;
     use crate::equations::correction::{correction_pass, CorrectionMode};

@@ -1,6 +1,23 @@
 //! Linear equation of state (paper Eqs. 4, 17, 21) and the reference sound speed
 //! (Eqs. 12-13), in units where rho0 = 1.
 
+/// The equation of state of a run: p = c0^2 (rho - 1) + p_b. The background pressure p_b
+/// is 0 in the paper; a positive p_b (only for domains without a free surface, where the
+/// pressure level is arbitrary) keeps the pressure positive and so suppresses the tensile
+/// instability of SPH in low-pressure regions such as a wake.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EquationOfState {
+    pub c0: f64,
+    pub background: f64,
+}
+
+impl EquationOfState {
+    #[inline]
+    pub fn pressure(&self, rho: f64) -> f64 {
+        pressure(self.c0, rho) + self.background
+    }
+}
+
 /// p = c0^2 (rho - 1).
 #[inline]
 pub fn pressure(c0: f64, rho: f64) -> f64 {

@@ -31,13 +31,18 @@ pub fn viscous_term(
 }
 
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)] // index loops read like the equations
 mod tests {
     use super::*;
     use crate::equations::correction::{correction_pass, CorrectionMode};
     use crate::equations::kernel_gradient;
     use crate::equations::testing::Lattice;
 
-    fn laplacian(lat: &Lattice, i: usize, corr: &[crate::equations::correction::Correction]) -> DVec2 {
+    fn laplacian(
+        lat: &Lattice,
+        i: usize,
+        corr: &[crate::equations::correction::Correction],
+    ) -> DVec2 {
         let f = lat.fields();
         let mut s = DVec2::ZERO;
         for nb in lat.nl.of(i) {
@@ -70,7 +75,10 @@ mod tests {
         correction_pass(&lat.fields(), &lat.nl, 0.6, CorrectionMode::All, &mut corr);
         for i in lat.interior(1.0) {
             let l = laplacian(&lat, i, &corr);
-            assert!((l - DVec2::new(4.0, -6.0)).length() < 0.02 * 7.2, "{i}: {l}");
+            assert!(
+                (l - DVec2::new(4.0, -6.0)).length() < 0.02 * 7.2,
+                "{i}: {l}"
+            );
         }
     }
 

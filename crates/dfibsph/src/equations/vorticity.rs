@@ -24,6 +24,7 @@ pub fn vorticity(fields: &Fields, nl: &NeighbourList, corr: &[Correction]) -> Ve
 }
 
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)] // index loops read like the equations
 mod tests {
     use super::*;
     use crate::equations::correction::{correction_pass, CorrectionMode};

@@ -76,7 +76,11 @@ pub fn surface_height(
         if f >= SURFACE_LEVEL {
             // linear interpolation between the last two samples
             let (y0, f0) = prev;
-            let s = if (f - f0).abs() > 0.0 { (SURFACE_LEVEL - f0) / (f - f0) } else { 1.0 };
+            let s = if (f - f0).abs() > 0.0 {
+                (SURFACE_LEVEL - f0) / (f - f0)
+            } else {
+                1.0
+            };
             return Some(y0 + s * (y - y0));
         }
         prev = (y, f);
@@ -85,10 +89,15 @@ pub fn surface_height(
 }
 
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)] // index loops read like the equations
 mod tests {
     use super::*;
 
-    fn column_of_water(depth: f64, dx: f64, surface: impl Fn(f64) -> f64) -> (Vec<DVec2>, Vec<Kind>) {
+    fn column_of_water(
+        depth: f64,
+        dx: f64,
+        surface: impl Fn(f64) -> f64,
+    ) -> (Vec<DVec2>, Vec<Kind>) {
         let mut x = Vec::new();
         let n = (4.0 / dx) as usize;
         for i in 0..n {
@@ -106,8 +115,21 @@ mod tests {
 
     fn measure(x: &[DVec2], kind: &[Kind], dx: f64, at: f64) -> Option<f64> {
         let n = x.len();
-        let (v, rho, p, m) = (vec![DVec2::ZERO; n], vec![1.0; n], vec![0.0; n], vec![dx * dx; n]);
-        let f = Fields { x, v: &v, rho: &rho, p: &p, mass: &m, kind, period: DVec2::ZERO };
+        let (v, rho, p, m) = (
+            vec![DVec2::ZERO; n],
+            vec![1.0; n],
+            vec![0.0; n],
+            vec![dx * dx; n],
+        );
+        let f = Fields {
+            x,
+            v: &v,
+            rho: &rho,
+            p: &p,
+            mass: &m,
+            kind,
+            period: DVec2::ZERO,
+        };
         let k = Wendland::new(1.2 * dx);
         let grid = CellGrid::covering(DVec2::ZERO, DVec2::new(4.0, 4.0), k.support());
         let cells = CellList::build(grid, x);

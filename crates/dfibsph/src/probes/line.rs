@@ -37,6 +37,7 @@ pub fn points(x: f64, y: [f64; 2], n: usize) -> Vec<DVec2> {
 }
 
 #[cfg(test)]
+#[allow(clippy::needless_range_loop)] // index loops read like the equations
 mod tests {
     use super::*;
     use crate::neighbours::CellGrid;
@@ -54,9 +55,20 @@ mod tests {
         let v: Vec<DVec2> = x.iter().map(|p| DVec2::new(1.0 + p.y, -p.x)).collect();
         let p: Vec<f64> = x.iter().map(|q| 3.0 * q.y).collect();
         let (rho, m, kind) = (vec![1.0; n], vec![dx * dx; n], vec![Kind::Fluid; n]);
-        let f = Fields { x: &x, v: &v, rho: &rho, p: &p, mass: &m, kind: &kind, period: DVec2::ZERO };
+        let f = Fields {
+            x: &x,
+            v: &v,
+            rho: &rho,
+            p: &p,
+            mass: &m,
+            kind: &kind,
+            period: DVec2::ZERO,
+        };
         let k = Wendland::new(1.2 * dx);
-        let cells = CellList::build(CellGrid::covering(DVec2::ZERO, DVec2::splat(2.0), k.support()), &x);
+        let cells = CellList::build(
+            CellGrid::covering(DVec2::ZERO, DVec2::splat(2.0), k.support()),
+            &x,
+        );
         for at in points(1.0, [0.5, 1.5], 11) {
             let (u, pr) = interpolate(&f, &cells, &k, at).unwrap();
             assert!((u - DVec2::new(1.0 + at.y, -at.x)).length() < 1e-3, "{u}");

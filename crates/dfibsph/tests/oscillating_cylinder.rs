@@ -1,0 +1,53 @@
+//! A coarse run of the validation case (cases/dutsch-kc5-quick.toml: dx = 0.1 D, 2
+//! periods, 6 D x 6 D periodic cell) checks the Morison coefficients of the in-line force
+//! against Dütsch, Durst, Becker & Lienhart (1998), J. Fluid Mech. 360, 249-271:
+//! c_d = 2.10, c_i = 1.45 (shared/validation/README.md).
+//!
+//! At dx = 0.1 D the Stokes layer (thickness sqrt(2 nu / omega) = 0.13 D) spans about one
+//! particle, so the coarse run is not expected to match: measured here, c_d = 3.26 and
+//! c_i = 1.26 (docs/validation.md gives the finer runs). The band below is what this
+//! resolution supports: c_d within -10 % ... +70 % and c_i within -50 % ... +20 % of the
+//! reference. It fails if the force bookkeeping breaks (c_i moves by 1 without the inside
+//! fluid's inertia, see `morison_ib`) or the flow is wrong.
+
+use dfibsph::case;
+use dfibsph::runner::{run, RunOptions};
+
+#[test]
+fn coarse_oscillating_cylinder_morison_coefficients() {
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../cases/dutsch-kc5-quick.toml"
+    );
+    let mut c = case::load(std::path::Path::new(path)).unwrap();
+    c.run.snapshot_every = 0.0;
+    let out = std::env::temp_dir().join(format!("dfibsph-cyl-{}", std::process::id()));
+    let s = run(&c, &RunOptions::new(&out), |_| {}).unwrap();
+    let b = &s.bodies[0];
+    eprintln!(
+        "c_d = {:.4}, c_i = {:.4}; from F_ib: c_i = {:.4}",
+        b.morison.c_d, b.morison.c_i, b.morison_ib.c_i
+    );
+    let (cd_ref, ci_ref) = (2.10, 1.45);
+    assert!(
+        b.morison.c_d > 0.9 * cd_ref && b.morison.c_d < 1.7 * cd_ref,
+        "c_d = {}",
+        b.morison.c_d
+    );
+    assert!(
+        b.morison.c_i > 0.5 * ci_ref && b.morison.c_i < 1.2 * ci_ref,
+        "c_i = {}",
+        b.morison.c_i
+    );
+    // F_ib carries the inertia of the fluid inside the body: M_in / (rho pi D^2/4) more,
+    // which is 1 for the body's own particles and grows as fluid particles are captured
+    let extra = b.morison_ib.c_i - b.morison.c_i;
+    let m_in_end = b.inside_mass / (std::f64::consts::PI / 4.0);
+    assert!(
+        extra > 0.98 && extra < m_in_end + 0.02,
+        "{extra} (M_in at the end {m_in_end})"
+    );
+    // symmetric attached vortices at KC = 5: no mean transverse force
+    assert!(b.cl_mean.abs() < 0.05);
+    std::fs::remove_dir_all(&out).ok();
+}
