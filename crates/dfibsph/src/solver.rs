@@ -160,11 +160,10 @@ impl Solver {
     }
 
     /// Rebuild the cell and neighbour lists for the current positions and evaluate the
-    /// rates into `self.rates`.
-    fn evaluate_current(&mut self) {
+    /// rates, into `self.star` (at the predicted state) or `self.rates` (at a new state).
+    fn evaluate(&mut self, predicted: bool) {
         self.cells = CellList::build(self.grid, &self.particles.x);
-        self.nl
-            .rebuild(&self.cells, &self.particles.x, &self.scheme.kernel);
+        self.nl.rebuild(&self.cells, &self.particles.x, &self.scheme.kernel);
         let fields = Fields {
             x: &self.particles.x,
             v: &self.particles.v,
@@ -174,24 +173,8 @@ impl Solver {
             kind: &self.particles.kind,
             period: self.period,
         };
-        self.scheme.evaluate(&fields, &self.nl, &mut self.rates);
-    }
-
-    /// Same, into `self.star` (the predicted state).
-    fn evaluate_predicted(&mut self) {
-        self.cells = CellList::build(self.grid, &self.particles.x);
-        self.nl
-            .rebuild(&self.cells, &self.particles.x, &self.scheme.kernel);
-        let fields = Fields {
-            x: &self.particles.x,
-            v: &self.particles.v,
-            rho: &self.particles.rho,
-            p: &self.particles.p,
-            mass: &self.particles.mass,
-            kind: &self.particles.kind,
-            period: self.period,
-        };
-        self.scheme.evaluate(&fields, &self.nl, &mut self.star);
+        let out = if predicted { &mut self.star } else { &mut self.rates };
+        self.scheme.evaluate(&fields, &self.nl, out);
     }
 
     /// Choose the next time step from the current state.
@@ -212,7 +195,7 @@ impl Solver {
         // 1-2: predictor and the rates at the predicted state
         self.start.save(&self.particles);
         predict(&mut self.particles, dt, &eos);
-        self.evaluate_predicted();
+        self.evaluate(true);
         // 3: corrector
         correct(&mut self.particles, &self.start, &self.star, dt, &eos);
         // 4-5: move the bodies, apply the virtual force
@@ -241,7 +224,7 @@ impl Solver {
         }
         // 7: rates at the new state for the next step
         self.sort_by_cell();
-        self.evaluate_current();
+        self.evaluate(false);
         advance_history(&mut self.particles, &self.rates);
         self.check_stability()?;
         Ok(ts)

@@ -4,8 +4,8 @@
 //! c_d = 2.10, c_i = 1.45 (shared/validation/README.md).
 //!
 //! At dx = 0.1 D the Stokes layer (thickness sqrt(2 nu / omega) = 0.13 D) spans about one
-//! particle, so the coarse run is not expected to match: measured here, c_d = 3.26 and
-//! c_i = 1.26 (docs/validation.md gives the finer runs). The band below is what this
+//! particle, so the coarse run is not expected to match: measured here, c_d = 2.61 and
+//! c_i = 1.24 (docs/validation.md gives the finer runs). The band below is what this
 //! resolution supports: c_d within -10 % ... +70 % and c_i within -50 % ... +20 % of the
 //! reference. It fails if the force bookkeeping breaks (c_i moves by 1 without the inside
 //! fluid's inertia, see `morison_ib`) or the flow is wrong.
