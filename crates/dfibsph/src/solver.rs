@@ -121,7 +121,7 @@ impl Solver {
         };
         assign_volume_of_solid(&mut s.particles, &s.bodies, 0.0, s.forcing);
         s.sort_by_cell();
-        s.evaluate_current();
+        s.evaluate(false);
         s.particles.acc.clone_from(&s.rates.acc);
         s.particles.drho.clone_from(&s.rates.drho);
         s.particles.acc_prev.clone_from(&s.rates.acc);
