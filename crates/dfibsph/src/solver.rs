@@ -163,7 +163,8 @@ impl Solver {
     /// rates, into `self.star` (at the predicted state) or `self.rates` (at a new state).
     fn evaluate(&mut self, predicted: bool) {
         self.cells = CellList::build(self.grid, &self.particles.x);
-        self.nl.rebuild(&self.cells, &self.particles.x, &self.scheme.kernel);
+        self.nl
+            .rebuild(&self.cells, &self.particles.x, &self.scheme.kernel);
         let fields = Fields {
             x: &self.particles.x,
             v: &self.particles.v,
@@ -173,7 +174,11 @@ impl Solver {
             kind: &self.particles.kind,
             period: self.period,
         };
-        let out = if predicted { &mut self.star } else { &mut self.rates };
+        let out = if predicted {
+            &mut self.star
+        } else {
+            &mut self.rates
+        };
         self.scheme.evaluate(&fields, &self.nl, out);
     }
 
