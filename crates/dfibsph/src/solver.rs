@@ -42,6 +42,19 @@ pub struct BodySample {
     pub f: DVec2,
 }
 
+/// The equations' view of a particle set.
+fn fields_of(p: &Particles, period: DVec2) -> Fields<'_> {
+    Fields {
+        x: &p.x,
+        v: &p.v,
+        rho: &p.rho,
+        p: &p.p,
+        mass: &p.mass,
+        kind: &p.kind,
+        period,
+    }
+}
+
 pub struct Solver {
     pub particles: Particles,
     pub bodies: Vec<Body>,
@@ -131,15 +144,7 @@ impl Solver {
     }
 
     pub fn fields(&self) -> Fields<'_> {
-        Fields {
-            x: &self.particles.x,
-            v: &self.particles.v,
-            rho: &self.particles.rho,
-            p: &self.particles.p,
-            mass: &self.particles.mass,
-            kind: &self.particles.kind,
-            period: self.period,
-        }
+        fields_of(&self.particles, self.period)
     }
 
     /// The neighbour list and corrections of the last evaluation (the current state).
@@ -165,15 +170,7 @@ impl Solver {
         self.cells = CellList::build(self.grid, &self.particles.x);
         self.nl
             .rebuild(&self.cells, &self.particles.x, &self.scheme.kernel);
-        let fields = Fields {
-            x: &self.particles.x,
-            v: &self.particles.v,
-            rho: &self.particles.rho,
-            p: &self.particles.p,
-            mass: &self.particles.mass,
-            kind: &self.particles.kind,
-            period: self.period,
-        };
+        let fields = fields_of(&self.particles, self.period);
         let out = if predicted {
             &mut self.star
         } else {
