@@ -3,7 +3,8 @@
 //! between steps.
 
 use crate::body::forcing::{
-    apply_virtual_force, assign_volume_of_solid, capture_inside_fluid, BodyForce, Forcing,
+    apply_virtual_force, assign_volume_of_solid, capture_inside_fluid, impose_body_velocity,
+    BodyForce, Forcing,
 };
 use crate::body::Body;
 use crate::boundary::damping::{apply_damping, DampingLayer};
@@ -66,6 +67,8 @@ pub struct Solver {
     pub period: DVec2,
     pub density_band: [f64; 2],
     pub forcing: Forcing,
+    /// Whether the forced particles move with the body in the predicted state too.
+    pub predictor_forcing: bool,
     pub time: f64,
     pub step: u64,
     pub last_dt: Option<TimeStep>,
@@ -119,6 +122,7 @@ impl Solver {
             period: init.period,
             density_band: case.numerics.density_ratio_band,
             forcing: case.numerics.forcing,
+            predictor_forcing: case.numerics.predictor_forcing,
             time: 0.0,
             step: 0,
             last_dt: None,
@@ -197,6 +201,14 @@ impl Solver {
         // 1-2: predictor and the rates at the predicted state
         self.start.save(&self.particles);
         predict(&mut self.particles, dt, &eos);
+        if self.predictor_forcing {
+            let u_pred: Vec<DVec2> = self
+                .bodies
+                .iter()
+                .map(|b| b.motion.velocity(self.time + dt))
+                .collect();
+            impose_body_velocity(&mut self.particles, &u_pred);
+        }
         self.evaluate(true);
         // 3: corrector
         correct(&mut self.particles, &self.start, &self.star, dt, &eos);

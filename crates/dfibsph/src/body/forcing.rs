@@ -76,6 +76,21 @@ pub fn assign_volume_of_solid(
         });
 }
 
+/// Give the forced particles the body velocity at the predicted state:
+/// u*_i <- eta_i u_s + (1 - eta_i) u*_i. Without it the Beeman predictor (Eq. 14) moves
+/// the body particles with their own, unforced accelerations, which for the outer ring
+/// carry the whole surface force of the body (of order p / dx), so the fluid would see a
+/// body surface moving at the wrong velocity during the predicted evaluation.
+pub fn impose_body_velocity(particles: &mut Particles, body_velocity: &[DVec2]) {
+    let (eta, owner) = (&particles.eta, &particles.owner);
+    particles.v.par_iter_mut().enumerate().for_each(|(i, v)| {
+        let b = owner[i];
+        if b != NO_BODY {
+            *v = eta[i] * body_velocity[b as usize] + (1.0 - eta[i]) * *v;
+        }
+    });
+}
+
 /// The force on one body at one instant.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct BodyForce {
