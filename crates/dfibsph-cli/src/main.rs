@@ -236,7 +236,7 @@ fn print_check(c: &Case) {
     println!(
         "particle-steps ~ {:.3e}, memory ~ {:.2} GiB",
         steps * p.len() as f64,
-        p.len() as f64 * 1100.0 / (1024.0f64.powi(3))
+        p.len() as f64 * case::BYTES_PER_PARTICLE / (1024.0f64.powi(3))
     );
 }
 

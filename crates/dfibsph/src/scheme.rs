@@ -50,6 +50,8 @@ pub struct Rates {
     pub mu_max: f64,
     pub corrections: Vec<Correction>,
     pub grad_rho: Vec<DVec2>,
+    /// p_j / rho_j^2 of every particle, computed once per evaluation for the pair loop.
+    pub p_over_rho2: Vec<f64>,
 }
 
 /// Regularisation of 1/|x_ij|^2 against coincident particles, as a fraction of h^2.
@@ -69,14 +71,19 @@ impl Scheme {
         let n = fields.len();
         out.acc.resize(n, DVec2::ZERO);
         out.drho.resize(n, 0.0);
-        let (corr, grad_rho) = (&out.corrections, &out.grad_rho);
+        out.p_over_rho2.resize(n, 0.0);
+        out.p_over_rho2
+            .par_iter_mut()
+            .enumerate()
+            .for_each(|(i, q)| *q = fields.p[i] / (fields.rho[i] * fields.rho[i]));
+        let (corr, grad_rho, p_rho2) = (&out.corrections, &out.grad_rho, &out.p_over_rho2);
         out.mu_max = out
             .acc
             .par_iter_mut()
             .zip(out.drho.par_iter_mut())
             .enumerate()
             .map(|(i, (acc, drho))| {
-                let (a, d, mu) = self.rates_at(fields, nl, corr, grad_rho, i);
+                let (a, d, mu) = self.rates_at(fields, nl, corr, grad_rho, p_rho2, i);
                 *acc = a;
                 *drho = d;
                 mu
@@ -92,6 +99,7 @@ impl Scheme {
         nl: &NeighbourList,
         corr: &[Correction],
         grad_rho: &[DVec2],
+        p_rho2: &[f64],
         i: usize,
     ) -> (DVec2, f64, f64) {
         let h = self.kernel.h();
@@ -108,7 +116,6 @@ impl Scheme {
         let delta_h_c0 = self.delta * h * self.c0;
         let two_nu = 2.0 * self.nu;
         let (g_i, grad_rho_i) = (corr[i].g, grad_rho[i]);
-        let p_rho2_i = f.p[i] / (rho_i * rho_i);
         let (eps2, mk_eps2) = (R2_EPS * h * h, 0.01 * h * h);
         let mut acc = DVec2::ZERO;
         let mut drho = 0.0;
@@ -126,7 +133,7 @@ impl Scheme {
                 let ps = psi(rho_j - rho_i, x_ij, r2 + eps2, grad_rho_i, grad_rho[j]);
                 drho += diffusion_term(delta_h_c0, ps, gw, v_j);
             }
-            acc += pressure_term(f.mass[j], p_rho2_i, f.p[j] / (rho_j * rho_j), gw);
+            acc += pressure_term(f.mass[j], p_rho2[i], p_rho2[j], gw);
             acc += viscous_term(two_nu, u_ji, x_ij, r2 + eps2, g_i, gw, v_j);
             mu_max = mu_max.max((h * u_ji.dot(x_ij) / (r2 + mk_eps2)).abs());
         }

@@ -11,7 +11,7 @@ mod resolve;
 pub use input::CaseInput;
 pub use resolve::{
     BodyMotion, Case, GaugeSpec, LineProbeSpec, ResolvedBody, ResolvedNumerics, ResolvedRun,
-    ResolvedTank,
+    ResolvedTank, BYTES_PER_PARTICLE,
 };
 
 use std::path::Path;

@@ -165,7 +165,7 @@ fn required<T>(key: &str, v: Option<T>) -> Result<T, CaseError> {
 
 /// Bytes per particle, measured roughly: particle arrays, Beeman history, scratch, and a
 /// neighbour list of ~40 entries of 12 bytes.
-const BYTES_PER_PARTICLE: f64 = 1100.0;
+pub const BYTES_PER_PARTICLE: f64 = 1100.0;
 
 impl CaseInput {
     pub fn resolve(self) -> Result<Case, CaseError> {
@@ -418,11 +418,13 @@ impl CaseInput {
                 .map(|b| b.max[1] - b.min[1])
                 .fold(0.0, f64::max)
         };
-        let u_max = match g {
-            Some(g) => (g * depth_for_sound_speed).sqrt().max(max_body_speed),
-            None => max_body_speed.max(u_amp),
+        // without gravity the velocity scale is at least U (a fixed body in a moving fluid)
+        let body_speed = if g.is_some() {
+            max_body_speed
+        } else {
+            max_body_speed.max(u_amp)
         };
-        let c0 = ssf * u_max;
+        let c0 = crate::equations::eos::sound_speed(ssf, g, depth_for_sound_speed, body_speed);
 
         // --- run
         if run.periods.is_some() && run.end_time.is_some() {

@@ -30,11 +30,12 @@ pub fn density(c0: f64, p: f64) -> f64 {
     1.0 + p / (c0 * c0)
 }
 
-/// c0 = factor * U_max (Eq. 12, factor >= 10), with U_max = sqrt(L / Fr^2) when gravity
-/// acts (Eq. 13, L the still-water depth) and the largest body speed otherwise.
-pub fn sound_speed(factor: f64, froude: Option<f64>, depth: f64, max_body_speed: f64) -> f64 {
-    let u_max = match froude {
-        Some(fr) => (depth / (fr * fr)).sqrt().max(max_body_speed),
+/// c0 = factor * U_max (Eq. 12, factor >= 10), with U_max = sqrt(g L) when gravity g acts
+/// (Eq. 13: sqrt(L / Fr^2) in units of D and U, L the still-water depth) and the largest
+/// body speed otherwise.
+pub fn sound_speed(factor: f64, gravity: Option<f64>, depth: f64, max_body_speed: f64) -> f64 {
+    let u_max = match gravity {
+        Some(g) => (g * depth).sqrt().max(max_body_speed),
         None => max_body_speed,
     };
     factor * u_max
@@ -56,7 +57,7 @@ mod tests {
     #[test]
     fn sound_speed_follows_the_papers_rule() {
         // Depth 7 D, Fr = 0.35: U_max = sqrt(7)/0.35 = 7.559...
-        let c0 = sound_speed(10.0, Some(0.35), 7.0, 1.0);
+        let c0 = sound_speed(10.0, Some(1.0 / (0.35 * 0.35)), 7.0, 1.0);
         assert!((c0 - 10.0 * 7f64.sqrt() / 0.35).abs() < 1e-12);
         assert_eq!(sound_speed(10.0, None, 0.0, 1.0), 10.0);
     }
