@@ -36,6 +36,7 @@ pub fn bodies(case: &Case) -> Vec<Body> {
                     direction: DVec2::from(b.direction),
                     amplitude_velocity: case.derived.velocity_amplitude,
                     omega: case.derived.omega,
+                    ramp_time: b.ramp_periods * case.derived.period,
                 }),
                 BodyMotion::Fixed => Box::new(Stationary),
             };

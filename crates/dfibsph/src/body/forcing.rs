@@ -168,11 +168,7 @@ mod tests {
         vec![Body {
             name: "c".into(),
             shape: Box::new(Circle { radius: 0.5 }),
-            motion: Box::new(Oscillation {
-                direction: DVec2::X,
-                amplitude_velocity: 1.0,
-                omega: 1.0,
-            }),
+            motion: Box::new(Oscillation::impulsive(DVec2::X, 1.0, 1.0)),
             origin: DVec2::ZERO,
         }]
     }

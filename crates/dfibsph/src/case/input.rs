@@ -81,6 +81,7 @@ pub struct BodySection {
     pub submergence: Option<f64>,
     pub motion: Option<String>,
     pub direction: Option<[f64; 2]>,
+    pub ramp_periods: Option<f64>,
 }
 
 #[derive(Debug, Clone, Default, Deserialize)]

@@ -87,6 +87,8 @@ pub struct ResolvedBody {
     pub center: [f64; 2],
     pub motion: BodyMotion,
     pub direction: [f64; 2],
+    /// Length of the smooth start of the oscillation, in periods (0: impulsive start).
+    pub ramp_periods: f64,
     /// H/D: still-water level to the top of the body, over D (free-surface cases).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub submergence: Option<f64>,
@@ -732,6 +734,7 @@ fn resolve_body(k: usize, b: BodySection, cx: &BodyContext) -> Result<ResolvedBo
         );
     }
     let dir = [dir[0] / norm, dir[1] / norm];
+    let ramp_periods = resolve_ramp(b.ramp_periods, motion, &key)?;
     // The swept extent of the body over its motion must stay inside the tank, clear of
     // the walls by one kernel support.
     let excursion = if motion == BodyMotion::Oscillate {
@@ -777,6 +780,31 @@ fn resolve_body(k: usize, b: BodySection, cx: &BodyContext) -> Result<ResolvedBo
         center,
         motion,
         direction: dir,
+        ramp_periods,
         submergence,
     })
+}
+
+/// The start ramp of an oscillating body, in periods: 0 (the paper's impulsive start) or at
+/// least half a period, so that the ramped motion never outruns U (the sound-speed rule
+/// rests on U). Default half a period.
+fn resolve_ramp(
+    value: Option<f64>,
+    motion: BodyMotion,
+    key: &dyn Fn(&str) -> String,
+) -> Result<f64, CaseError> {
+    const DEFAULT_RAMP_PERIODS: f64 = 0.5;
+    match (motion, value) {
+        (BodyMotion::Fixed, Some(_)) => err(
+            key("ramp_periods"),
+            "applies only to motion = \"oscillate\"",
+        ),
+        (BodyMotion::Fixed, None) => Ok(0.0),
+        (BodyMotion::Oscillate, None) => Ok(DEFAULT_RAMP_PERIODS),
+        (BodyMotion::Oscillate, Some(v)) if v == 0.0 || (v.is_finite() && v >= 0.5) => Ok(v),
+        (BodyMotion::Oscillate, Some(v)) => err(
+            key("ramp_periods"),
+            format!("must be 0 (impulsive start) or at least 0.5 periods, got {v}"),
+        ),
+    }
 }
