@@ -2,7 +2,8 @@
 //! hydrostatic density, layers of dynamic wall particles, and body-fitted particles
 //! filling each immersed body (METHOD.md, "Particles").
 
-use crate::body::{Body, Circle, Motion, Oscillation, Stationary};
+use crate::body::shape::FillParticle;
+use crate::body::{Body, BodyLayout, Circle, Motion, Oscillation, Stationary};
 use crate::boundary::damping::DampingLayer;
 use crate::case::{BodyMotion, Case};
 use crate::particles::{Kind, Particles};
@@ -58,6 +59,23 @@ pub fn hydrostatic_density(y: f64, y_surface: f64, g: f64, c0: f64) -> f64 {
     1.0 + g * (y_surface - y).max(0.0) / (c0 * c0)
 }
 
+/// The particles that fill a body at t = 0, as offsets from its origin.
+fn body_fill(body: &Body, case: &Case, nx: usize, ny: usize) -> Vec<FillParticle> {
+    let dx = case.numerics.dx;
+    match case.numerics.body_layout {
+        BodyLayout::Fitted => body.shape.fill(dx, case.numerics.body_outline_offset),
+        BodyLayout::Lattice => (0..ny)
+            .flat_map(|j| (0..nx).map(move |i| (i, j)))
+            .map(|(i, j)| DVec2::new((i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx) - body.origin)
+            .filter(|local| body.shape.volume_of_solid(*local) > 0.0)
+            .map(|offset| FillParticle {
+                offset,
+                area: dx * dx,
+            })
+            .collect(),
+    }
+}
+
 /// Build the initial particle set.
 pub fn initial_state(case: &Case) -> Initial {
     let dx = case.numerics.dx;
@@ -67,15 +85,9 @@ pub fn initial_state(case: &Case) -> Initial {
     let c0 = case.derived.c0;
     let mass = dx * dx;
     let bodies = bodies(case);
-    let fills: Vec<Vec<DVec2>> = bodies
+    let fills: Vec<Vec<FillParticle>> = bodies
         .iter()
-        .map(|b| {
-            b.shape
-                .fill(dx, case.numerics.body_outline_offset)
-                .iter()
-                .map(|f| b.origin + f.offset)
-                .collect()
-        })
+        .map(|b| body_fill(b, case, nx, ny))
         .collect();
     let mut p = Particles::default();
 
@@ -98,7 +110,7 @@ pub fn initial_state(case: &Case) -> Initial {
                 return true;
             }
             b.shape.volume_of_solid(local) == 0.0
-                && fill.iter().all(|f| (*f - x).length() >= 0.75 * dx)
+                && fill.iter().all(|f| (b.origin + f.offset - x).length() >= 0.75 * dx)
         })
     };
     for j in 0..ny {
@@ -115,9 +127,9 @@ pub fn initial_state(case: &Case) -> Initial {
 
     // body-fitted particles, moving with the body from t = 0
     let ys = case.tank.water_depth;
-    for body in &bodies {
+    for (body, fill) in bodies.iter().zip(&fills) {
         let u0 = body.motion.velocity(0.0);
-        for f in body.shape.fill(dx, case.numerics.body_outline_offset) {
+        for f in fill {
             let x = body.origin + f.offset;
             let rho = hydrostatic_density(x.y, ys, g, c0);
             p.push(Kind::Body, x, u0, f.area, rho);

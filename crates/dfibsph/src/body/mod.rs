@@ -31,3 +31,16 @@ impl Body {
         self.shape.volume_of_solid(x - self.centre(t))
     }
 }
+
+/// How a body's region is filled with particles at t = 0.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BodyLayout {
+    /// Body-fitted particles (`Shape::fill`: rings for a circle, the outer one
+    /// `body_outline_offset` dx inside the outline), as the paper describes.
+    #[default]
+    Fitted,
+    /// The points of the fluid's square lattice that fall inside the outline (the
+    /// staircase body of grid-based immersed boundaries), each of area dx^2.
+    Lattice,
+}

@@ -45,6 +45,7 @@ pub struct NumericsSection {
     pub kernel_correction: Option<crate::equations::correction::CorrectionMode>,
     pub body_outline_offset: Option<f64>,
     pub forcing: Option<crate::body::forcing::Forcing>,
+    pub body_layout: Option<crate::body::BodyLayout>,
     pub predictor_forcing: Option<bool>,
     pub wall_layers: Option<i64>,
     pub density_ratio_band: Option<[f64; 2]>,

@@ -47,6 +47,8 @@ pub struct ResolvedNumerics {
     pub kernel_correction: crate::equations::correction::CorrectionMode,
     pub body_outline_offset: f64,
     pub forcing: crate::body::forcing::Forcing,
+    /// How the body is filled with particles (body-fitted rings or the fluid lattice).
+    pub body_layout: crate::body::BodyLayout,
     pub predictor_forcing: bool,
     pub wall_layers: usize,
     pub density_ratio_band: [f64; 2],
@@ -597,6 +599,7 @@ impl CaseInput {
                     .unwrap_or(crate::equations::correction::CorrectionMode::OutsideBodies),
                 body_outline_offset: outline_offset,
                 forcing: num.forcing.unwrap_or(crate::body::forcing::Forcing::Volume),
+                body_layout: num.body_layout.unwrap_or_default(),
                 predictor_forcing: num.predictor_forcing.unwrap_or(false),
                 wall_layers,
                 density_ratio_band: band,
