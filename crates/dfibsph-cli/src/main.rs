@@ -13,6 +13,8 @@ use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
 
+mod study_cli;
+
 #[derive(Parser)]
 #[command(
     name = "dfibsph",
@@ -42,6 +44,25 @@ enum Command {
         #[command(subcommand)]
         what: PlotCommand,
     },
+    /// Run a parameter study (one case per KC x H/D grid point) into DIR, resumably, and
+    /// write DIR/study.csv, DIR/report.md and DIR/figures/.
+    Study {
+        study: PathBuf,
+        #[arg(long)]
+        out: PathBuf,
+        /// Cases run at the same time.
+        #[arg(long, default_value_t = 1)]
+        jobs: usize,
+        /// Particle spacing for every case (overrides the study and base case).
+        #[arg(long)]
+        dx: Option<f64>,
+        /// Threads shared among the jobs (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// Rerun cases that failed in an earlier invocation.
+        #[arg(long)]
+        retry_failed: bool,
+    },
     /// Time a fixed number of steps of the paper's free-surface case (KC = 10, H/D = 0.5).
     Bench {
         /// Particle spacing in diameters.
@@ -70,6 +91,21 @@ enum PlotCommand {
         #[arg(long)]
         out: Option<PathBuf>,
     },
+    /// Vorticity around the body with the free surface at phases of the last cycle.
+    Vorticity {
+        run: PathBuf,
+        /// Phases in degrees, comma-separated.
+        #[arg(long, value_delimiter = ',', default_values_t = [0.0, 90.0, 180.0, 270.0])]
+        phase: Vec<f64>,
+        /// Output PNG (default RUN/vorticity.png).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Window x0,x1,y0,y1 (default: around the body, up to above the surface).
+        #[arg(long, value_delimiter = ',', num_args = 4)]
+        window: Option<Vec<f64>>,
+    },
+    /// Regenerate study.csv, the figures and report.md of a study directory.
+    Study { dir: PathBuf },
 }
 
 const BENCH_CASE: &str = include_str!("../../../cases/paper-kc10-h0.5.toml");
@@ -101,7 +137,22 @@ fn main() -> ExitCode {
                 reference_label,
                 out,
             } => plot_cycle(&run, reference.as_deref(), &reference_label, out),
+            PlotCommand::Vorticity {
+                run,
+                phase,
+                out,
+                window,
+            } => study_cli::plot_vorticity(&run, phase, out, window),
+            PlotCommand::Study { dir } => study_cli::plot_study(&dir),
         },
+        Command::Study {
+            study,
+            out,
+            jobs,
+            dx,
+            threads,
+            retry_failed,
+        } => study_cli::study(&study, out, jobs, dx, threads, retry_failed),
         Command::Bench { dx, threads, steps } => {
             if let Err(code) = set_threads(threads) {
                 return code;
@@ -111,7 +162,7 @@ fn main() -> ExitCode {
     }
 }
 
-fn bad_input(e: &dyn std::fmt::Display) -> ExitCode {
+pub(crate) fn bad_input(e: &dyn std::fmt::Display) -> ExitCode {
     eprintln!("error: {e}");
     ExitCode::from(2)
 }

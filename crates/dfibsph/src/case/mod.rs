@@ -57,7 +57,7 @@ pub fn parse(text: &str, file: &str) -> Result<Case, CaseError> {
 }
 
 /// A TOML error as one line: file, line number and toml's own message (its first line).
-fn syntax_error(e: &toml::de::Error, text: &str, file: &str) -> CaseError {
+pub(crate) fn syntax_error(e: &toml::de::Error, text: &str, file: &str) -> CaseError {
     let line = e
         .span()
         .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1)

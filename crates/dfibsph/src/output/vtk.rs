@@ -411,6 +411,138 @@ fn parse_attributes(mut s: &str) -> Result<Vec<(String, String)>, String> {
     }
 }
 
+/// A point-data array read back by [`read_vtu`]: its values as `f64`, `components` per
+/// point (vectors keep their z component).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReadArray {
+    pub name: String,
+    pub components: usize,
+    pub values: Vec<f64>,
+}
+
+/// A snapshot read back by [`read_vtu`]: the points (x, y) and the point-data arrays.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct VtuData {
+    pub points: Vec<DVec2>,
+    pub arrays: Vec<ReadArray>,
+}
+
+impl VtuData {
+    /// The point-data array called `name`, if present.
+    pub fn array(&self, name: &str) -> Option<&ReadArray> {
+        self.arrays.iter().find(|a| a.name == name)
+    }
+
+    /// The one-component array `name`, or an `InvalidData` error naming it.
+    pub fn scalar(&self, name: &str) -> io::Result<&[f64]> {
+        match self.array(name) {
+            Some(a) if a.components == 1 && a.values.len() == self.points.len() => Ok(&a.values),
+            Some(_) => Err(invalid_data(format!(
+                "VTU array \"{name}\" is not one value per point"
+            ))),
+            None => Err(invalid_data(format!("VTU has no array \"{name}\""))),
+        }
+    }
+}
+
+/// Read a `.vtu` file written by [`write_vtu`] (inline base64 binary arrays with a
+/// `UInt64` header, one `<DataArray>` element, its data and its end tag each on its own
+/// line). Other VTU files are not supported: they give an `InvalidData` error, as do
+/// truncated or malformed files; `Int32`, `Int64` and `UInt8` arrays are read as `f64`.
+pub fn read_vtu(path: &Path) -> io::Result<VtuData> {
+    let text = fs::read_to_string(path)?;
+    let ctx = |lineno: usize, msg: String| {
+        invalid_data(format!("{}:{}: {msg}", path.display(), lineno + 1))
+    };
+    let mut out = VtuData::default();
+    let mut in_points = false;
+    let mut lines = text.lines().enumerate();
+    while let Some((lineno, line)) = lines.next() {
+        let t = line.trim();
+        if t.starts_with("<Points") {
+            in_points = true;
+        } else if t.starts_with("</Points") {
+            in_points = false;
+        }
+        let Some(rest) = t.strip_prefix("<DataArray") else {
+            continue;
+        };
+        let attrs = parse_attributes(rest).map_err(|e| ctx(lineno, e))?;
+        let get = |k: &str| attrs.iter().find(|(a, _)| a == k).map(|(_, v)| v.as_str());
+        let name = unescape_xml(get("Name").unwrap_or(""))?;
+        let ty = get("type").unwrap_or("").to_string();
+        let components: usize = get("NumberOfComponents")
+            .unwrap_or("1")
+            .parse()
+            .map_err(|_| ctx(lineno, format!("bad NumberOfComponents in {name:?}")))?;
+        if get("format") != Some("binary") {
+            return Err(ctx(lineno, format!("array {name:?} is not inline binary")));
+        }
+        let (lineno, data) = lines
+            .next()
+            .ok_or_else(|| ctx(lineno, format!("array {name:?} has no data")))?;
+        let values = decode_array(data.trim(), &ty).map_err(|e| ctx(lineno, e))?;
+        if in_points {
+            out.points = values
+                .chunks_exact(components.max(1))
+                .map(|c| DVec2::new(c[0], *c.get(1).unwrap_or(&0.0)))
+                .collect();
+        } else if name != "connectivity" && name != "offsets" && name != "types" {
+            out.arrays.push(ReadArray {
+                name,
+                components,
+                values,
+            });
+        }
+    }
+    let n = out.points.len();
+    if let Some(a) = out
+        .arrays
+        .iter()
+        .find(|a| a.values.len() != n * a.components)
+    {
+        return Err(invalid_data(format!(
+            "{}: array \"{}\" does not hold {} components for each of {n} points",
+            path.display(),
+            a.name,
+            a.components
+        )));
+    }
+    Ok(out)
+}
+
+/// Decode one inline binary array body (base64 of `[u64 byte count][data]`) as `f64`s.
+fn decode_array(b64: &str, ty: &str) -> Result<Vec<f64>, String> {
+    use base64::Engine as _;
+    let bytes = BASE64.decode(b64).map_err(|e| format!("bad base64: {e}"))?;
+    if bytes.len() < 8 {
+        return Err("array shorter than its header".into());
+    }
+    let len = u64::from_le_bytes(bytes[..8].try_into().expect("8 bytes")) as usize;
+    let data = &bytes[8..];
+    if data.len() != len {
+        return Err(format!("header says {len} bytes, data has {}", data.len()));
+    }
+    let size = match ty {
+        "Float64" | "Int64" => 8,
+        "Int32" => 4,
+        "UInt8" => 1,
+        _ => return Err(format!("unsupported array type {ty:?}")),
+    };
+    if len % size != 0 {
+        return Err(format!("{len} bytes is not a whole number of {ty}"));
+    }
+    Ok(data
+        .chunks_exact(size)
+        .map(|c| match ty {
+            "Float64" => f64::from_le_bytes(c.try_into().expect("8 bytes")),
+            "Int64" => i64::from_le_bytes(c.try_into().expect("8 bytes")) as f64,
+            "Int32" => f64::from(i32::from_le_bytes(c.try_into().expect("4 bytes"))),
+            _ => f64::from(c[0]),
+        })
+        .collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -774,6 +906,50 @@ mod tests {
             PvdSeries::load(&path).unwrap_err().kind(),
             io::ErrorKind::InvalidData
         );
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn read_vtu_round_trips_the_writer() {
+        let dir = test_dir("read");
+        let (points, rho, vel, kind) = sample();
+        let path = dir.join("r.vtu");
+        let fields = [
+            Field {
+                name: "density",
+                data: PointData::Scalar(&rho),
+            },
+            Field {
+                name: "velocity",
+                data: PointData::Vector(&vel),
+            },
+            Field {
+                name: "kind & <id>",
+                data: PointData::Int(&kind),
+            },
+        ];
+        write_vtu(&path, &points, &fields).unwrap();
+        let back = read_vtu(&path).unwrap();
+        assert_eq!(back.points.len(), points.len());
+        for (a, b) in back.points.iter().zip(&points) {
+            assert_eq!(a.x.to_bits(), b.x.to_bits());
+            assert_eq!(a.y.to_bits(), b.y.to_bits());
+        }
+        let r = back.scalar("density").unwrap();
+        assert!(r.iter().zip(&rho).all(|(a, b)| a.to_bits() == b.to_bits()));
+        let v = back.array("velocity").unwrap();
+        assert_eq!(v.components, 3);
+        assert_eq!(v.values[3 * 2], vel[2].x);
+        assert_eq!(v.values[3 * 2 + 1], vel[2].y);
+        let k = back.scalar("kind & <id>").unwrap();
+        assert_eq!(k, kind.iter().map(|&k| f64::from(k)).collect::<Vec<_>>());
+        assert!(back.scalar("missing").is_err());
+        assert!(back.scalar("velocity").is_err());
+        // a truncated file is an error, not a panic
+        let text = fs::read_to_string(&path).unwrap();
+        let cut = dir.join("cut.vtu");
+        fs::write(&cut, &text[..text.len() / 2]).unwrap();
+        assert!(read_vtu(&cut).is_err());
         fs::remove_dir_all(&dir).unwrap();
     }
 }

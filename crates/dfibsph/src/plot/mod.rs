@@ -23,10 +23,13 @@ use plotters::style::{register_font, FontStyle};
 
 use crate::output::atomic::write_atomic;
 
+mod field;
+pub use field::{write_field_grid_png, FieldPanel};
+
 /// DejaVu Sans (Bitstream Vera licence), used for all text.
 static FONT_BYTES: &[u8] = include_bytes!("../../assets/DejaVuSans.ttf");
 /// The family name every text style below refers to (plotters' `FontFamily::SansSerif`).
-const FONT_FAMILY: &str = "sans-serif";
+pub(crate) const FONT_FAMILY: &str = "sans-serif";
 
 /// Smallest panel side in pixels (below it the axis labels no longer fit).
 pub const MIN_PANEL_PX: u32 = 64;
@@ -280,15 +283,15 @@ fn log_tick(v: &f64) -> String {
 }
 
 /// Sizes scaled to the panel.
-struct Sizes {
-    title: f64,
-    label: f64,
-    desc: f64,
-    line: u32,
-    marker: i32,
+pub(crate) struct Sizes {
+    pub(crate) title: f64,
+    pub(crate) label: f64,
+    pub(crate) desc: f64,
+    pub(crate) line: u32,
+    pub(crate) marker: i32,
 }
 
-fn sizes(w: u32, h: u32) -> Sizes {
+pub(crate) fn sizes(w: u32, h: u32) -> Sizes {
     let s = (f64::from(w.min(h)) / 500.0).clamp(0.5, 3.0);
     Sizes {
         title: (22.0 * s).max(10.0),
@@ -517,7 +520,13 @@ fn draw_empty_panel<DB: DrawingBackend>(
         .map_err(err)
 }
 
-fn check_size(path: &Path, width: u32, height: u32, pw: u32, ph: u32) -> Result<(), PlotError> {
+pub(crate) fn check_size(
+    path: &Path,
+    width: u32,
+    height: u32,
+    pw: u32,
+    ph: u32,
+) -> Result<(), PlotError> {
     let ok = pw >= MIN_PANEL_PX
         && ph >= MIN_PANEL_PX
         && width <= MAX_SIDE_PX
@@ -536,7 +545,7 @@ fn check_size(path: &Path, width: u32, height: u32, pw: u32, ph: u32) -> Result<
 
 /// Render with `draw` into an in-memory RGB image, encode it as PNG and write it
 /// atomically to `path`.
-fn render<F>(path: &Path, width: u32, height: u32, draw: F) -> Result<(), PlotError>
+pub(crate) fn render<F>(path: &Path, width: u32, height: u32, draw: F) -> Result<(), PlotError>
 where
     F: FnOnce(&DrawingArea<BitMapBackend<'_>, Shift>) -> Result<(), String>,
 {

@@ -1,0 +1,158 @@
+//! The `study`, `plot vorticity` and `plot study` subcommands.
+
+use crate::bad_input;
+use dfibsph::figures::vorticity::{self, VorticityOptions};
+use dfibsph::study::{self, Event, StudyOptions};
+use std::path::{Path, PathBuf};
+use std::process::ExitCode;
+
+/// `dfibsph study STUDY --out DIR`: exit 0 when every case finished, 2 for bad input,
+/// 1 for an I/O error of the study directory, 3 when some case failed (the others ran).
+pub fn study(
+    file: &Path,
+    out: PathBuf,
+    jobs: usize,
+    dx: Option<f64>,
+    threads: Option<usize>,
+    retry_failed: bool,
+) -> ExitCode {
+    if jobs == 0 {
+        return bad_input(&"--jobs: must be at least 1");
+    }
+    if threads == Some(0) {
+        return bad_input(&"--threads: must be at least 1");
+    }
+    let s = match study::load(file, dx) {
+        Ok(s) => s,
+        Err(e) => return bad_input(&e),
+    };
+    let threads = threads.unwrap_or_else(|| {
+        std::thread::available_parallelism()
+            .map(|n| n.get())
+            .unwrap_or(1)
+    });
+    eprintln!(
+        "dfibsph {}: study {} ({} cases) -> {}, {jobs} at a time, {threads} threads",
+        env!("CARGO_PKG_VERSION"),
+        s.name,
+        s.cases.len(),
+        out.display()
+    );
+    let opts = StudyOptions {
+        out: out.clone(),
+        jobs,
+        threads,
+        retry_failed,
+    };
+    let failed = match study::run_study(&s, &opts, &report_event) {
+        Ok(f) => f,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(1);
+        }
+    };
+    if let Err(code) = regenerate(&out) {
+        return code;
+    }
+    if failed.is_empty() {
+        ExitCode::SUCCESS
+    } else {
+        eprintln!(
+            "{} case(s) failed: {} (see {}/failures.txt)",
+            failed.len(),
+            failed.join(", "),
+            out.display()
+        );
+        ExitCode::from(3)
+    }
+}
+
+fn report_event(e: Event) {
+    match e {
+        Event::Kept { case, failed } => {
+            let what = if failed {
+                "failed before, kept (use --retry-failed to rerun)"
+            } else {
+                "finished before, kept"
+            };
+            eprintln!("{case}: {what}");
+        }
+        Event::Started {
+            case,
+            index,
+            total,
+            threads,
+        } => eprintln!("[{index}/{total}] {case}: started on {threads} thread(s)"),
+        Event::Finished { case, wall_seconds } => {
+            eprintln!("{case}: finished in {wall_seconds:.1} s")
+        }
+        Event::Failed { case, reason } => eprintln!("{case}: FAILED: {reason}"),
+    }
+}
+
+/// Rewrite study.csv, the figures and report.md; figure problems are warnings.
+fn regenerate(out: &Path) -> Result<(), ExitCode> {
+    match study::write_outputs(out) {
+        Ok(warnings) => {
+            for w in warnings {
+                eprintln!("warning: {w}");
+            }
+            eprintln!(
+                "wrote {}/study.csv and {}/report.md",
+                out.display(),
+                out.display()
+            );
+            Ok(())
+        }
+        Err(e) => {
+            eprintln!("error: {e}");
+            Err(ExitCode::from(1))
+        }
+    }
+}
+
+/// `dfibsph plot study DIR`.
+pub fn plot_study(dir: &Path) -> ExitCode {
+    if !dir.join("study.json").exists() {
+        return bad_input(&format!(
+            "{}: not a study directory (no study.json)",
+            dir.display()
+        ));
+    }
+    match regenerate(dir) {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(code) => code,
+    }
+}
+
+/// `dfibsph plot vorticity RUN`.
+pub fn plot_vorticity(
+    run: &Path,
+    phases: Vec<f64>,
+    out: Option<PathBuf>,
+    window: Option<Vec<f64>>,
+) -> ExitCode {
+    if let Some(p) = phases
+        .iter()
+        .find(|p| !(p.is_finite() && (0.0..360.0).contains(*p)))
+    {
+        return bad_input(&format!("--phase: {p} is not in [0, 360)"));
+    }
+    let window = match window.as_deref() {
+        None => None,
+        Some(&[x0, x1, y0, y1]) if x0 < x1 && y0 < y1 => Some([x0, x1, y0, y1]),
+        Some(w) => return bad_input(&format!("--window: need x0 < x1, y0 < y1, got {w:?}")),
+    };
+    let opts = VorticityOptions {
+        phases_deg: phases,
+        window,
+        out: out.unwrap_or_else(|| run.join("vorticity.png")),
+    };
+    match vorticity::plot_vorticity(run, &opts) {
+        Ok(times) => {
+            eprintln!("wrote {} (snapshots at t = {times:?})", opts.out.display());
+            ExitCode::SUCCESS
+        }
+        Err(e) => bad_input(&e),
+    }
+}

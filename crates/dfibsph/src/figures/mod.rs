@@ -1,0 +1,296 @@
+//! Figures of finished runs and studies (PNG, drawn with [`crate::plot`]):
+//! force histories, elevation histories, spectra in a KC x H/D grid (the paper's
+//! Fig. 10), trends against H/D (Figs. 11-13), and vorticity fields
+//! ([`vorticity`], Figs. 4-8).
+
+pub mod vorticity;
+
+use crate::analysis::{spectrum, window};
+use crate::plot::{write_grid_png, write_png, Figure, LineSeries, SeriesStyle};
+use crate::postprocess::{read_forces, PostError};
+use std::path::Path;
+
+/// Spectra are drawn up to this f/f0.
+pub const SPECTRUM_MAX_F: f64 = 5.0;
+
+fn read_err(path: &Path, reason: impl std::fmt::Display) -> PostError {
+    PostError::Read {
+        path: path.display().to_string(),
+        reason: reason.to_string(),
+    }
+}
+
+/// What the figures need from a run's `case.resolved.toml`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RunGeometry {
+    pub name: String,
+    pub period: f64,
+    pub dx: f64,
+    pub h: f64,
+    pub periods: f64,
+    pub analysis_periods: f64,
+    /// First body: mean position of its centre and its diameter.
+    pub body_center: [f64; 2],
+    pub diameter: f64,
+    pub water_depth: f64,
+    /// Gravity (positive, downwards; 0 without), tank length and damping-layer width.
+    pub gravity: f64,
+    pub tank_length: f64,
+    pub damping_length: f64,
+}
+
+/// Read [`RunGeometry`] from `RUN/case.resolved.toml`.
+pub fn read_geometry(run_dir: &Path) -> Result<RunGeometry, PostError> {
+    let path = run_dir.join("case.resolved.toml");
+    let text = std::fs::read_to_string(&path).map_err(|e| read_err(&path, e))?;
+    let t: toml::Table = toml::from_str(&text).map_err(|e| read_err(&path, e.message()))?;
+    let num = |v: Option<&toml::Value>| {
+        v.and_then(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)))
+    };
+    let get = |sec: &str, key: &str| -> Result<f64, PostError> {
+        num(t.get(sec).and_then(|s| s.get(key)))
+            .ok_or_else(|| read_err(&path, format!("no {sec}.{key}")))
+    };
+    let body = t
+        .get("bodies")
+        .and_then(|b| b.as_array())
+        .and_then(|b| b.first())
+        .ok_or_else(|| read_err(&path, "no bodies"))?;
+    let center = body.get("center").and_then(|c| c.as_array());
+    let c = |i: usize| num(center.and_then(|c| c.get(i))).unwrap_or(f64::NAN);
+    Ok(RunGeometry {
+        name: t
+            .get("case")
+            .and_then(|c| c.get("name"))
+            .and_then(|n| n.as_str())
+            .unwrap_or("")
+            .to_string(),
+        period: get("derived", "period")?,
+        dx: get("numerics", "dx")?,
+        h: get("derived", "h")?,
+        periods: get("run", "periods")?,
+        analysis_periods: get("run", "analysis_periods")?,
+        body_center: [c(0), c(1)],
+        diameter: num(body.get("diameter")).unwrap_or(1.0),
+        water_depth: get("tank", "water_depth")?,
+        gravity: -num(t
+            .get("derived")
+            .and_then(|d| d.get("gravity"))
+            .and_then(|g| g.as_array())
+            .and_then(|g| g.get(1)))
+        .unwrap_or(0.0),
+        tank_length: get("tank", "length")?,
+        damping_length: get("tank", "damping_length").unwrap_or(0.0),
+    })
+}
+
+/// `gauges.csv`: gauge names, sample times, and one elevation series per gauge.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct GaugeSeries {
+    pub names: Vec<String>,
+    pub t: Vec<f64>,
+    pub eta: Vec<Vec<f64>>,
+}
+
+/// Read `gauges.csv` (NaN where no surface was found).
+pub fn read_gauges(path: &Path) -> Result<GaugeSeries, PostError> {
+    let mut rdr = csv::Reader::from_path(path).map_err(|e| read_err(path, e))?;
+    let headers = rdr.headers().map_err(|e| read_err(path, e))?.clone();
+    let names: Vec<String> = headers.iter().skip(1).map(str::to_string).collect();
+    let mut g = GaugeSeries {
+        eta: vec![Vec::new(); names.len()],
+        names,
+        t: Vec::new(),
+    };
+    for (n, rec) in rdr.records().enumerate() {
+        let rec = rec.map_err(|e| read_err(path, e))?;
+        let mut vals = rec.iter().map(|v| v.trim().parse::<f64>());
+        let row_err = |e: std::num::ParseFloatError| read_err(path, format!("row {}: {e}", n + 2));
+        let t = vals.next().ok_or_else(|| read_err(path, "empty row"))?;
+        g.t.push(t.map_err(row_err)?);
+        for series in g.eta.iter_mut() {
+            let v = vals.next().ok_or_else(|| read_err(path, "short row"))?;
+            series.push(v.map_err(row_err)?);
+        }
+    }
+    Ok(g)
+}
+
+/// Samples within the analysis window, the last `periods` periods up to `t.last()`.
+fn analysed(t: &[f64], y: &[f64], period: f64, periods: f64) -> (Vec<f64>, Vec<f64>) {
+    let end = t.last().copied().unwrap_or(0.0);
+    let r = window(t, end - periods * period, end);
+    let (t, y) = (&t[r.clone()], &y[r]);
+    t.iter()
+        .zip(y)
+        .filter(|(_, v)| v.is_finite())
+        .map(|(a, b)| (*a, *b))
+        .unzip()
+}
+
+fn line(label: &str, x: Vec<f64>, y: Vec<f64>) -> LineSeries {
+    LineSeries {
+        label: label.to_string(),
+        x,
+        y,
+        style: SeriesStyle::Line,
+    }
+}
+
+/// C_d and C_l against t/T over the analysed periods of the run in `run_dir`.
+pub fn plot_force_history(run_dir: &Path, out: &Path) -> Result<(), PostError> {
+    let geo = read_geometry(run_dir)?;
+    let f = read_forces(&run_dir.join("forces.csv"), None)?;
+    let (t, cd) = analysed(&f.t, &f.cd, geo.period, geo.analysis_periods);
+    let (_, cl) = analysed(&f.t, &f.cl, geo.period, geo.analysis_periods);
+    let x: Vec<f64> = t.iter().map(|t| t / geo.period).collect();
+    let fig = Figure {
+        title: format!("{}: force coefficients", geo.name),
+        x_label: "t/T".into(),
+        y_label: "C = F / (0.5 rho U^2 D)".into(),
+        series: vec![
+            line("C_d (in-line)", x.clone(), cd),
+            line("C_l (transverse)", x, cl),
+        ],
+        ..Default::default()
+    };
+    write_png(&fig, out, 1100, 500)?;
+    Ok(())
+}
+
+/// Elevation at every gauge against t/T over the whole run (the reflection check:
+/// gauges beside the damping layers show what reaches the ends and comes back).
+pub fn plot_gauge_history(run_dir: &Path, out: &Path) -> Result<(), PostError> {
+    let geo = read_geometry(run_dir)?;
+    let g = read_gauges(&run_dir.join("gauges.csv"))?;
+    let x: Vec<f64> = g.t.iter().map(|t| t / geo.period).collect();
+    let series = g
+        .names
+        .iter()
+        .zip(&g.eta)
+        .map(|(n, y)| line(n, x.clone(), y.clone()))
+        .collect();
+    let fig = Figure {
+        title: format!("{}: free-surface elevation at the gauges", geo.name),
+        x_label: "t/T".into(),
+        y_label: "elevation / D".into(),
+        series,
+        ..Default::default()
+    };
+    write_png(&fig, out, 1100, 500)?;
+    Ok(())
+}
+
+/// Which signal a spectrum is of.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Signal {
+    Drag,
+    Lift,
+    /// Elevation at the named gauge.
+    Elevation,
+}
+
+impl Signal {
+    /// Axis label.
+    pub fn label(self) -> &'static str {
+        match self {
+            Signal::Drag => "C_d amplitude",
+            Signal::Lift => "C_l amplitude",
+            Signal::Elevation => "elevation amplitude / D",
+        }
+    }
+}
+
+/// Amplitude spectrum (f/f0, amplitude up to [`SPECTRUM_MAX_F`]) of one signal of a
+/// run over its analysed periods; `gauge` names the elevation gauge.
+pub fn run_spectrum(
+    run_dir: &Path,
+    signal: Signal,
+    gauge: &str,
+) -> Result<(Vec<f64>, Vec<f64>), PostError> {
+    let geo = read_geometry(run_dir)?;
+    let (t, y) = match signal {
+        Signal::Drag | Signal::Lift => {
+            let f = read_forces(&run_dir.join("forces.csv"), None)?;
+            let y = if signal == Signal::Drag { f.cd } else { f.cl };
+            (f.t, y)
+        }
+        Signal::Elevation => {
+            let path = run_dir.join("gauges.csv");
+            let g = read_gauges(&path)?;
+            let k = g
+                .names
+                .iter()
+                .position(|n| n == gauge)
+                .ok_or_else(|| read_err(&path, format!("no gauge {gauge:?}")))?;
+            (g.t, g.eta[k].clone())
+        }
+    };
+    let (t, y) = analysed(&t, &y, geo.period, geo.analysis_periods);
+    let s = spectrum(&t, &y, 1.0 / geo.period);
+    Ok(s.f_over_f0
+        .iter()
+        .zip(&s.amplitude)
+        .filter(|(f, _)| **f <= SPECTRUM_MAX_F)
+        .map(|(f, a)| (*f, *a))
+        .unzip())
+}
+
+/// A panel of a KC x H/D grid: its title and its data, or None for a missing case.
+pub struct GridCell {
+    pub title: String,
+    pub data: Option<(Vec<f64>, Vec<f64>)>,
+}
+
+/// Spectra of one signal arranged in `cols` columns (H/D) by rows (KC).
+pub fn plot_spectra_grid(
+    cells: &[GridCell],
+    cols: usize,
+    signal: Signal,
+    out: &Path,
+) -> Result<(), PostError> {
+    let panels: Vec<Figure> = cells
+        .iter()
+        .map(|c| Figure {
+            title: c.title.clone(),
+            x_label: "f/f0".into(),
+            y_label: signal.label().into(),
+            series: c
+                .data
+                .iter()
+                .map(|(f, a)| line("", f.clone(), a.clone()))
+                .collect(),
+            x_range: Some((0.0, SPECTRUM_MAX_F)),
+            ..Default::default()
+        })
+        .collect();
+    write_grid_png(&panels, cols, out, 420, 300)?;
+    Ok(())
+}
+
+/// One quantity against H/D, one line per KC: `lines` are (KC, H/D values, values).
+pub fn plot_trend(
+    lines: &[(f64, Vec<f64>, Vec<f64>)],
+    title: &str,
+    y_label: &str,
+    out: &Path,
+) -> Result<(), PostError> {
+    let series = lines
+        .iter()
+        .map(|(kc, h, v)| LineSeries {
+            label: format!("KC = {kc}"),
+            x: h.clone(),
+            y: v.clone(),
+            style: SeriesStyle::LineAndMarkers,
+        })
+        .collect();
+    let fig = Figure {
+        title: title.to_string(),
+        x_label: "H/D".into(),
+        y_label: y_label.to_string(),
+        series,
+        ..Default::default()
+    };
+    write_png(&fig, out, 900, 600)?;
+    Ok(())
+}

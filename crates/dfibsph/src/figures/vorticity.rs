@@ -1,0 +1,389 @@
+//! Vorticity around the body with the free surface, at chosen phases of the last cycle
+//! (the paper's Figs. 4-8), from a run's VTU snapshots.
+//!
+//! The particles' vorticity (fluid particles only) is interpolated to a regular grid by
+//! the Shepard-normalised SPH interpolation  w(x) = sum_j w_j V_j W / sum_j V_j W,
+//! V_j = m_j / rho_j = dx^2 / rho_j. Grid nodes where the kernel sum sum_j V_j W is below
+//! [`MIN_SUPPORT`] (outside the liquid, inside the body) are left blank. The free surface
+//! is the top-most level where that sum crosses [`MIN_SUPPORT`] in each grid column; the
+//! body is drawn as a circle at the centroid of its particles.
+
+use super::{read_geometry, RunGeometry};
+use crate::kernel::Wendland;
+use crate::neighbours::{CellGrid, CellList};
+use crate::output::vtk::{read_vtu, PvdSeries};
+use crate::plot::{write_field_grid_png, FieldPanel};
+use crate::postprocess::PostError;
+use glam::DVec2;
+use std::path::{Path, PathBuf};
+
+/// Kernel sum below which a grid node is taken as outside the liquid.
+pub const MIN_SUPPORT: f64 = 0.5;
+/// Grid nodes per particle spacing.
+const NODES_PER_DX: f64 = 2.0;
+/// Width of a panel, and of its plotting area without labels and colour bar (pixels).
+const PANEL_WIDTH_PX: u32 = 900;
+const PLOT_WIDTH_PX: f64 = 640.0;
+/// Height of a panel's title and x axis labels (pixels).
+const PANEL_OVERHEAD_PX: f64 = 120.0;
+/// Most grid nodes along one side.
+const MAX_NODES: usize = 800;
+
+fn read_err(path: &Path, reason: impl std::fmt::Display) -> PostError {
+    PostError::Read {
+        path: path.display().to_string(),
+        reason: reason.to_string(),
+    }
+}
+
+/// The fluid particles of one snapshot and the body's centroid.
+#[derive(Debug, Clone, Default)]
+pub struct Snapshot {
+    pub time: f64,
+    pub x: Vec<DVec2>,
+    pub vorticity: Vec<f64>,
+    pub volume: Vec<f64>,
+    pub body_centroid: Option<DVec2>,
+}
+
+/// Read the fluid particles of a VTU snapshot written by a run (particle spacing `dx`).
+pub fn read_snapshot(path: &Path, time: f64, dx: f64) -> Result<Snapshot, PostError> {
+    let vtu = read_vtu(path).map_err(|e| read_err(path, e))?;
+    let kind = vtu.scalar("kind").map_err(|e| read_err(path, e))?;
+    let w = vtu.scalar("vorticity").map_err(|e| read_err(path, e))?;
+    let rho = vtu.scalar("density").map_err(|e| read_err(path, e))?;
+    let mut s = Snapshot {
+        time,
+        ..Default::default()
+    };
+    let (mut body_sum, mut body_n) = (DVec2::ZERO, 0usize);
+    for (i, &p) in vtu.points.iter().enumerate() {
+        match kind[i] as i32 {
+            0 => {
+                s.x.push(p);
+                s.vorticity.push(w[i]);
+                s.volume.push(dx * dx / rho[i]);
+            }
+            2 => {
+                body_sum += p;
+                body_n += 1;
+            }
+            _ => {}
+        }
+    }
+    s.body_centroid = (body_n > 0).then(|| body_sum / body_n as f64);
+    Ok(s)
+}
+
+/// A field interpolated to the cell centres of a regular grid (row-major from the
+/// lower-left), with the kernel sum at each node.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GridField {
+    pub x: (f64, f64),
+    pub y: (f64, f64),
+    pub nx: usize,
+    pub ny: usize,
+    /// Interpolated values; NaN where the kernel sum is below [`MIN_SUPPORT`].
+    pub values: Vec<f64>,
+    pub support: Vec<f64>,
+}
+
+impl GridField {
+    /// Centre of cell (i, j).
+    pub fn node(&self, i: usize, j: usize) -> DVec2 {
+        DVec2::new(
+            self.x.0 + (i as f64 + 0.5) * (self.x.1 - self.x.0) / self.nx as f64,
+            self.y.0 + (j as f64 + 0.5) * (self.y.1 - self.y.0) / self.ny as f64,
+        )
+    }
+}
+
+/// Shepard-normalised SPH interpolation of `values` at the particles `x` (volumes
+/// `volume`, kernel `kernel`) onto an `nx` x `ny` grid covering `window` = [x0, x1, y0, y1].
+pub fn interpolate(
+    x: &[DVec2],
+    values: &[f64],
+    volume: &[f64],
+    kernel: &Wendland,
+    window: [f64; 4],
+    nx: usize,
+    ny: usize,
+) -> GridField {
+    let r = kernel.support();
+    let lo = DVec2::new(window[0] - r, window[2] - r);
+    let hi = DVec2::new(window[1] + r, window[3] + r);
+    // only the particles near the window go into the cell list
+    let near: Vec<usize> = (0..x.len())
+        .filter(|&i| x[i].cmpge(lo).all() && x[i].cmple(hi).all())
+        .collect();
+    let pts: Vec<DVec2> = near.iter().map(|&i| x[i]).collect();
+    let cells = CellList::build(CellGrid::covering(lo, hi, r), &pts);
+    let mut g = GridField {
+        x: (window[0], window[1]),
+        y: (window[2], window[3]),
+        nx,
+        ny,
+        values: vec![f64::NAN; nx * ny],
+        support: vec![0.0; nx * ny],
+    };
+    for j in 0..ny {
+        for i in 0..nx {
+            let at = g.node(i, j);
+            let (mut sw, mut sv) = (0.0, 0.0);
+            cells.for_each_near(&pts, at, r, |k, _, r2| {
+                let p = near[k];
+                let w = volume[p] * kernel.w(r2.sqrt());
+                sw += w;
+                sv += w * values[p];
+            });
+            g.support[j * nx + i] = sw;
+            if sw >= MIN_SUPPORT {
+                g.values[j * nx + i] = sv / sw;
+            }
+        }
+    }
+    g
+}
+
+/// The free surface: in each grid column, the top-most height where the kernel sum
+/// crosses [`MIN_SUPPORT`] (linear between nodes); columns without liquid are skipped.
+pub fn surface_line(g: &GridField) -> Vec<(f64, f64)> {
+    let mut line = Vec::new();
+    for i in 0..g.nx {
+        let top = (0..g.ny)
+            .rev()
+            .find(|&j| g.support[j * g.nx + i] >= MIN_SUPPORT);
+        let Some(j) = top else { continue };
+        let p = g.node(i, j);
+        let y = if j + 1 < g.ny {
+            let (a, b) = (g.support[j * g.nx + i], g.support[(j + 1) * g.nx + i]);
+            let dy = g.node(i, j + 1).y - p.y;
+            p.y + dy * (a - MIN_SUPPORT) / (a - b).max(1e-12)
+        } else {
+            p.y
+        };
+        line.push((p.x, y));
+    }
+    line
+}
+
+/// A circle as a closed polyline.
+pub fn circle(center: DVec2, radius: f64) -> Vec<(f64, f64)> {
+    (0..=96)
+        .map(|k| {
+            let a = std::f64::consts::TAU * k as f64 / 96.0;
+            (center.x + radius * a.cos(), center.y + radius * a.sin())
+        })
+        .collect()
+}
+
+/// For each requested phase (degrees), the index of the snapshot of the last cycle
+/// (times within one period of the last) whose phase (t mod T)/T is nearest.
+pub fn pick_phases(times: &[f64], period: f64, phases_deg: &[f64]) -> Vec<Option<usize>> {
+    let last = times.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let cycle: Vec<usize> = (0..times.len())
+        .filter(|&k| times[k] > last - period + 1e-9 * period)
+        .collect();
+    let phase = |t: f64| 360.0 * (t / period).rem_euclid(1.0);
+    let dist = |a: f64, b: f64| {
+        let d = (a - b).rem_euclid(360.0);
+        d.min(360.0 - d)
+    };
+    phases_deg
+        .iter()
+        .map(|&want| {
+            cycle.iter().copied().min_by(|&a, &b| {
+                dist(phase(times[a]), want).total_cmp(&dist(phase(times[b]), want))
+            })
+        })
+        .collect()
+}
+
+/// The default window: 4 D either side of the body's mean position, from 2.5 D below it
+/// to 1 D above the still-water level.
+pub fn default_window(g: &RunGeometry) -> [f64; 4] {
+    let d = g.diameter;
+    let c = g.body_center;
+    [
+        c[0] - 4.0 * d,
+        c[0] + 4.0 * d,
+        c[1] - 2.5 * d,
+        g.water_depth.max(c[1]) + d,
+    ]
+}
+
+/// Options of [`plot_vorticity`].
+#[derive(Debug, Clone)]
+pub struct VorticityOptions {
+    pub phases_deg: Vec<f64>,
+    pub window: Option<[f64; 4]>,
+    pub out: PathBuf,
+}
+
+/// Vorticity at the requested phases of the last cycle of the run in `run_dir`, as one
+/// PNG (2 columns). Returns the snapshot times used.
+pub fn plot_vorticity(run_dir: &Path, opts: &VorticityOptions) -> Result<Vec<f64>, PostError> {
+    let geo = read_geometry(run_dir)?;
+    let pvd_path = run_dir.join("vtk").join("particles.pvd");
+    let pvd = PvdSeries::load(&pvd_path).map_err(|e| read_err(&pvd_path, e))?;
+    let times: Vec<f64> = pvd.entries().iter().map(|e| e.0).collect();
+    if times.is_empty() || opts.phases_deg.is_empty() {
+        return Err(read_err(&pvd_path, "no snapshots (or no phases) to plot"));
+    }
+    let window = opts.window.unwrap_or_else(|| default_window(&geo));
+    if !(window[0] < window[1] && window[2] < window[3]) {
+        return Err(read_err(&opts.out, format!("bad window {window:?}")));
+    }
+    let spacing = geo.dx / NODES_PER_DX;
+    let nx = (((window[1] - window[0]) / spacing).ceil() as usize).clamp(8, MAX_NODES);
+    let ny = (((window[3] - window[2]) / spacing).ceil() as usize).clamp(8, MAX_NODES);
+    let kernel = Wendland::new(geo.h);
+    let mut fields = Vec::new();
+    let mut used = Vec::new();
+    for (want, pick) in
+        opts.phases_deg
+            .iter()
+            .zip(pick_phases(&times, geo.period, &opts.phases_deg))
+    {
+        let k = pick.expect("times is not empty");
+        let path = run_dir.join("vtk").join(&pvd.entries()[k].1);
+        let s = read_snapshot(&path, times[k], geo.dx)?;
+        let g = interpolate(&s.x, &s.vorticity, &s.volume, &kernel, window, nx, ny);
+        used.push(times[k]);
+        fields.push((*want, s, g));
+    }
+    let limit = symmetric_limit(fields.iter().flat_map(|f| f.2.values.iter().copied()));
+    let panels: Vec<FieldPanel> = fields
+        .into_iter()
+        .map(|(want, s, g)| {
+            let phase = 360.0 * (s.time / geo.period).rem_euclid(1.0);
+            let mut lines = vec![surface_line(&g)];
+            if let Some(c) = s.body_centroid {
+                lines.push(circle(c, 0.5 * geo.diameter));
+            }
+            FieldPanel {
+                title: format!(
+                    "{}: phase {want:.0}° (t/T = {:.3}, at {phase:.0}°)",
+                    geo.name,
+                    s.time / geo.period
+                ),
+                x_label: "x/D".into(),
+                y_label: "y/D".into(),
+                x: g.x,
+                y: g.y,
+                nx: g.nx,
+                ny: g.ny,
+                values: g.values,
+                limit,
+                colorbar_label: "vorticity ωD/U".into(),
+                lines,
+            }
+        })
+        .collect();
+    let cols = if panels.len() >= 2 { 2 } else { 1 };
+    // panel height for about equal scales on x and y (a round body looks round)
+    let aspect = (window[3] - window[2]) / (window[1] - window[0]);
+    let ph = (PLOT_WIDTH_PX * aspect + PANEL_OVERHEAD_PX).clamp(300.0, 1400.0) as u32;
+    write_field_grid_png(&panels, cols, &opts.out, PANEL_WIDTH_PX, ph)?;
+    Ok(used)
+}
+
+/// Colour limit: the 99th percentile of |value| over the finite values (so a few spikes
+/// at the body edge do not wash the map out); 1 if there are none.
+pub fn symmetric_limit(values: impl Iterator<Item = f64>) -> f64 {
+    let mut a: Vec<f64> = values.filter(|v| v.is_finite()).map(f64::abs).collect();
+    if a.is_empty() {
+        return 1.0;
+    }
+    let k = ((a.len() - 1) as f64 * 0.99) as usize;
+    let (_, v, _) = a.select_nth_unstable_by(k, f64::total_cmp);
+    if *v > 0.0 {
+        *v
+    } else {
+        1.0
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::equations::correction::{correction_pass, CorrectionMode};
+    use crate::equations::testing::Lattice;
+
+    #[test]
+    fn solid_body_rotation_interpolates_to_two_omega_inside_and_blank_outside() {
+        let omega = 1.5;
+        let mut lat = Lattice::new(30, 0.05, 0.2);
+        for i in 0..lat.x.len() {
+            let p = lat.x[i];
+            lat.v[i] = omega * DVec2::new(-p.y, p.x);
+        }
+        let mut corr = Vec::new();
+        correction_pass(&lat.fields(), &lat.nl, 0.6, CorrectionMode::All, &mut corr);
+        let w = crate::equations::vorticity::vorticity(&lat.fields(), &lat.nl, &corr);
+        let vol: Vec<f64> = (0..lat.x.len()).map(|i| lat.mass[i] / lat.rho[i]).collect();
+        let (lo, hi) = lat
+            .x
+            .iter()
+            .fold((DVec2::INFINITY, DVec2::NEG_INFINITY), |(a, b), p| {
+                (a.min(*p), b.max(*p))
+            });
+        // a window reaching a quarter of the block beyond its top
+        let win = [lo.x, hi.x, lo.y, hi.y + 0.25 * (hi.y - lo.y)];
+        let g = interpolate(&lat.x, &w, &vol, &lat.kernel, win, 30, 30);
+        let inner = |p: DVec2| {
+            let m = 3.0 * lat.kernel.support();
+            p.x > lo.x + m && p.x < hi.x - m && p.y > lo.y + m && p.y < hi.y - m
+        };
+        let mut checked = 0;
+        for j in 0..g.ny {
+            for i in 0..g.nx {
+                let p = g.node(i, j);
+                let v = g.values[j * g.nx + i];
+                if inner(p) {
+                    assert!((v - 2.0 * omega).abs() < 1e-6, "{p}: {v}");
+                    checked += 1;
+                }
+                if p.y > hi.y + lat.kernel.support() {
+                    assert!(v.is_nan(), "{p}: {v} outside the liquid");
+                }
+            }
+        }
+        assert!(checked > 50, "{checked}");
+        // the surface line lies at the top of the block, within one support
+        let m = 3.0 * lat.kernel.support();
+        let s: Vec<_> = surface_line(&g)
+            .into_iter()
+            .filter(|(x, _)| *x > lo.x + m && *x < hi.x - m)
+            .collect();
+        assert!(s.len() > 5, "{s:?}");
+        for (x, y) in s {
+            assert!(
+                (y - hi.y).abs() < lat.kernel.support(),
+                "{x}: {y} vs {}",
+                hi.y
+            );
+        }
+    }
+
+    #[test]
+    fn phases_pick_the_nearest_snapshot_of_the_last_cycle() {
+        let period = 4.0;
+        // snapshots every T/4 over two cycles, slightly late (first step after the time)
+        let times: Vec<f64> = (0..=8).map(|k| k as f64 + 0.01).collect();
+        let p = pick_phases(&times, period, &[0.0, 90.0, 180.0, 270.0, 350.0]);
+        let t: Vec<f64> = p.iter().map(|k| times[k.unwrap()]).collect();
+        assert_eq!(t, vec![8.01, 5.01, 6.01, 7.01, 8.01]);
+        assert!(pick_phases(&[], period, &[0.0])[0].is_none());
+    }
+
+    #[test]
+    fn limit_ignores_the_top_percent() {
+        let mut v: Vec<f64> = (0..1000).map(|k| (k % 10) as f64 - 5.0).collect();
+        v.push(1e6);
+        v.push(f64::NAN);
+        let l = symmetric_limit(v.into_iter());
+        assert!(l <= 5.0 && l >= 4.0, "{l}");
+        assert_eq!(symmetric_limit(std::iter::empty()), 1.0);
+    }
+}

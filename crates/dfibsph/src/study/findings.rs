@@ -1,0 +1,392 @@
+//! The paper's eleven findings (Sec. 3.2; `shared/validation/README.md`), each checked
+//! against the study's rows where the numbers allow it.
+
+use super::table::{fmt_num, CaseRow};
+
+/// How far (in f/f0) a spectral peak may lie from the harmonic it is counted as.
+pub const PEAK_TOLERANCE: f64 = 0.25;
+/// |C_l mean| "about constant": (max - min) / mean at most this.
+pub const CONSTANT_SPREAD: f64 = 0.25;
+/// "Almost linear": R^2 of the least-squares line at least this.
+pub const LINEAR_R2: f64 = 0.9;
+
+/// The verdict on one finding.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Verdict {
+    Holds,
+    Partly,
+    DoesNotHold,
+    /// No finished case bears on it.
+    NoData,
+    /// Must be judged from the figures.
+    FromFigures,
+}
+
+impl Verdict {
+    pub fn text(self) -> &'static str {
+        match self {
+            Verdict::Holds => "holds",
+            Verdict::Partly => "partly",
+            Verdict::DoesNotHold => "does not hold",
+            Verdict::NoData => "no data",
+            Verdict::FromFigures => "judge from the figures",
+        }
+    }
+
+    /// From a count of checks passed out of a total.
+    fn of(passed: usize, total: usize) -> Self {
+        match (passed, total) {
+            (_, 0) => Verdict::NoData,
+            (p, t) if p == t => Verdict::Holds,
+            (0, _) => Verdict::DoesNotHold,
+            _ => Verdict::Partly,
+        }
+    }
+}
+
+/// One finding: the paper's statement, the verdict and the numbers behind it.
+#[derive(Debug, Clone)]
+pub struct Finding {
+    pub number: usize,
+    pub paper: &'static str,
+    pub verdict: Verdict,
+    pub evidence: String,
+}
+
+/// The paper's statements, items 1-11.
+pub const STATEMENTS: [&str; 11] = [
+    "In-line force spectrum peaks at f0 in every case.",
+    "KC = 3: transverse force and surface elevation peak at f0 for H/D = 1 to 2.",
+    "KC = 3, H/D = 0.5: they peak at 2 f0.",
+    "KC = 7 and 10: transverse force and elevation fundamental at 2 f0 for every H/D.",
+    "At each KC, C_l rms grows as H/D falls (most at KC = 3 between H/D = 1 and 2).",
+    "At each H/D, C_l rms grows as KC falls.",
+    "C_l mean is negative in every case.",
+    "|C_l mean| falls as H/D grows up to H/D = 1, and is about constant beyond.",
+    "Elevation rms (gauge above the mean cylinder position) falls almost linearly with H/D.",
+    "Elevation rms is generally lower at KC = 7 than at KC = 3 or 10.",
+    "No vortex shedding at KC = 3 for H/D >= 1; a transverse vortex street at H/D = 0.5 and 0.75.",
+];
+
+/// Evaluate all eleven findings on the finished rows.
+pub fn evaluate(rows: &[CaseRow]) -> Vec<Finding> {
+    let ok: Vec<&CaseRow> = rows.iter().filter(|r| r.ok()).collect();
+    let checks: [fn(&[&CaseRow]) -> (Verdict, String); 11] =
+        [f1, f2, f3, f4, f5, f6, f7, f8, f9, f10, f11];
+    checks
+        .iter()
+        .enumerate()
+        .map(|(k, f)| {
+            let (verdict, evidence) = f(&ok);
+            Finding {
+                number: k + 1,
+                paper: STATEMENTS[k],
+                verdict,
+                evidence,
+            }
+        })
+        .collect()
+}
+
+fn near(v: f64, target: f64) -> bool {
+    (v - target).abs() <= PEAK_TOLERANCE
+}
+
+/// Rows with KC = `kc` (any if None) and H/D passing `h`.
+fn select<'a>(rows: &[&'a CaseRow], kc: &[f64], h: impl Fn(f64) -> bool) -> Vec<&'a CaseRow> {
+    rows.iter()
+        .copied()
+        .filter(|r| kc.is_empty() || kc.contains(&r.keulegan_carpenter))
+        .filter(|r| h(r.submergence))
+        .collect()
+}
+
+/// Peaks of cl and elevation (or cd alone) at `target` x f0 in each row.
+fn peaks_at(rows: &[&CaseRow], target: f64, with_cd_only: bool) -> (Verdict, String) {
+    let mut passed = 0;
+    let mut parts = Vec::new();
+    for r in rows {
+        let good = if with_cd_only {
+            near(r.cd_peak, target)
+        } else {
+            near(r.cl_peak, target) && near(r.eta_peak, target)
+        };
+        passed += usize::from(good);
+        let vals = if with_cd_only {
+            format!("cd {}", fmt_num(r.cd_peak))
+        } else {
+            format!("cl {}, eta {}", fmt_num(r.cl_peak), fmt_num(r.eta_peak))
+        };
+        if !good || !with_cd_only {
+            parts.push(format!("{}: {vals}", r.name));
+        }
+    }
+    let head = format!(
+        "{passed} of {} cases peak within {PEAK_TOLERANCE} of {target} f0",
+        rows.len()
+    );
+    let tail = if parts.is_empty() {
+        String::new()
+    } else if with_cd_only {
+        format!("; not: {}", parts.join("; "))
+    } else {
+        format!(" (peak f/f0: {})", parts.join("; "))
+    };
+    (Verdict::of(passed, rows.len()), head + &tail)
+}
+
+fn f1(rows: &[&CaseRow]) -> (Verdict, String) {
+    peaks_at(rows, 1.0, true)
+}
+
+fn f2(rows: &[&CaseRow]) -> (Verdict, String) {
+    peaks_at(
+        &select(rows, &[3.0], |h| (1.0..=2.0).contains(&h)),
+        1.0,
+        false,
+    )
+}
+
+fn f3(rows: &[&CaseRow]) -> (Verdict, String) {
+    peaks_at(&select(rows, &[3.0], |h| h == 0.5), 2.0, false)
+}
+
+fn f4(rows: &[&CaseRow]) -> (Verdict, String) {
+    peaks_at(&select(rows, &[7.0, 10.0], |_| true), 2.0, false)
+}
+
+/// Distinct sorted values of `key` over `rows`.
+fn distinct(rows: &[&CaseRow], key: fn(&CaseRow) -> f64) -> Vec<f64> {
+    let mut v: Vec<f64> = rows.iter().map(|r| key(r)).collect();
+    v.sort_by(f64::total_cmp);
+    v.dedup();
+    v
+}
+
+/// Along each line of constant `group`, with `along` increasing, count neighbouring
+/// pairs where `value` falls; the breaks are listed.
+fn falls_along(
+    rows: &[&CaseRow],
+    group: fn(&CaseRow) -> f64,
+    along: fn(&CaseRow) -> f64,
+    value: fn(&CaseRow) -> f64,
+    names: (&str, &str),
+) -> (usize, usize, Vec<String>) {
+    let (mut passed, mut total, mut breaks) = (0, 0, Vec::new());
+    for g in distinct(rows, group) {
+        let mut line: Vec<&&CaseRow> = rows.iter().filter(|r| group(r) == g).collect();
+        line.sort_by(|a, b| along(a).total_cmp(&along(b)));
+        for w in line.windows(2) {
+            let (a, b) = (value(w[0]), value(w[1]));
+            total += 1;
+            if b < a {
+                passed += 1;
+            } else {
+                breaks.push(format!(
+                    "{} = {g}: {} {} -> {}: {} -> {}",
+                    names.0,
+                    names.1,
+                    along(w[0]),
+                    along(w[1]),
+                    fmt_num(a),
+                    fmt_num(b)
+                ));
+            }
+        }
+    }
+    (passed, total, breaks)
+}
+
+fn kc(r: &CaseRow) -> f64 {
+    r.keulegan_carpenter
+}
+fn hd(r: &CaseRow) -> f64 {
+    r.submergence
+}
+
+fn summary_of(passed: usize, total: usize, what: &str, breaks: &[String]) -> String {
+    let mut s = format!("{what} in {passed} of {total} neighbouring pairs");
+    if !breaks.is_empty() {
+        s += &format!("; not: {}", breaks.join("; "));
+    }
+    s
+}
+
+fn f5(rows: &[&CaseRow]) -> (Verdict, String) {
+    let (p, t, b) = falls_along(rows, kc, hd, |r| r.cl_rms, ("KC", "H/D"));
+    let mut s = summary_of(p, t, "C_l rms falls as H/D grows", &b);
+    // the drop from H/D = 1 to 2 at each KC
+    let drops: Vec<String> = distinct(rows, kc)
+        .into_iter()
+        .filter_map(|k| {
+            let at = |h: f64| {
+                rows.iter()
+                    .find(|r| r.keulegan_carpenter == k && r.submergence == h)
+                    .map(|r| r.cl_rms)
+            };
+            Some(format!("KC = {k}: {}", fmt_num(at(1.0)? - at(2.0)?)))
+        })
+        .collect();
+    if !drops.is_empty() {
+        s += &format!(". Drop of C_l rms from H/D = 1 to 2: {}", drops.join(", "));
+    }
+    (Verdict::of(p, t), s)
+}
+
+fn f6(rows: &[&CaseRow]) -> (Verdict, String) {
+    let (p, t, b) = falls_along(rows, hd, kc, |r| r.cl_rms, ("H/D", "KC"));
+    (
+        Verdict::of(p, t),
+        summary_of(p, t, "C_l rms falls as KC grows", &b),
+    )
+}
+
+fn f7(rows: &[&CaseRow]) -> (Verdict, String) {
+    let not: Vec<String> = rows
+        .iter()
+        .filter(|r| !(r.cl_mean < 0.0))
+        .map(|r| format!("{}: {}", r.name, fmt_num(r.cl_mean)))
+        .collect();
+    let p = rows.len() - not.len();
+    let mut s = format!("C_l mean < 0 in {p} of {} cases", rows.len());
+    if !not.is_empty() {
+        s += &format!("; not: {}", not.join("; "));
+    }
+    (Verdict::of(p, rows.len()), s)
+}
+
+fn f8(rows: &[&CaseRow]) -> (Verdict, String) {
+    let low = select(rows, &[], |h| h <= 1.0);
+    let (p, t, b) = falls_along(&low, kc, hd, |r| r.cl_mean.abs(), ("KC", "H/D"));
+    let mut s = summary_of(p, t, "up to H/D = 1, |C_l mean| falls", &b);
+    let (mut flat, mut groups) = (0, 0);
+    let mut spreads = Vec::new();
+    for k in distinct(rows, kc) {
+        let v: Vec<f64> = select(rows, &[k], |h| h >= 1.0)
+            .iter()
+            .map(|r| r.cl_mean.abs())
+            .collect();
+        if v.len() < 2 {
+            continue;
+        }
+        let (lo, hi) = v
+            .iter()
+            .fold((f64::INFINITY, 0.0f64), |(a, b), &x| (a.min(x), b.max(x)));
+        let mean = v.iter().sum::<f64>() / v.len() as f64;
+        let spread = (hi - lo) / mean;
+        groups += 1;
+        flat += usize::from(spread <= CONSTANT_SPREAD);
+        spreads.push(format!("KC = {k}: {}", fmt_num(spread)));
+    }
+    if groups > 0 {
+        s += &format!(
+            ". For H/D >= 1, (max - min)/mean of |C_l mean| (about constant if <= {CONSTANT_SPREAD}): {}",
+            spreads.join(", ")
+        );
+    }
+    (Verdict::of(p + flat, t + groups), s)
+}
+
+/// Least-squares line y = a + b x: (slope b, R^2).
+pub fn linear_fit(x: &[f64], y: &[f64]) -> (f64, f64) {
+    let n = x.len() as f64;
+    let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
+    let sxy: f64 = x.iter().zip(y).map(|(a, b)| (a - mx) * (b - my)).sum();
+    let sxx: f64 = x.iter().map(|a| (a - mx) * (a - mx)).sum();
+    let syy: f64 = y.iter().map(|b| (b - my) * (b - my)).sum();
+    let slope = sxy / sxx;
+    let r2 = if syy > 0.0 {
+        sxy * sxy / (sxx * syy)
+    } else {
+        1.0
+    };
+    (slope, r2)
+}
+
+fn f9(rows: &[&CaseRow]) -> (Verdict, String) {
+    let (mut p, mut t) = (0, 0);
+    let mut parts = Vec::new();
+    for k in distinct(rows, kc) {
+        let line: Vec<&CaseRow> = select(rows, &[k], |_| true)
+            .into_iter()
+            .filter(|r| r.eta_rms.is_finite())
+            .collect();
+        if line.len() < 3 {
+            continue;
+        }
+        let x: Vec<f64> = line.iter().map(|r| r.submergence).collect();
+        let y: Vec<f64> = line.iter().map(|r| r.eta_rms).collect();
+        let (slope, r2) = linear_fit(&x, &y);
+        t += 1;
+        p += usize::from(slope < 0.0 && r2 >= LINEAR_R2);
+        parts.push(format!(
+            "KC = {k}: slope {}, R² {}",
+            fmt_num(slope),
+            fmt_num(r2)
+        ));
+    }
+    let s = format!(
+        "falling and linear (slope < 0, R² >= {LINEAR_R2}) at {p} of {t} KC values: {}",
+        parts.join("; ")
+    );
+    (Verdict::of(p, t), s)
+}
+
+fn f10(rows: &[&CaseRow]) -> (Verdict, String) {
+    let (mut p, mut t) = (0, 0);
+    let mut parts = Vec::new();
+    for h in distinct(rows, hd) {
+        let at = |k: f64| {
+            rows.iter()
+                .find(|r| r.keulegan_carpenter == k && r.submergence == h)
+                .map(|r| r.eta_rms)
+        };
+        let (Some(a), Some(b), Some(c)) = (at(3.0), at(7.0), at(10.0)) else {
+            continue;
+        };
+        t += 1;
+        p += usize::from(b < a && b < c);
+        parts.push(format!(
+            "H/D = {h}: {} / {} / {}",
+            fmt_num(a),
+            fmt_num(b),
+            fmt_num(c)
+        ));
+    }
+    let verdict = match (p, t) {
+        (_, 0) => Verdict::NoData,
+        (p, t) if 4 * p >= 3 * t => Verdict::Holds,
+        (0, _) => Verdict::DoesNotHold,
+        _ => Verdict::Partly,
+    };
+    let s = format!(
+        "lowest at KC = 7 at {p} of {t} H/D values (\"generally\": at least 3/4); eta rms at KC = 3 / 7 / 10: {}",
+        parts.join("; ")
+    );
+    (verdict, s)
+}
+
+fn f11(rows: &[&CaseRow]) -> (Verdict, String) {
+    let kc3 = select(rows, &[3.0], |_| true);
+    if kc3.is_empty() {
+        return (Verdict::NoData, "no KC = 3 case finished".into());
+    }
+    let parts: Vec<String> = kc3
+        .iter()
+        .map(|r| {
+            format!(
+                "H/D = {}: C_l peak {} f0, C_l rms {}",
+                r.submergence,
+                fmt_num(r.cl_peak),
+                fmt_num(r.cl_rms)
+            )
+        })
+        .collect();
+    let s = format!(
+        "vortex shedding is judged from the vorticity figures; spectral evidence at KC = 3 \
+         (the paper pairs no shedding, H/D >= 1, with a transverse-force peak at f0, item 2, \
+         and the vortex street at H/D = 0.5 with 2 f0, item 3): {}",
+        parts.join("; ")
+    );
+    (Verdict::FromFigures, s)
+}

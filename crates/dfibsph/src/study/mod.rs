@@ -1,0 +1,17 @@
+//! Parameter studies: the paper's free-surface study (Sec. 3.2) and others like it.
+//!
+//! [`spec`] reads a study file and expands it into one resolved case per (KC, H/D) grid
+//! point; [`run`] runs them N at a time, resumably; [`table`] reads the finished cases
+//! back into rows and writes `study.csv`; [`findings`] checks the paper's eleven
+//! findings against the rows; [`report`] draws the figures and writes `report.md`.
+//! The study file format is in `docs/study-format.md`.
+
+pub mod findings;
+pub mod report;
+pub mod run;
+pub mod spec;
+pub mod table;
+
+pub use report::write_outputs;
+pub use run::{run_study, Event, StudyOptions};
+pub use spec::{load, parse, Study, StudyCase, StudyError};

@@ -1,0 +1,411 @@
+//! `study.csv`, the figures and `report.md` of a study directory, regenerated from the
+//! finished cases' outputs every time (so they never count a case twice).
+
+use super::findings::{evaluate, Finding};
+use super::run::read_manifest;
+use super::spec::StudyError;
+use super::table::{fmt_num, read_rows, write_tables, CaseRow};
+use crate::figures::vorticity::{plot_vorticity, VorticityOptions};
+use crate::figures::{
+    plot_force_history, plot_gauge_history, plot_spectra_grid, plot_trend, read_geometry,
+    run_spectrum, GridCell, RunGeometry, Signal,
+};
+use crate::output::atomic::write_bytes_atomic;
+use crate::postprocess::PostError;
+use std::path::Path;
+
+/// Phases (degrees) of the vorticity figures.
+pub const VORTICITY_PHASES: [f64; 4] = [0.0, 90.0, 180.0, 270.0];
+
+/// Regenerate `study.csv`, `failures.txt`, the figures and `report.md` in `out`.
+/// Figures that cannot be drawn are reported (returned and listed in the report), not
+/// fatal.
+pub fn write_outputs(out: &Path) -> Result<Vec<String>, StudyError> {
+    let m = read_manifest(out)?;
+    let rows = read_rows(out, &m);
+    write_tables(out, &rows)?;
+    let fig_dir = out.join("figures");
+    std::fs::create_dir_all(fig_dir.join("cases")).map_err(|e| StudyError::io(&fig_dir, e))?;
+    let mut warnings = Vec::new();
+    for r in rows.iter().filter(|r| r.ok()) {
+        case_figures(out, r, &mut warnings);
+    }
+    study_figures(
+        out,
+        &m.keulegan_carpenter,
+        &m.submergence,
+        &rows,
+        &mut warnings,
+    );
+    let findings = evaluate(&rows);
+    let geo = rows
+        .iter()
+        .find(|r| r.ok())
+        .and_then(|r| read_geometry(&r.run_dir).ok());
+    let text = report_text(
+        &m.name,
+        &m.description,
+        &rows,
+        &findings,
+        geo.as_ref(),
+        &warnings,
+    );
+    let path = out.join("report.md");
+    write_bytes_atomic(&path, text.as_bytes()).map_err(|e| StudyError::io(&path, e))?;
+    Ok(warnings)
+}
+
+/// Relative paths of a case's figures.
+fn case_figure(name: &str, what: &str) -> String {
+    format!("figures/cases/{name}-{what}.png")
+}
+
+/// Whether `fig` exists and is newer than the run's summary.json.
+fn up_to_date(fig: &Path, run_dir: &Path) -> bool {
+    let modified = |p: &Path| std::fs::metadata(p).and_then(|m| m.modified()).ok();
+    match (modified(fig), modified(&run_dir.join("summary.json"))) {
+        (Some(f), Some(s)) => f >= s,
+        _ => false,
+    }
+}
+
+fn case_figures(out: &Path, r: &CaseRow, warnings: &mut Vec<String>) {
+    type Draw = fn(&Path, &Path) -> Result<(), PostError>;
+    let vorticity: Draw = |run, png| {
+        let opts = VorticityOptions {
+            phases_deg: VORTICITY_PHASES.to_vec(),
+            window: None,
+            out: png.to_path_buf(),
+        };
+        plot_vorticity(run, &opts).map(|_| ())
+    };
+    let jobs: [(&str, Draw); 3] = [
+        ("forces", plot_force_history),
+        ("gauges", plot_gauge_history),
+        ("vorticity", vorticity),
+    ];
+    for (what, draw) in jobs {
+        let png = out.join(case_figure(&r.name, what));
+        if up_to_date(&png, &r.run_dir) {
+            continue;
+        }
+        if let Err(e) = draw(&r.run_dir, &png) {
+            warnings.push(format!("{} {what} figure: {e}", r.name));
+        }
+    }
+}
+
+fn study_figures(
+    out: &Path,
+    kcs: &[f64],
+    hs: &[f64],
+    rows: &[CaseRow],
+    warnings: &mut Vec<String>,
+) {
+    let find = |k: f64, h: f64| {
+        rows.iter()
+            .find(|r| r.keulegan_carpenter == k && r.submergence == h && r.ok())
+    };
+    for (signal, file) in [
+        (Signal::Drag, "spectra-cd"),
+        (Signal::Lift, "spectra-cl"),
+        (Signal::Elevation, "spectra-eta"),
+    ] {
+        let mut cells = Vec::new();
+        for &k in kcs {
+            for &h in hs {
+                let data =
+                    find(k, h).and_then(|r| run_spectrum(&r.run_dir, signal, &r.main_gauge).ok());
+                cells.push(GridCell {
+                    title: format!("KC = {k}, H/D = {h}"),
+                    data,
+                });
+            }
+        }
+        let png = out.join(format!("figures/{file}.png"));
+        if let Err(e) = plot_spectra_grid(&cells, hs.len(), signal, &png) {
+            warnings.push(format!("{file}: {e}"));
+        }
+    }
+    let trends: [(&str, &str, &str, fn(&CaseRow) -> f64); 3] = [
+        (
+            "trend-cl-rms",
+            "C_l rms against H/D (Fig. 11)",
+            "C_l rms",
+            |r| r.cl_rms,
+        ),
+        (
+            "trend-cl-mean",
+            "C_l mean against H/D (Fig. 12)",
+            "C_l mean",
+            |r| r.cl_mean,
+        ),
+        (
+            "trend-eta-rms",
+            "Elevation rms above the cylinder against H/D (Fig. 13)",
+            "elevation rms / D",
+            |r| r.eta_rms,
+        ),
+    ];
+    for (file, title, label, value) in trends {
+        let lines: Vec<(f64, Vec<f64>, Vec<f64>)> = kcs
+            .iter()
+            .map(|&k| {
+                let pts: Vec<(f64, f64)> = hs
+                    .iter()
+                    .filter_map(|&h| find(k, h).map(|r| (h, value(r))))
+                    .collect();
+                let (x, y) = pts.into_iter().unzip();
+                (k, x, y)
+            })
+            .collect();
+        let png = out.join(format!("figures/{file}.png"));
+        if let Err(e) = plot_trend(&lines, title, label, &png) {
+            warnings.push(format!("{file}: {e}"));
+        }
+    }
+}
+
+/// Linear water waves of angular frequency `omega` in depth `d` under gravity `g`:
+/// wave number k (from omega^2 = g k tanh(k d), Newton) and group velocity.
+pub fn linear_wave(omega: f64, g: f64, d: f64) -> (f64, f64) {
+    let mut k = (omega / (g * d).sqrt()).max(omega * omega / g);
+    for _ in 0..50 {
+        let t = (k * d).tanh();
+        let f = g * k * t - omega * omega;
+        let df = g * t + g * k * d * (1.0 - t * t);
+        let step = f / df;
+        k -= step;
+        if step.abs() < 1e-14 * k {
+            break;
+        }
+    }
+    let kd2 = 2.0 * k * d;
+    let cg = 0.5 * omega / k * (1.0 + kd2 / kd2.sinh());
+    (k, cg)
+}
+
+fn table_row(cells: &[String]) -> String {
+    format!("| {} |\n", cells.join(" | "))
+}
+
+fn results_table(rows: &[CaseRow]) -> String {
+    let head = [
+        "case",
+        "KC",
+        "H/D",
+        "dx",
+        "periods",
+        "status",
+        "cd_rms",
+        "cl_rms",
+        "cl_mean",
+        "c_d",
+        "c_i",
+        "eta_rms",
+        "cd peak f/f0",
+        "cl peak f/f0",
+        "eta peak f/f0",
+        "wall s",
+    ];
+    let mut s = table_row(&head.map(String::from));
+    s += &table_row(&head.map(|_| "---".to_string()));
+    for r in rows {
+        let mut c = vec![
+            r.name.clone(),
+            r.keulegan_carpenter.to_string(),
+            r.submergence.to_string(),
+            fmt_num(r.dx),
+            fmt_num(r.periods),
+            r.status.replace('|', "/"),
+        ];
+        for v in [
+            r.cd_rms, r.cl_rms, r.cl_mean, r.c_d, r.c_i, r.eta_rms, r.cd_peak, r.cl_peak,
+            r.eta_peak,
+        ] {
+            c.push(fmt_num(v));
+        }
+        c.push(format!("{:.0}", r.wall_seconds));
+        s += &table_row(&c);
+    }
+    s
+}
+
+fn findings_table(findings: &[Finding]) -> String {
+    let mut s = table_row(&["#", "the paper", "this run", "evidence"].map(String::from));
+    s += &table_row(&["---"; 4].map(String::from));
+    for f in findings {
+        s += &table_row(&[
+            f.number.to_string(),
+            f.paper.replace('|', "\\|"),
+            format!("**{}**", f.verdict.text()),
+            f.evidence.replace('|', "\\|"),
+        ]);
+    }
+    s
+}
+
+fn reflection_section(rows: &[CaseRow], geo: Option<&RunGeometry>) -> String {
+    let Some(g) = geo.filter(|g| g.gravity > 0.0) else {
+        return "No finished free-surface case: no reflection estimate.\n".into();
+    };
+    let wall = g.body_center[0].min(g.tank_length - g.body_center[0]);
+    let mut s = format!(
+        "Linear waves in depth {} under g = {}: the body sits {} D from the nearer end wall, \
+         the damping layers are {} D wide. A wave leaving the body at t = 0 comes back from \
+         the wall after 2 x {} / c_g; the analysis starts at t0 = (periods - analysis periods) T.\n\n",
+        fmt_num(g.water_depth),
+        fmt_num(g.gravity),
+        fmt_num(wall),
+        fmt_num(g.damping_length),
+        fmt_num(wall)
+    );
+    s += &table_row(
+        &[
+            "KC",
+            "harmonic",
+            "wavelength / D",
+            "c_g",
+            "return time / T",
+            "t0 / T",
+            "damping width / wavelength",
+        ]
+        .map(String::from),
+    );
+    s += &table_row(&["---"; 7].map(String::from));
+    let mut kcs: Vec<&CaseRow> = rows.iter().filter(|r| r.ok()).collect();
+    kcs.dedup_by(|a, b| a.keulegan_carpenter == b.keulegan_carpenter);
+    for r in kcs {
+        for n in [1.0, 2.0, 3.0] {
+            let omega = n * std::f64::consts::TAU / r.period;
+            let (k, cg) = linear_wave(omega, g.gravity, g.water_depth);
+            let lambda = std::f64::consts::TAU / k;
+            s += &table_row(&[
+                r.keulegan_carpenter.to_string(),
+                format!("{n} f0"),
+                fmt_num(lambda),
+                fmt_num(cg),
+                fmt_num(2.0 * wall / cg / r.period),
+                fmt_num(r.periods - r.analysis_periods),
+                fmt_num(g.damping_length / lambda),
+            ]);
+        }
+    }
+    s += "\nWhere the return time is shorter than t0, reflected waves are in the analysed \
+          window unless the damping layers absorb them; the check is then the elevation at \
+          the gauges beside the damping layers (rms below, histories in the gauges figures) \
+          and a run with a longer tank or wider layers giving the same coefficients.\n\n";
+    s += &table_row(&["case", "gauge", "x", "elevation rms"].map(String::from));
+    s += &table_row(&["---"; 4].map(String::from));
+    for r in rows.iter().filter(|r| r.ok()) {
+        for (name, x, rms) in &r.gauges {
+            s += &table_row(&[r.name.clone(), name.clone(), fmt_num(*x), fmt_num(*rms)]);
+        }
+    }
+    s
+}
+
+fn figures_section(rows: &[CaseRow]) -> String {
+    let mut s = String::from(
+        "Spectra (rows KC, columns H/D, Fig. 10 layout): \
+         [C_d](figures/spectra-cd.png), [C_l](figures/spectra-cl.png), \
+         [elevation](figures/spectra-eta.png).\n\n\
+         Trends: [C_l rms](figures/trend-cl-rms.png) (Fig. 11), \
+         [C_l mean](figures/trend-cl-mean.png) (Fig. 12), \
+         [elevation rms](figures/trend-eta-rms.png) (Fig. 13).\n\n\
+         ![C_l rms](figures/trend-cl-rms.png)\n\n![spectra of C_l](figures/spectra-cl.png)\n\n",
+    );
+    s += &table_row(
+        &[
+            "case",
+            "forces",
+            "gauges",
+            "vorticity (phases 0, 90, 180, 270)",
+        ]
+        .map(String::from),
+    );
+    s += &table_row(&["---"; 4].map(String::from));
+    for r in rows.iter().filter(|r| r.ok()) {
+        let link = |w: &str| format!("[{w}]({})", case_figure(&r.name, w));
+        s += &table_row(&[
+            r.name.clone(),
+            link("forces"),
+            link("gauges"),
+            link("vorticity"),
+        ]);
+    }
+    s
+}
+
+/// The whole report as Markdown.
+pub fn report_text(
+    name: &str,
+    description: &str,
+    rows: &[CaseRow],
+    findings: &[Finding],
+    geo: Option<&RunGeometry>,
+    warnings: &[String],
+) -> String {
+    let done = rows.iter().filter(|r| r.ok()).count();
+    let failed = rows
+        .iter()
+        .filter(|r| r.status.starts_with("failed"))
+        .count();
+    let wall: f64 = rows.iter().filter(|r| r.ok()).map(|r| r.wall_seconds).sum();
+    let distinct = |f: fn(&CaseRow) -> f64| {
+        let mut v: Vec<String> = rows
+            .iter()
+            .filter(|r| r.ok())
+            .map(|r| fmt_num(f(r)))
+            .collect();
+        v.sort();
+        v.dedup();
+        v.join(", ")
+    };
+    let mut s = format!("# {name}\n\n{description}\n\n");
+    s += &format!(
+        "- resolution dx = {} D; run length {} periods; analysis window: the last {} periods\n\
+         - cases: {} ({done} finished, {failed} failed, {} not run); wall time of the finished cases {:.0} s\n\
+         - generated by `dfibsph study` / `dfibsph plot study` from the run directories\n\n",
+        distinct(|r| r.dx),
+        distinct(|r| r.periods),
+        distinct(|r| r.analysis_periods),
+        rows.len(),
+        rows.len() - done - failed,
+        wall
+    );
+    s += "## Results\n\nElevation: the gauge nearest the mean cylinder position. Peaks: \
+          largest spectral amplitude at f/f0 >= 0.25 over the analysis window.\n\n";
+    s += &results_table(rows);
+    s += "\n## The paper's findings (Sec. 3.2, items 1-11)\n\n";
+    s += &findings_table(findings);
+    s += "\n## Figures\n\n";
+    s += &figures_section(rows);
+    s += "\n## Reflections from the tank ends\n\n";
+    s += &reflection_section(rows, geo);
+    if !warnings.is_empty() {
+        s += "\n## Figures not drawn\n\n";
+        for w in warnings {
+            s += &format!("- {w}\n");
+        }
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn linear_waves_have_the_deep_and_shallow_limits() {
+        let g = 9.81;
+        // deep water: k = omega^2 / g, c_g = half the phase speed
+        let (k, cg) = linear_wave(10.0, g, 100.0);
+        assert!((k - 100.0 / g).abs() < 1e-9 * k);
+        assert!((cg - 0.5 * 10.0 / k).abs() < 1e-9);
+        // shallow water: c = c_g = sqrt(g d)
+        let (k, cg) = linear_wave(0.01, g, 1.0);
+        assert!((0.01 / k - g.sqrt()).abs() < 1e-4);
+        assert!((cg - g.sqrt()).abs() < 1e-4);
+    }
+}

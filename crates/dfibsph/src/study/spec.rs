@@ -1,0 +1,298 @@
+//! The study file and its expansion into one resolved case per grid point.
+//!
+//! A study names a base case file (relative to the study file), a grid of KC and H/D
+//! values, and optional overrides merged into the base case. Each grid point becomes a
+//! case TOML (base + overrides + the grid values + per-period sampling), which goes
+//! through the ordinary case resolver, so bad input gives the same one-line errors.
+//! The format is documented in `docs/study-format.md`.
+
+use crate::case::{self, Case, CaseError};
+use serde::Deserialize;
+use std::path::Path;
+use toml::{Table, Value};
+
+/// The study file as written.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct StudyInput {
+    study: StudySection,
+    grid: GridSection,
+    overrides: Option<Table>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct StudySection {
+    name: Option<String>,
+    description: Option<String>,
+    base_case: String,
+    samples_per_period: Option<f64>,
+    snapshots_per_period: Option<f64>,
+}
+
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct GridSection {
+    keulegan_carpenter: Vec<f64>,
+    submergence: Vec<f64>,
+}
+
+/// Why a study was refused or failed as a whole (one line each).
+#[derive(Debug, thiserror::Error)]
+pub enum StudyError {
+    /// The study file itself (or its base case file) is unreadable or invalid.
+    #[error("{0}")]
+    Input(CaseError),
+    /// One expanded case does not resolve.
+    #[error("study case {case}: {source}")]
+    Case {
+        case: String,
+        #[source]
+        source: CaseError,
+    },
+    /// Reading or writing the study directory failed.
+    #[error("{path}: {reason}")]
+    Io { path: String, reason: String },
+}
+
+impl StudyError {
+    fn invalid(key: &str, reason: impl Into<String>) -> Self {
+        StudyError::Input(CaseError::invalid(key, reason))
+    }
+
+    /// An I/O error on `path`.
+    pub fn io(path: &Path, e: impl std::fmt::Display) -> Self {
+        StudyError::Io {
+            path: path.display().to_string(),
+            reason: e.to_string(),
+        }
+    }
+}
+
+/// One grid point: its name (`kc10-h0.5`), parameters, case text and resolved case.
+#[derive(Debug, Clone)]
+pub struct StudyCase {
+    pub name: String,
+    pub keulegan_carpenter: f64,
+    pub submergence: f64,
+    /// The expanded case file (what `DIR/cases/NAME.toml` holds).
+    pub text: String,
+    pub case: Case,
+}
+
+/// An expanded study.
+#[derive(Debug, Clone)]
+pub struct Study {
+    pub name: String,
+    pub description: String,
+    pub keulegan_carpenter: Vec<f64>,
+    pub submergence: Vec<f64>,
+    /// Cases in grid order: KC outer, H/D inner.
+    pub cases: Vec<StudyCase>,
+}
+
+/// Default samples of forces and gauges per period.
+pub const DEFAULT_SAMPLES_PER_PERIOD: f64 = 200.0;
+/// Default VTU snapshots per period (over the last period).
+pub const DEFAULT_SNAPSHOTS_PER_PERIOD: f64 = 4.0;
+
+/// The name of the case at one grid point, e.g. `kc10-h0.5`.
+pub fn case_name(kc: f64, submergence: f64) -> String {
+    format!("kc{kc}-h{submergence}")
+}
+
+/// Read a study file and expand it; `dx` (the `--dx` flag) overrides `numerics.dx`.
+pub fn load(path: &Path, dx: Option<f64>) -> Result<Study, StudyError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        StudyError::Input(CaseError::Io {
+            file: file.clone(),
+            reason: e.to_string(),
+        })
+    })?;
+    let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+    parse(&text, &file, &dir, dx)
+}
+
+/// Parse and expand study text; `file` names it in messages, `dir` is where the base
+/// case path is relative to.
+pub fn parse(text: &str, file: &str, dir: &Path, dx: Option<f64>) -> Result<Study, StudyError> {
+    let input: StudyInput =
+        toml::from_str(text).map_err(|e| StudyError::Input(case::syntax_error(&e, text, file)))?;
+    let s = &input.study;
+    let per_period = |key: &str, v: Option<f64>, default: f64| -> Result<f64, StudyError> {
+        match v.unwrap_or(default) {
+            v if v.is_finite() && v >= 1.0 => Ok(v),
+            v => Err(StudyError::invalid(
+                key,
+                format!("must be at least 1, got {v}"),
+            )),
+        }
+    };
+    let samples = per_period(
+        "study.samples_per_period",
+        s.samples_per_period,
+        DEFAULT_SAMPLES_PER_PERIOD,
+    )?;
+    let snapshots = per_period(
+        "study.snapshots_per_period",
+        s.snapshots_per_period,
+        DEFAULT_SNAPSHOTS_PER_PERIOD,
+    )?;
+    if let Some(d) = dx {
+        if !(d.is_finite() && d > 0.0) {
+            return Err(StudyError::invalid(
+                "--dx",
+                format!("must be positive, got {d}"),
+            ));
+        }
+    }
+    check_grid("grid.keulegan_carpenter", &input.grid.keulegan_carpenter)?;
+    check_grid("grid.submergence", &input.grid.submergence)?;
+    let base = read_base(&dir.join(&s.base_case))?;
+    let mut base = base;
+    if let Some(o) = &input.overrides {
+        merge(&mut base, o);
+    }
+    let name = s.name.clone().unwrap_or_else(|| "study".into());
+    let mut cases = Vec::new();
+    for &kc in &input.grid.keulegan_carpenter {
+        for &h in &input.grid.submergence {
+            let point = Point {
+                study: &name,
+                kc,
+                submergence: h,
+                dx,
+                samples,
+                snapshots,
+            };
+            cases.push(expand(&base, &point)?);
+        }
+    }
+    Ok(Study {
+        name,
+        description: s.description.clone().unwrap_or_default(),
+        keulegan_carpenter: input.grid.keulegan_carpenter,
+        submergence: input.grid.submergence,
+        cases,
+    })
+}
+
+/// Grid values: at least one, positive, finite, no repeats.
+fn check_grid(key: &str, v: &[f64]) -> Result<(), StudyError> {
+    if v.is_empty() {
+        return Err(StudyError::invalid(key, "must list at least one value"));
+    }
+    for (k, &x) in v.iter().enumerate() {
+        if !(x.is_finite() && x > 0.0) {
+            return Err(StudyError::invalid(
+                key,
+                format!("must be positive, got {x}"),
+            ));
+        }
+        if v[..k].contains(&x) {
+            return Err(StudyError::invalid(key, format!("{x} is listed twice")));
+        }
+    }
+    Ok(())
+}
+
+fn read_base(path: &Path) -> Result<Table, StudyError> {
+    let file = path.display().to_string();
+    let text = std::fs::read_to_string(path).map_err(|e| {
+        StudyError::Input(CaseError::Io {
+            file: file.clone(),
+            reason: format!("study.base_case: {e}"),
+        })
+    })?;
+    toml::from_str(&text).map_err(|e| StudyError::Input(case::syntax_error(&e, &text, &file)))
+}
+
+/// Merge `over` into `base`: tables key by key (recursively), anything else replaced.
+pub fn merge(base: &mut Table, over: &Table) {
+    for (k, v) in over {
+        match (base.get_mut(k), v) {
+            (Some(Value::Table(b)), Value::Table(o)) => merge(b, o),
+            _ => {
+                base.insert(k.clone(), v.clone());
+            }
+        }
+    }
+}
+
+/// The values one grid point sets.
+struct Point<'a> {
+    study: &'a str,
+    kc: f64,
+    submergence: f64,
+    dx: Option<f64>,
+    samples: f64,
+    snapshots: f64,
+}
+
+/// The table at `key` in `t`, created if absent; an error if `key` holds a non-table.
+fn section<'t>(t: &'t mut Table, key: &str) -> Result<&'t mut Table, StudyError> {
+    let v = t
+        .entry(key.to_string())
+        .or_insert_with(|| Value::Table(Table::new()));
+    v.as_table_mut()
+        .ok_or_else(|| StudyError::invalid(key, "must be a table in the base case"))
+}
+
+/// Build and resolve the case of one grid point.
+fn expand(base: &Table, p: &Point) -> Result<StudyCase, StudyError> {
+    let name = case_name(p.kc, p.submergence);
+    let mut t = base.clone();
+    let info = section(&mut t, "case")?;
+    info.insert("name".into(), Value::String(name.clone()));
+    info.insert(
+        "description".into(),
+        Value::String(format!(
+            "{}: KC = {}, H/D = {}",
+            p.study, p.kc, p.submergence
+        )),
+    );
+    section(&mut t, "flow")?.insert("keulegan_carpenter".into(), Value::Float(p.kc));
+    if let Some(dx) = p.dx {
+        section(&mut t, "numerics")?.insert("dx".into(), Value::Float(dx));
+    }
+    let diameter = set_submergence(&mut t, p.submergence)?;
+    let period = p.kc * diameter;
+    let run = section(&mut t, "run")?;
+    run.remove("snapshot_start");
+    run.insert("sample_every".into(), Value::Float(period / p.samples));
+    run.insert("snapshot_every".into(), Value::Float(period / p.snapshots));
+    let text = toml::to_string(&t).map_err(|e| StudyError::invalid("overrides", e.to_string()))?;
+    let case = case::parse(&text, &name).map_err(|source| StudyError::Case {
+        case: name.clone(),
+        source,
+    })?;
+    Ok(StudyCase {
+        name,
+        keulegan_carpenter: p.kc,
+        submergence: p.submergence,
+        text,
+        case,
+    })
+}
+
+/// Set `bodies[0].submergence`; returns the body's diameter (for the period).
+fn set_submergence(t: &mut Table, h: f64) -> Result<f64, StudyError> {
+    let body = t
+        .get_mut("bodies")
+        .and_then(Value::as_array_mut)
+        .and_then(|b| b.first_mut())
+        .and_then(Value::as_table_mut)
+        .ok_or_else(|| StudyError::invalid("bodies", "the base case must have a body"))?;
+    if body.contains_key("center") {
+        return Err(StudyError::invalid(
+            "bodies[0].center",
+            "the study sets the submergence: give center_x in the base case instead",
+        ));
+    }
+    body.insert("submergence".into(), Value::Float(h));
+    let d = body
+        .get("diameter")
+        .and_then(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)));
+    d.ok_or_else(|| StudyError::invalid("bodies[0].diameter", "is required"))
+}

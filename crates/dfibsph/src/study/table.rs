@@ -1,0 +1,226 @@
+//! One row per case, read back from the run directories, and `study.csv`.
+
+use super::run::{run_dir, Manifest};
+use super::spec::StudyError;
+use crate::figures::read_geometry;
+use crate::output::atomic::write_bytes_atomic;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+
+/// The reduced results of one case (NaN where not available).
+#[derive(Debug, Clone, PartialEq)]
+pub struct CaseRow {
+    pub name: String,
+    pub keulegan_carpenter: f64,
+    pub submergence: f64,
+    pub dx: f64,
+    pub period: f64,
+    pub periods: f64,
+    pub analysis_periods: f64,
+    /// `ok`, `failed: REASON` or `not run`.
+    pub status: String,
+    pub cd_rms: f64,
+    pub cl_rms: f64,
+    pub cl_mean: f64,
+    /// Morison c_d and c_i of the in-line force.
+    pub c_d: f64,
+    pub c_i: f64,
+    /// Elevation rms at the gauge nearest the body's mean x.
+    pub eta_rms: f64,
+    pub cd_peak: f64,
+    pub cl_peak: f64,
+    pub eta_peak: f64,
+    pub wall_seconds: f64,
+    /// Every gauge: (name, x, elevation rms).
+    pub gauges: Vec<(String, f64, f64)>,
+    /// Name of the gauge `eta_rms` comes from.
+    pub main_gauge: String,
+    /// Mean position of the body (x, y), its diameter and the still-water level.
+    pub body_center: [f64; 2],
+    pub diameter: f64,
+    pub water_depth: f64,
+    pub run_dir: PathBuf,
+}
+
+impl CaseRow {
+    /// Whether the case finished.
+    pub fn ok(&self) -> bool {
+        self.status == "ok"
+    }
+}
+
+/// The number at `path` in a JSON value; null (how NaN is written) and absent give NaN.
+fn num(v: &Value, path: &[&str]) -> f64 {
+    let mut cur = v;
+    for k in path {
+        match k.parse::<usize>() {
+            Ok(i) => cur = &cur[i],
+            Err(_) => cur = &cur[*k],
+        }
+    }
+    cur.as_f64().unwrap_or(f64::NAN)
+}
+
+/// Read the row of `name` from its run directory; a case not (successfully) run gives a
+/// row of NaNs with its status.
+pub fn read_row(out: &Path, name: &str, kc: f64, h: f64) -> CaseRow {
+    let dir = run_dir(out, name);
+    let mut row = CaseRow {
+        name: name.to_string(),
+        keulegan_carpenter: kc,
+        submergence: h,
+        dx: f64::NAN,
+        period: f64::NAN,
+        periods: f64::NAN,
+        analysis_periods: f64::NAN,
+        status: "not run".into(),
+        cd_rms: f64::NAN,
+        cl_rms: f64::NAN,
+        cl_mean: f64::NAN,
+        c_d: f64::NAN,
+        c_i: f64::NAN,
+        eta_rms: f64::NAN,
+        cd_peak: f64::NAN,
+        cl_peak: f64::NAN,
+        eta_peak: f64::NAN,
+        wall_seconds: f64::NAN,
+        gauges: Vec::new(),
+        main_gauge: String::new(),
+        body_center: [f64::NAN; 2],
+        diameter: f64::NAN,
+        water_depth: f64::NAN,
+        run_dir: dir.clone(),
+    };
+    if let Ok(g) = read_geometry(&dir) {
+        row.dx = g.dx;
+        row.period = g.period;
+        row.periods = g.periods;
+        row.analysis_periods = g.analysis_periods;
+        row.water_depth = g.water_depth;
+        row.body_center = g.body_center;
+        row.diameter = g.diameter;
+    }
+    if let Ok(reason) = std::fs::read_to_string(dir.join("failure.txt")) {
+        row.status = format!("failed: {}", reason.trim());
+    }
+    let summary = std::fs::read_to_string(dir.join("summary.json"))
+        .ok()
+        .and_then(|s| serde_json::from_str::<Value>(&s).ok());
+    if let Some(s) = summary {
+        fill_summary(&mut row, &s);
+        row.status = "ok".into();
+    }
+    row
+}
+
+fn fill_summary(row: &mut CaseRow, s: &Value) {
+    let b = |k: &str| num(s, &["bodies", "0", k]);
+    row.cd_rms = b("cd_rms");
+    row.cl_rms = b("cl_rms");
+    row.cl_mean = b("cl_mean");
+    row.cd_peak = b("cd_peak_f_over_f0");
+    row.cl_peak = b("cl_peak_f_over_f0");
+    row.c_d = num(s, &["bodies", "0", "morison", "c_d"]);
+    row.c_i = num(s, &["bodies", "0", "morison", "c_i"]);
+    row.wall_seconds = num(s, &["wall_seconds"]);
+    let gauges = s["gauges"].as_array().cloned().unwrap_or_default();
+    row.gauges = gauges
+        .iter()
+        .map(|g| {
+            let name = g["name"].as_str().unwrap_or("").to_string();
+            (name, num(g, &["x"]), num(g, &["eta_rms"]))
+        })
+        .collect();
+    // the gauge nearest the body's mean x is "the" elevation
+    let cx = row.body_center[0];
+    let nearest = gauges.iter().min_by(|a, b| {
+        let d = |g: &Value| (num(g, &["x"]) - cx).abs();
+        d(a).total_cmp(&d(b))
+    });
+    if let Some(g) = nearest {
+        row.main_gauge = g["name"].as_str().unwrap_or("").to_string();
+        row.eta_rms = num(g, &["eta_rms"]);
+        row.eta_peak = num(g, &["peak_f_over_f0"]);
+    }
+}
+
+/// Rows of every case of the manifest, in grid order.
+pub fn read_rows(out: &Path, m: &Manifest) -> Vec<CaseRow> {
+    let mut rows = Vec::new();
+    for &kc in &m.keulegan_carpenter {
+        for &h in &m.submergence {
+            let name = super::spec::case_name(kc, h);
+            if m.cases.contains(&name) {
+                rows.push(read_row(out, &name, kc, h));
+            }
+        }
+    }
+    rows
+}
+
+/// The header of `study.csv`.
+pub const CSV_HEADER: &str = "case,kc,h_over_d,dx,periods,analysis_periods,status,cd_rms,cl_rms,cl_mean,c_d,c_i,eta_rms,cd_peak_f_over_f0,cl_peak_f_over_f0,eta_peak_f_over_f0,wall_seconds";
+
+/// `study.csv` as text: the header and one row per case.
+pub fn csv_text(rows: &[CaseRow]) -> String {
+    let mut s = String::from(CSV_HEADER);
+    s.push('\n');
+    for r in rows {
+        let status = r.status.replace([',', '\n', '"'], ";");
+        let nums = [
+            r.cd_rms,
+            r.cl_rms,
+            r.cl_mean,
+            r.c_d,
+            r.c_i,
+            r.eta_rms,
+            r.cd_peak,
+            r.cl_peak,
+            r.eta_peak,
+            r.wall_seconds,
+        ];
+        s.push_str(&format!(
+            "{},{},{},{},{},{},{}",
+            r.name,
+            r.keulegan_carpenter,
+            r.submergence,
+            r.dx,
+            fmt_num(r.periods),
+            fmt_num(r.analysis_periods),
+            status
+        ));
+        for v in nums {
+            s.push(',');
+            s.push_str(&fmt_num(v));
+        }
+        s.push('\n');
+    }
+    s
+}
+
+/// A number for a table: at most 6 decimals, empty when not available.
+pub fn fmt_num(v: f64) -> String {
+    if !v.is_finite() {
+        return String::new();
+    }
+    let s = format!("{v:.6}");
+    let s = s.trim_end_matches('0').trim_end_matches('.');
+    if s == "-0" {
+        "0".into()
+    } else {
+        s.to_string()
+    }
+}
+
+/// Write `DIR/study.csv` and `DIR/failures.txt` (atomically).
+pub fn write_tables(out: &Path, rows: &[CaseRow]) -> Result<(), StudyError> {
+    let path = out.join("study.csv");
+    write_bytes_atomic(&path, csv_text(rows).as_bytes()).map_err(|e| StudyError::io(&path, e))?;
+    let failures: String = rows
+        .iter()
+        .filter(|r| r.status.starts_with("failed"))
+        .map(|r| format!("{}: {}\n", r.name, r.status))
+        .collect();
+    let path = out.join("failures.txt");
+    write_bytes_atomic(&path, failures.as_bytes()).map_err(|e| StudyError::io(&path, e))
+}
