@@ -1,0 +1,266 @@
+//! Studies: expansion of the shipped paper study, one-line errors for bad study files, a
+//! coarse two-case study run end to end (study.csv, figures, report.md), resuming after
+//! an interruption, and failing cases reported while the rest go on.
+
+use dfibsph::study::{self, run_study, Event, StudyOptions};
+use std::path::{Path, PathBuf};
+
+/// A tiny free-surface case: 6 D x 3 D tank, dx = 0.125 D, half a period (about a
+/// second on one core).
+const TINY_BASE: &str = r#"
+[flow]
+reynolds = 100
+keulegan_carpenter = 1
+froude = 0.35
+[numerics]
+dx = 0.125
+[tank]
+length = 6
+height = 3
+water_depth = 2.25
+damping_length = 1
+[[bodies]]
+diameter = 1
+center_x = 3
+submergence = 0.5
+[run]
+periods = 0.5
+[[gauges]]
+name = "above"
+x = 3
+[[gauges]]
+name = "left"
+x = 1.2
+"#;
+
+const TINY_STUDY: &str = r#"
+[study]
+name = "tiny"
+base_case = "base.toml"
+snapshots_per_period = 8
+[grid]
+keulegan_carpenter = [1, 1.5]
+submergence = [0.5]
+"#;
+
+fn temp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("dfibsph-study-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    d
+}
+
+/// Write the tiny base case and `study` into a fresh directory; the study file's path.
+fn tiny(name: &str, study: &str) -> PathBuf {
+    let d = temp(name);
+    std::fs::write(d.join("base.toml"), TINY_BASE).unwrap();
+    std::fs::write(d.join("study.toml"), study).unwrap();
+    d.join("study.toml")
+}
+
+fn opts(out: &Path) -> StudyOptions {
+    StudyOptions {
+        out: out.to_path_buf(),
+        jobs: 2,
+        threads: 2,
+        retry_failed: false,
+    }
+}
+
+fn csv_rows(out: &Path) -> Vec<Vec<String>> {
+    let text = std::fs::read_to_string(out.join("study.csv")).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(lines.next().unwrap(), study::table::CSV_HEADER);
+    lines
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect()
+}
+
+fn png_size(path: &Path) -> (u32, u32) {
+    let bytes = std::fs::read(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let r = png::Decoder::new(std::io::Cursor::new(bytes))
+        .read_info()
+        .unwrap();
+    let info = r.info();
+    (info.width, info.height)
+}
+
+#[test]
+fn paper_study_expands_to_the_paper_grid() {
+    let path = Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../cases/paper-study.toml"
+    ));
+    let s = study::load(path, None).unwrap();
+    assert_eq!(s.cases.len(), 15);
+    assert_eq!(s.cases[0].name, "kc3-h0.5");
+    assert_eq!(s.cases[14].name, "kc10-h2");
+    assert_eq!(s.cases[1].name, "kc3-h0.75");
+    for c in &s.cases {
+        let case = &c.case;
+        let t = c.keulegan_carpenter; // T = KC D / U with D = U = 1
+        assert!((case.derived.period - t).abs() < 1e-12, "{}", c.name);
+        assert!((case.run.end_time - 10.0 * t).abs() < 1e-9);
+        assert_eq!(case.run.analysis_periods, 5.0);
+        assert!((case.run.sample_every - t / 200.0).abs() < 1e-12);
+        assert!((case.run.snapshot_every - t / 4.0).abs() < 1e-12);
+        assert!((case.run.snapshot_start - 9.0 * t).abs() < 1e-9);
+        assert_eq!(case.bodies[0].submergence, Some(c.submergence));
+        // the top of the cylinder H below the still-water level 7
+        let top = case.bodies[0].center[1] + 0.5;
+        assert!((7.0 - top - c.submergence).abs() < 1e-12);
+        assert_eq!(case.numerics.dx, 0.04);
+        let xs: Vec<f64> = case.gauges.iter().map(|g| g.x).collect();
+        assert_eq!(xs, vec![20.0, 9.0, 31.0]);
+        assert_eq!(case.case.name, c.name);
+    }
+    let s = study::load(path, Some(0.1)).unwrap();
+    assert!(s.cases.iter().all(|c| c.case.numerics.dx == 0.1));
+}
+
+fn refused(study_text: &str, expect: &str) {
+    let path = tiny("bad", study_text);
+    let e = study::load(&path, None).unwrap_err().to_string();
+    assert_eq!(e.lines().count(), 1, "{e}");
+    assert!(e.contains(expect), "{e} (expected {expect:?})");
+}
+
+#[test]
+fn bad_study_files_are_refused_in_one_line() {
+    let grid = "[grid]\nkeulegan_carpenter = [1]\nsubmergence = [0.5]\n";
+    refused(
+        &format!("[study]\nbase_case = \"base.toml\"\nnmae = \"x\"\n{grid}"),
+        "unknown field",
+    );
+    refused(
+        &format!("[study]\nbase_case = \"nothere.toml\"\n{grid}"),
+        "nothere.toml",
+    );
+    refused(
+        "[study]\nbase_case = \"base.toml\"\n[grid]\nkeulegan_carpenter = [1, 1]\nsubmergence = [0.5]\n",
+        "grid.keulegan_carpenter: 1 is listed twice",
+    );
+    refused(
+        "[study]\nbase_case = \"base.toml\"\n[grid]\nkeulegan_carpenter = [-1]\nsubmergence = [0.5]\n",
+        "grid.keulegan_carpenter: must be positive",
+    );
+    refused(
+        &format!("[study]\nbase_case = \"base.toml\"\nsamples_per_period = 0\n{grid}"),
+        "study.samples_per_period",
+    );
+    // an override the case resolver refuses names the case and the key
+    refused(
+        &format!("[study]\nbase_case = \"base.toml\"\n{grid}[overrides.numerics]\ncfl = 5\n"),
+        "study case kc1-h0.5: numerics.cfl",
+    );
+    refused(
+        &format!("[study]\nbase_case = \"base.toml\"\n{grid}[overrides.tank]\nwidth = 5\n"),
+        "unknown field `width`",
+    );
+    // a submergence that puts the body through the bottom
+    refused(
+        "[study]\nbase_case = \"base.toml\"\n[grid]\nkeulegan_carpenter = [1]\nsubmergence = [5]\n",
+        "study case kc1-h5",
+    );
+}
+
+#[test]
+fn coarse_two_case_study_runs_resumes_and_reports() {
+    let path = tiny("run", TINY_STUDY);
+    let out = path.parent().unwrap().join("out");
+    let s = study::load(&path, None).unwrap();
+    let events = std::sync::Mutex::new(Vec::new());
+    let log = |e: Event| events.lock().unwrap().push(format!("{e:?}"));
+    let failed = run_study(&s, &opts(&out), &log).unwrap();
+    assert!(failed.is_empty(), "{failed:?}");
+    study::write_outputs(&out).unwrap();
+    let rows = csv_rows(&out);
+    assert_eq!(rows.len(), 2);
+    assert!(rows.iter().all(|r| r[6] == "ok"), "{rows:?}");
+    assert_eq!(rows[0][0], "kc1-h0.5");
+    assert_eq!(rows[1][0], "kc1.5-h0.5");
+
+    // figures of the right size, and the report lists all 11 findings
+    assert_eq!(
+        png_size(&out.join("figures/cases/kc1-h0.5-forces.png")),
+        (1100, 500)
+    );
+    assert_eq!(
+        png_size(&out.join("figures/cases/kc1-h0.5-gauges.png")),
+        (1100, 500)
+    );
+    assert_eq!(png_size(&out.join("figures/spectra-cl.png")), (420, 600));
+    assert_eq!(png_size(&out.join("figures/trend-cl-rms.png")), (900, 600));
+    let (w, _) = png_size(&out.join("figures/cases/kc1.5-h0.5-vorticity.png"));
+    assert_eq!(w, 1800);
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    for k in 1..=11 {
+        assert!(
+            report.contains(&format!("\n| {k} | ")),
+            "finding {k} missing"
+        );
+    }
+    assert!(report.contains("dx = 0.125 D"));
+
+    // interrupt: case 2 loses its summary (killed before the end), case 1 is untouched
+    let keep = out.join("runs/kc1-h0.5/summary.json");
+    let stamp = std::fs::metadata(&keep).unwrap().modified().unwrap();
+    let keep_text = std::fs::read_to_string(&keep).unwrap();
+    std::fs::remove_file(out.join("runs/kc1.5-h0.5/summary.json")).unwrap();
+    std::fs::write(out.join("runs/kc1.5-h0.5/junk.partial"), "half").unwrap();
+    events.lock().unwrap().clear();
+    let failed = run_study(&s, &opts(&out), &log).unwrap();
+    assert!(failed.is_empty());
+    study::write_outputs(&out).unwrap();
+    let ev = events.lock().unwrap().clone();
+    assert_eq!(
+        ev.iter().filter(|e| e.starts_with("Started")).count(),
+        1,
+        "{ev:?}"
+    );
+    assert!(ev
+        .iter()
+        .any(|e| e.contains("Kept") && e.contains("kc1-h0.5")));
+    assert_eq!(std::fs::metadata(&keep).unwrap().modified().unwrap(), stamp);
+    assert_eq!(std::fs::read_to_string(&keep).unwrap(), keep_text);
+    assert!(!out.join("runs/kc1.5-h0.5/junk.partial").exists());
+    let again = csv_rows(&out);
+    assert_eq!(again.len(), 2);
+    assert_eq!(again[0], rows[0], "finished case changed");
+    assert_eq!(again[1][6], "ok");
+
+    // a changed study (dx) reruns its cases
+    let s2 = study::load(&path, Some(0.2)).unwrap();
+    assert!(matches!(
+        study::run::status(&out, &s2.cases[0]),
+        study::run::CaseStatus::NotRun
+    ));
+    std::fs::remove_dir_all(path.parent().unwrap()).ok();
+}
+
+#[test]
+fn failing_cases_are_reported_and_the_rest_go_on() {
+    // an absurdly narrow density band makes KC = 1 stop as unstable; KC = 1.5 is given
+    // the same band, so both fail, are recorded, and are kept (not rerun) next time
+    let text =
+        format!("{TINY_STUDY}[overrides.numerics]\ndensity_ratio_band = [0.999999, 1.000001]\n");
+    let path = tiny("fail", &text);
+    let out = path.parent().unwrap().join("out");
+    let s = study::load(&path, None).unwrap();
+    let failed = run_study(&s, &opts(&out), &|_| {}).unwrap();
+    assert_eq!(failed.len(), 2, "{failed:?}");
+    study::write_outputs(&out).unwrap();
+    let rows = csv_rows(&out);
+    assert!(
+        rows.iter().all(|r| r[6].starts_with("failed: unstable")),
+        "{rows:?}"
+    );
+    let failures = std::fs::read_to_string(out.join("failures.txt")).unwrap();
+    assert_eq!(failures.lines().count(), 2, "{failures}");
+    let events = std::sync::Mutex::new(Vec::new());
+    let log = |e: Event| events.lock().unwrap().push(format!("{e:?}"));
+    let failed = run_study(&s, &opts(&out), &log).unwrap();
+    assert_eq!(failed.len(), 2);
+    assert!(events.lock().unwrap().iter().all(|e| e.contains("Kept")));
+    std::fs::remove_dir_all(path.parent().unwrap()).ok();
+}
