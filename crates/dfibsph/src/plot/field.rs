@@ -218,7 +218,7 @@ mod tests {
                 if j > 15 {
                     f64::NAN
                 } else {
-                    (i as f64 - 20.0) / 10.0
+                    (i as f64 - 20.0) / 5.0
                 }
             })
             .collect();

@@ -167,4 +167,17 @@ mod tests {
         let y = measure(&x, &kind, dx, 2.0).unwrap();
         assert!((y - 2.0).abs() < 0.25 * dx, "{y}");
     }
+
+    #[test]
+    fn sinusoidal_surface_is_followed() {
+        // a known surface: depth 2 + 0.15 sin(2 pi x / 2), a wavelength of 50 spacings
+        let dx = 0.04;
+        let shape = |px: f64| 0.15 * (std::f64::consts::PI * px).sin();
+        let (x, kind) = column_of_water(2.0, dx, shape);
+        for at in [0.5, 1.0, 1.5, 2.25, 3.1] {
+            let y = measure(&x, &kind, dx, at).unwrap();
+            let want = 2.0 + shape(at);
+            assert!((y - want).abs() < 0.5 * dx, "at {at}: {y} vs {want}");
+        }
+    }
 }

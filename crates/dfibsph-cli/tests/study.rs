@@ -1,0 +1,119 @@
+//! `dfibsph study` killed while its second case runs, then restarted: every case ends up
+//! in study.csv exactly once, and the case finished before the kill is not rerun.
+
+use std::io::{BufRead, BufReader};
+use std::process::{Command, Stdio};
+
+const BASE: &str = r#"
+[flow]
+reynolds = 100
+keulegan_carpenter = 1
+froude = 0.35
+[numerics]
+dx = 0.125
+[tank]
+length = 6
+height = 3
+water_depth = 2.25
+damping_length = 1
+[[bodies]]
+diameter = 1
+center_x = 3
+submergence = 0.5
+[run]
+periods = 1
+[[gauges]]
+x = 3
+"#;
+
+const STUDY: &str = r#"
+[study]
+name = "kill"
+base_case = "base.toml"
+[grid]
+keulegan_carpenter = [1, 1.5]
+submergence = [0.5]
+"#;
+
+fn dfibsph() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_dfibsph"))
+}
+
+#[test]
+fn killed_study_restarted_finishes_every_case_once() {
+    let dir = std::env::temp_dir().join(format!("dfibsph-cli-kill-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("base.toml"), BASE).unwrap();
+    std::fs::write(dir.join("study.toml"), STUDY).unwrap();
+    let out = dir.join("out");
+    let args = |c: &mut Command| {
+        c.arg("study")
+            .arg(dir.join("study.toml"))
+            .arg("--out")
+            .arg(&out)
+            .args(["--jobs", "1", "--threads", "1"]);
+    };
+    let mut cmd = dfibsph();
+    args(&mut cmd);
+    let mut child = cmd.stderr(Stdio::piped()).spawn().unwrap();
+    let stderr = BufReader::new(child.stderr.take().unwrap());
+    let mut seen = Vec::new();
+    for line in stderr.lines() {
+        let line = line.unwrap();
+        let second = line.starts_with("[2/2]");
+        seen.push(line);
+        if second {
+            child.kill().unwrap();
+            break;
+        }
+    }
+    child.wait().unwrap();
+    assert!(seen.iter().any(|l| l.starts_with("[2/2]")), "{seen:?}");
+    let first = out.join("runs/kc1-h0.5/summary.json");
+    let stamp = std::fs::metadata(&first).unwrap().modified().unwrap();
+    assert!(!out.join("runs/kc1.5-h0.5/summary.json").exists());
+
+    let mut cmd = dfibsph();
+    args(&mut cmd);
+    let o = cmd.output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(err.contains("kc1-h0.5: finished before, kept"), "{err}");
+    assert!(err.contains("[1/1] kc1.5-h0.5: started"), "{err}");
+    assert_eq!(
+        std::fs::metadata(&first).unwrap().modified().unwrap(),
+        stamp
+    );
+    let csv = std::fs::read_to_string(out.join("study.csv")).unwrap();
+    let names: Vec<&str> = csv
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').next().unwrap())
+        .collect();
+    assert_eq!(names, vec!["kc1-h0.5", "kc1.5-h0.5"], "{csv}");
+    assert!(
+        csv.lines()
+            .skip(1)
+            .all(|l| l.split(',').nth(6) == Some("ok")),
+        "{csv}"
+    );
+
+    // bad input: one line, exit 2
+    let o = dfibsph()
+        .args(["study", "/nonexistent/study.toml", "--out"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    let o = dfibsph()
+        .args(["plot", "vorticity"])
+        .arg(out.join("runs/kc1-h0.5"))
+        .args(["--phase", "400"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(2));
+    std::fs::remove_dir_all(&dir).ok();
+}
