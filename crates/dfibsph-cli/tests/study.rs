@@ -4,27 +4,7 @@
 use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
 
-const BASE: &str = r#"
-[flow]
-reynolds = 100
-keulegan_carpenter = 1
-froude = 0.35
-[numerics]
-dx = 0.125
-[tank]
-length = 6
-height = 3
-water_depth = 2.25
-damping_length = 1
-[[bodies]]
-diameter = 1
-center_x = 3
-submergence = 0.5
-[run]
-periods = 1
-[[gauges]]
-x = 3
-"#;
+const BASE: &str = include_str!("../../dfibsph/tests/data/tiny-study-base.toml");
 
 const STUDY: &str = r#"
 [study]
@@ -33,6 +13,8 @@ base_case = "base.toml"
 [grid]
 keulegan_carpenter = [1, 1.5]
 submergence = [0.5]
+[overrides.run]
+periods = 1
 "#;
 
 fn dfibsph() -> Command {

@@ -22,7 +22,8 @@ pub enum PostError {
     Plot(#[from] PlotError),
 }
 
-fn read_err(path: &Path, reason: impl std::fmt::Display) -> PostError {
+/// A read error naming the file.
+pub(crate) fn read_err(path: &Path, reason: impl std::fmt::Display) -> PostError {
     PostError::Read {
         path: path.display().to_string(),
         reason: reason.to_string(),

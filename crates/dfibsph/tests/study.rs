@@ -5,33 +5,8 @@
 use dfibsph::study::{self, run_study, Event, StudyOptions};
 use std::path::{Path, PathBuf};
 
-/// A tiny free-surface case: 6 D x 3 D tank, dx = 0.125 D, half a period (about a
-/// second on one core).
-const TINY_BASE: &str = r#"
-[flow]
-reynolds = 100
-keulegan_carpenter = 1
-froude = 0.35
-[numerics]
-dx = 0.125
-[tank]
-length = 6
-height = 3
-water_depth = 2.25
-damping_length = 1
-[[bodies]]
-diameter = 1
-center_x = 3
-submergence = 0.5
-[run]
-periods = 0.5
-[[gauges]]
-name = "above"
-x = 3
-[[gauges]]
-name = "left"
-x = 1.2
-"#;
+/// A tiny free-surface case (about a second on one core).
+const TINY_BASE: &str = include_str!("data/tiny-study-base.toml");
 
 const TINY_STUDY: &str = r#"
 [study]

@@ -7,18 +7,11 @@ pub mod vorticity;
 
 use crate::analysis::{spectrum, window};
 use crate::plot::{write_grid_png, write_png, Figure, LineSeries, SeriesStyle};
-use crate::postprocess::{read_forces, PostError};
+use crate::postprocess::{read_err, read_forces, PostError};
 use std::path::Path;
 
 /// Spectra are drawn up to this f/f0.
 pub const SPECTRUM_MAX_F: f64 = 5.0;
-
-fn read_err(path: &Path, reason: impl std::fmt::Display) -> PostError {
-    PostError::Read {
-        path: path.display().to_string(),
-        reason: reason.to_string(),
-    }
-}
 
 /// What the figures need from a run's `case.resolved.toml`.
 #[derive(Debug, Clone, PartialEq)]

@@ -13,7 +13,7 @@ use crate::kernel::Wendland;
 use crate::neighbours::{CellGrid, CellList};
 use crate::output::vtk::{read_vtu, PvdSeries};
 use crate::plot::{write_field_grid_png, FieldPanel};
-use crate::postprocess::PostError;
+use crate::postprocess::{read_err, PostError};
 use glam::DVec2;
 use std::path::{Path, PathBuf};
 
@@ -28,13 +28,6 @@ const PLOT_WIDTH_PX: f64 = 640.0;
 const PANEL_OVERHEAD_PX: f64 = 120.0;
 /// Most grid nodes along one side.
 const MAX_NODES: usize = 800;
-
-fn read_err(path: &Path, reason: impl std::fmt::Display) -> PostError {
-    PostError::Read {
-        path: path.display().to_string(),
-        reason: reason.to_string(),
-    }
-}
 
 /// The fluid particles of one snapshot and the body's centroid.
 #[derive(Debug, Clone, Default)]
