@@ -376,7 +376,7 @@ mod tests {
         v.push(1e6);
         v.push(f64::NAN);
         let l = symmetric_limit(v.into_iter());
-        assert!(l <= 5.0 && l >= 4.0, "{l}");
+        assert!((4.0..=5.0).contains(&l), "{l}");
         assert_eq!(symmetric_limit(std::iter::empty()), 1.0);
     }
 }

@@ -529,7 +529,7 @@ fn decode_array(b64: &str, ty: &str) -> Result<Vec<f64>, String> {
         "UInt8" => 1,
         _ => return Err(format!("unsupported array type {ty:?}")),
     };
-    if len % size != 0 {
+    if !len.is_multiple_of(size) {
         return Err(format!("{len} bytes is not a whole number of {ty}"));
     }
     Ok(data

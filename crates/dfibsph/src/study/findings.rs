@@ -68,11 +68,13 @@ pub const STATEMENTS: [&str; 11] = [
     "No vortex shedding at KC = 3 for H/D >= 1; a transverse vortex street at H/D = 0.5 and 0.75.",
 ];
 
+/// The check of one finding on the finished rows: verdict and evidence.
+type Check = fn(&[&CaseRow]) -> (Verdict, String);
+
 /// Evaluate all eleven findings on the finished rows.
 pub fn evaluate(rows: &[CaseRow]) -> Vec<Finding> {
     let ok: Vec<&CaseRow> = rows.iter().filter(|r| r.ok()).collect();
-    let checks: [fn(&[&CaseRow]) -> (Verdict, String); 11] =
-        [f1, f2, f3, f4, f5, f6, f7, f8, f9, f10, f11];
+    let checks: [Check; 11] = [f1, f2, f3, f4, f5, f6, f7, f8, f9, f10, f11];
     checks
         .iter()
         .enumerate()
@@ -244,7 +246,7 @@ fn f6(rows: &[&CaseRow]) -> (Verdict, String) {
 fn f7(rows: &[&CaseRow]) -> (Verdict, String) {
     let not: Vec<String> = rows
         .iter()
-        .filter(|r| !(r.cl_mean < 0.0))
+        .filter(|r| r.cl_mean.is_nan() || r.cl_mean >= 0.0)
         .map(|r| format!("{}: {}", r.name, fmt_num(r.cl_mean)))
         .collect();
     let p = rows.len() - not.len();

@@ -95,6 +95,14 @@ fn case_figures(out: &Path, r: &CaseRow, warnings: &mut Vec<String>) {
     }
 }
 
+/// A trend figure: file stem, title, y label, and the value of a row.
+type Trend = (
+    &'static str,
+    &'static str,
+    &'static str,
+    fn(&CaseRow) -> f64,
+);
+
 fn study_figures(
     out: &Path,
     kcs: &[f64],
@@ -127,7 +135,7 @@ fn study_figures(
             warnings.push(format!("{file}: {e}"));
         }
     }
-    let trends: [(&str, &str, &str, fn(&CaseRow) -> f64); 3] = [
+    let trends: [Trend; 3] = [
         (
             "trend-cl-rms",
             "C_l rms against H/D (Fig. 11)",
