@@ -46,7 +46,9 @@ fn shipped_cases_load() {
     for entry in std::fs::read_dir(&dir).unwrap() {
         let path = entry.unwrap().path();
         if path.extension().is_some_and(|e| e == "toml")
-            && !path.to_string_lossy().contains("study")
+            && !path
+                .file_name()
+                .is_some_and(|f| f.to_string_lossy().contains("study"))
         {
             load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
             n += 1;
