@@ -85,10 +85,7 @@ pub fn initial_state(case: &Case) -> Initial {
     let c0 = case.derived.c0;
     let mass = dx * dx;
     let bodies = bodies(case);
-    let fills: Vec<Vec<FillParticle>> = bodies
-        .iter()
-        .map(|b| body_fill(b, case, nx, ny))
-        .collect();
+    let fills: Vec<Vec<FillParticle>> = bodies.iter().map(|b| body_fill(b, case, nx, ny)).collect();
     let mut p = Particles::default();
 
     // fluid: lattice points in the liquid, outside every body and clear of its particles
@@ -110,7 +107,9 @@ pub fn initial_state(case: &Case) -> Initial {
                 return true;
             }
             b.shape.volume_of_solid(local) == 0.0
-                && fill.iter().all(|f| (b.origin + f.offset - x).length() >= 0.75 * dx)
+                && fill
+                    .iter()
+                    .all(|f| (b.origin + f.offset - x).length() >= 0.75 * dx)
         })
     };
     for j in 0..ny {
@@ -177,20 +176,14 @@ pub fn initial_state(case: &Case) -> Initial {
     }
 
     let lz = case.tank.damping_length;
-    let damping = if lz > 0.0 {
-        vec![
-            DampingLayer {
-                inner: lz,
-                wall: 0.0,
-            },
-            DampingLayer {
-                inner: length - lz,
-                wall: length,
-            },
-        ]
-    } else {
-        Vec::new()
-    };
+    let mut damping = Vec::new();
+    if lz > 0.0 {
+        damping.extend(DampingLayer::pair(0, length, lz));
+        // a cell periodic in y as well gets the frame on all four sides (tank.damping_length)
+        if case.tank.periodic_y {
+            damping.extend(DampingLayer::pair(1, height, lz));
+        }
+    }
     let band = (layers as f64 + 1.0) * dx;
     let top = if case.tank.lid {
         height + band

@@ -346,10 +346,10 @@ impl CaseInput {
                 format!("must be >= 0 and less than half the tank length, got {damping_length}"),
             );
         }
-        if periodic_x && damping_length > 0.0 {
+        if periodic_y && 2.0 * damping_length >= height {
             return err(
                 "tank.damping_length",
-                "damping layers need end walls; the tank is periodic along x",
+                format!("must be less than half the tank height in a cell periodic in y, got {damping_length}"),
             );
         }
         let closed_and_full = lid && blocks.is_empty() && water_depth >= height;
