@@ -1,16 +1,20 @@
 //! `dfibsph`: the command line. Argument parsing, progress display and exit codes only;
 //! the physics lives in the `dfibsph` library.
 //!
-//! Exit status: 0 done, 1 I/O failure, 2 bad input, 3 the run went unstable.
+//! Exit status: 0 done, 1 I/O failure, 2 bad input (a case or checkpoint refused),
+//! 3 the run went unstable, 130 / 143 interrupted by SIGINT / SIGTERM (with a checkpoint).
 
 use clap::{Parser, Subcommand};
 use dfibsph::case::{self, Case};
+use dfibsph::checkpoint;
 use dfibsph::runner::{self, Progress, RunError, RunOptions};
 use dfibsph::solver::Solver;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Arc;
 use std::time::Instant;
 
 #[derive(Parser)]
@@ -34,6 +38,9 @@ enum Command {
         /// Worker threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
+        /// Continue from the newest valid checkpoint in DIR (from the start if it has none).
+        #[arg(long)]
+        resume: bool,
     },
     /// Validate a case and print derived quantities, without running it.
     Check { case: PathBuf },
@@ -77,15 +84,27 @@ const BENCH_CASE: &str = include_str!("../../../cases/paper-kc10-h0.5.toml");
 fn main() -> ExitCode {
     let cli = Cli::parse();
     match cli.command {
-        Command::Run { case, out, threads } => {
+        Command::Run {
+            case: case_path,
+            out,
+            threads,
+            resume,
+        } => {
             if let Err(code) = set_threads(threads) {
                 return code;
             }
-            let case = match case::load(&case) {
+            let case = match case::load(&case_path) {
                 Ok(c) => c,
                 Err(e) => return bad_input(&e),
             };
-            run(&case, out)
+            let stop = match install_stop_handlers() {
+                Ok(s) => s,
+                Err(e) => {
+                    eprintln!("error: cannot install signal handlers: {e}");
+                    return ExitCode::from(1);
+                }
+            };
+            run(&case, &case_path, out, resume, stop)
         }
         Command::Check { case } => match case::load(&case) {
             Ok(c) => {
@@ -129,7 +148,59 @@ fn set_threads(threads: Option<usize>) -> Result<(), ExitCode> {
     Ok(())
 }
 
-fn run(case: &Case, out: PathBuf) -> ExitCode {
+/// SIGINT and SIGTERM set the stop flag to the exit status they ask for (130, 143): the
+/// run stops after its step with a checkpoint. A second signal exits at once.
+fn install_stop_handlers() -> std::io::Result<Arc<AtomicUsize>> {
+    use signal_hook::consts::{SIGINT, SIGTERM};
+    use signal_hook::flag;
+    let stop = Arc::new(AtomicUsize::new(0));
+    let raised = Arc::new(AtomicBool::new(false));
+    for (sig, code) in [(SIGINT, 130), (SIGTERM, 143)] {
+        // handlers run in the order registered: exit if a signal came before
+        flag::register_conditional_shutdown(sig, code as i32, Arc::clone(&raised))?;
+        flag::register(sig, Arc::clone(&raised))?;
+        flag::register_usize(sig, Arc::clone(&stop), code)?;
+    }
+    Ok(stop)
+}
+
+/// The checkpoint to resume from, with a note on stderr of what was chosen or skipped.
+fn resume_point(case: &Case, out: &Path) -> Result<Option<checkpoint::Checkpoint>, ExitCode> {
+    match checkpoint::find_latest(out, case) {
+        Ok(Some(f)) => {
+            for s in &f.skipped {
+                eprintln!("warning: {s}; using the other checkpoint");
+            }
+            eprintln!(
+                "resuming from {} at step {}, t = {:.6}",
+                f.path.display(),
+                f.checkpoint.solver.step,
+                f.checkpoint.solver.time
+            );
+            Ok(Some(f.checkpoint))
+        }
+        Ok(None) => {
+            eprintln!("no checkpoint in {}: starting from t = 0", out.display());
+            Ok(None)
+        }
+        Err(e) => Err(bad_input(&e)),
+    }
+}
+
+fn run(
+    case: &Case,
+    case_path: &Path,
+    out: PathBuf,
+    resume: bool,
+    stop: Arc<AtomicUsize>,
+) -> ExitCode {
+    let start = match resume {
+        true => match resume_point(case, &out) {
+            Ok(s) => s,
+            Err(code) => return code,
+        },
+        false => None,
+    };
     let terminal = std::io::stderr().is_terminal();
     let bar = terminal.then(|| {
         let b = ProgressBar::new(1000);
@@ -156,16 +227,31 @@ fn run(case: &Case, out: PathBuf) -> ExitCode {
             format_seconds(p.eta_seconds())
         )
     };
-    let opts = RunOptions::new(&out);
-    let result = runner::run(case, &opts, |p| match &bar {
-        Some(b) => {
-            b.set_position((1000.0 * p.time / p.end_time) as u64);
-            b.set_message(describe(p));
+    let mut opts = RunOptions::new(&out);
+    opts.stop = Some(Arc::clone(&stop));
+    let mut left_reported = 0;
+    let result = runner::run_from(case, &opts, start, |p| {
+        if p.left_domain > left_reported {
+            let note = format!(
+                "note: t = {:.4}: {} particle(s) have left the tank so far (removed; counted in summary.json as left_domain)",
+                p.time, p.left_domain
+            );
+            match &bar {
+                Some(b) => b.println(note),
+                None => eprintln!("{note}"),
+            }
+            left_reported = p.left_domain;
         }
-        None => {
-            if last_log.elapsed().as_secs_f64() >= 10.0 {
-                eprintln!("{}", describe(p));
-                last_log = Instant::now();
+        match &bar {
+            Some(b) => {
+                b.set_position((1000.0 * p.time / p.end_time) as u64);
+                b.set_message(describe(p));
+            }
+            None => {
+                if last_log.elapsed().as_secs_f64() >= 10.0 {
+                    eprintln!("{}", describe(p));
+                    last_log = Instant::now();
+                }
             }
         }
     });
@@ -190,9 +276,20 @@ fn run(case: &Case, out: PathBuf) -> ExitCode {
             ExitCode::SUCCESS
         }
         Err(RunError::Unstable(e)) => {
-            eprintln!("error: {e}; outputs up to the last good sample are in {}, the unstable state in vtk/unstable.vtu", out.display());
+            eprintln!("error: {e}; outputs up to the last good sample are in {}, the unstable state in vtk/unstable.vtu, the state of the step before in vtk/last_good.vtu and {}", out.display(), checkpoint::FILE);
             ExitCode::from(3)
         }
+        Err(e @ RunError::Interrupted { .. }) => {
+            let code = stop.load(Ordering::SeqCst);
+            let signal = if code == 143 { "SIGTERM" } else { "SIGINT" };
+            eprintln!(
+                "{signal}: {e}; resume with: dfibsph run {} --out {} --resume",
+                case_path.display(),
+                out.display()
+            );
+            ExitCode::from(code.clamp(1, 255) as u8)
+        }
+        Err(RunError::Checkpoint(e)) => bad_input(&e),
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::from(1)

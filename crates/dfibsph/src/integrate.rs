@@ -87,7 +87,7 @@ pub struct TimeStepRule {
 }
 
 /// The parts of the time-step choice, for reporting.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct TimeStep {
     pub dt: f64,
     pub dt_force: f64,

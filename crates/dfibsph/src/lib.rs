@@ -10,6 +10,7 @@ pub mod analysis;
 pub mod body;
 pub mod boundary;
 pub mod case;
+pub mod checkpoint;
 pub mod equations;
 pub mod integrate;
 pub mod kernel;

@@ -26,7 +26,7 @@ impl Kind {
 /// No body covers this particle.
 pub const NO_BODY: u32 = u32::MAX;
 
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Particles {
     pub id: Vec<u32>,
     pub kind: Vec<Kind>,

@@ -3,16 +3,20 @@
 //!
 //! Files in the output directory:
 //!   case.resolved.toml, forces.csv, gauges.csv, probes.csv, summary.json,
-//!   vtk/particles.pvd + vtk/snapshot_NNNNN.vtu.
+//!   vtk/particles.pvd + vtk/snapshot_NNNNN.vtu, checkpoint.bin + checkpoint.prev.bin
+//!   (see `checkpoint`); after an instability vtk/unstable.vtu and vtk/last_good.vtu.
 
 use crate::case::Case;
-use crate::output::atomic::write_bytes_atomic;
+use crate::checkpoint::{self, Checkpoint, CheckpointError, RunnerState};
+use crate::output::atomic::{remove_stale_temporaries, write_bytes_atomic};
 use crate::output::vtk::{write_vtu, Field, PointData, PvdSeries};
 use crate::probes::{self, gauge, line, ForceRow, FORCE_HEADER};
-use crate::solver::{Instability, Solver};
+use crate::solver::{Instability, Solver, SolverState};
 use crate::summary::{summarise, Summary};
 use glam::DVec2;
 use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicUsize, Ordering};
+use std::sync::Arc;
 use std::time::Instant;
 
 /// Why a run ended without finishing.
@@ -24,8 +28,20 @@ pub enum RunError {
         #[source]
         source: std::io::Error,
     },
+    /// The run went unstable. `vtk/unstable.vtu` holds the failed state,
+    /// `vtk/last_good.vtu` and `checkpoint.bin` the state of the step before.
     #[error("{0}")]
     Unstable(Instability),
+    /// The stop flag was raised; the run stopped after a step and wrote a checkpoint.
+    #[error("interrupted at step {step}, t = {time:.6}; checkpoint written to {}", checkpoint.display())]
+    Interrupted {
+        step: u64,
+        time: f64,
+        checkpoint: PathBuf,
+    },
+    /// `resume` was asked for and the checkpoints in the directory were refused.
+    #[error("{0}")]
+    Checkpoint(CheckpointError),
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> RunError + '_ {
@@ -45,6 +61,8 @@ pub struct Progress {
     pub particles: usize,
     pub particle_steps_per_second: f64,
     pub wall_seconds: f64,
+    /// Particles removed so far because they left the tank.
+    pub left_domain: usize,
 }
 
 impl Progress {
@@ -65,6 +83,12 @@ pub struct RunOptions {
     pub flush_seconds: f64,
     /// Wall seconds between progress reports.
     pub progress_seconds: f64,
+    /// Continue from the newest valid checkpoint in `out_dir` (from the start when the
+    /// directory holds no checkpoint).
+    pub resume: bool,
+    /// Raised (non-zero) by the caller, e.g. from a signal handler, to stop the run after
+    /// its current step with a checkpoint (`RunError::Interrupted`).
+    pub stop: Option<Arc<AtomicUsize>>,
 }
 
 impl RunOptions {
@@ -73,12 +97,20 @@ impl RunOptions {
             out_dir: out_dir.into(),
             flush_seconds: 30.0,
             progress_seconds: 0.5,
+            resume: false,
+            stop: None,
         }
+    }
+
+    fn stop_requested(&self) -> bool {
+        self.stop
+            .as_ref()
+            .is_some_and(|s| s.load(Ordering::SeqCst) != 0)
     }
 }
 
 /// Time series gathered during a run.
-#[derive(Debug, Default, Clone)]
+#[derive(Debug, Default, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Records {
     pub forces: Vec<ForceRow>,
     pub gauge_t: Vec<f64>,
@@ -86,92 +118,308 @@ pub struct Records {
     pub probe_lines: Vec<String>,
 }
 
-/// Run a case to its end time.
+/// Run a case to its end time (or, with `opts.resume`, continue it from its newest
+/// checkpoint). Every output is a function of the case alone: a resumed run finishes
+/// with the same bytes as one that was never interrupted (timing fields apart).
 pub fn run(
     case: &Case,
     opts: &RunOptions,
     mut progress: impl FnMut(&Progress),
 ) -> Result<Summary, RunError> {
     let out = &opts.out_dir;
-    std::fs::create_dir_all(out.join("vtk")).map_err(io_err(out))?;
+    let start = match opts.resume {
+        true => checkpoint::find_latest(out, case)
+            .map_err(RunError::Checkpoint)?
+            .map(|f| f.checkpoint),
+        false => None,
+    };
+    run_from(case, opts, start, &mut progress)
+}
+
+/// Run a case from a given checkpoint (or from t = 0 with `None`); `opts.resume` is not
+/// looked at. A caller that wants to report which checkpoint it resumes from finds it
+/// with `checkpoint::find_latest` and passes it here.
+pub fn run_from(
+    case: &Case,
+    opts: &RunOptions,
+    start: Option<Checkpoint>,
+    mut progress: impl FnMut(&Progress),
+) -> Result<Summary, RunError> {
+    let out = &opts.out_dir;
+    prepare_out_dir(case, out)?;
+    let mut st = match start {
+        Some(ck) => {
+            let path = out.join(checkpoint::FILE).display().to_string();
+            checkpoint::check_belongs(&ck, case, &path).map_err(RunError::Checkpoint)?;
+            RunState::resume(case, out, ck)?
+        }
+        None => RunState::fresh(case, out)?,
+    };
+    st.advance(opts, &mut progress)?;
+    st.finish()
+}
+
+/// Create the output directory, remove temporaries a killed run left behind, and write
+/// `case.resolved.toml`.
+fn prepare_out_dir(case: &Case, out: &Path) -> Result<(), RunError> {
+    let vtk = out.join("vtk");
+    std::fs::create_dir_all(&vtk).map_err(io_err(out))?;
+    for dir in [out, &vtk] {
+        remove_stale_temporaries(dir).map_err(io_err(dir))?;
+    }
     let resolved = toml::to_string(case).expect("a resolved case always serialises");
     let path = out.join("case.resolved.toml");
-    write_bytes_atomic(&path, resolved.as_bytes()).map_err(io_err(&path))?;
+    write_bytes_atomic(&path, resolved.as_bytes()).map_err(io_err(&path))
+}
 
-    let started = Instant::now();
-    let mut solver = Solver::new(case);
-    let mut rec = Records {
-        gauge_eta: vec![Vec::new(); case.gauges.len()],
-        ..Default::default()
-    };
-    let mut pvd = PvdSeries::new(out.join("vtk").join("particles.pvd"));
-    let period = case.derived.period;
-    let end = case.run.end_time;
-    let mut next_sample = 0.0;
-    let mut next_snapshot = case.run.snapshot_start;
-    let mut probe_cycle = vec![0usize; case.line_probes.len()];
-    let mut particle_steps = 0.0;
-    let (mut last_flush, mut last_progress) = (Instant::now(), Instant::now());
-    sample(case, &solver, &mut rec, &mut next_sample);
-    if case.run.snapshot_every > 0.0 && next_snapshot <= 0.0 {
-        snapshot(&solver, out, &mut pvd)?;
-        next_snapshot += case.run.snapshot_every;
+/// A run in progress: the solver, what was recorded, and the schedule of samples,
+/// snapshots and checkpoints.
+struct RunState<'a> {
+    case: &'a Case,
+    out: &'a Path,
+    solver: Solver,
+    rec: Records,
+    pvd: PvdSeries,
+    next_sample: f64,
+    next_snapshot: f64,
+    next_checkpoint: f64,
+    probe_cycle: Vec<usize>,
+    particle_steps: f64,
+    /// Wall seconds of earlier legs of the run.
+    wall_before: f64,
+    started: Instant,
+}
+
+impl<'a> RunState<'a> {
+    /// The state at t = 0, with its first sample (and snapshot, if one is due).
+    fn fresh(case: &'a Case, out: &'a Path) -> Result<Self, RunError> {
+        let started = Instant::now();
+        let solver = Solver::new(case);
+        let mut st = RunState {
+            case,
+            out,
+            solver,
+            rec: Records {
+                gauge_eta: vec![Vec::new(); case.gauges.len()],
+                ..Default::default()
+            },
+            pvd: PvdSeries::new(out.join("vtk").join("particles.pvd")),
+            next_sample: 0.0,
+            next_snapshot: case.run.snapshot_start,
+            next_checkpoint: first_checkpoint_time(case),
+            probe_cycle: vec![0usize; case.line_probes.len()],
+            particle_steps: 0.0,
+            wall_before: 0.0,
+            started,
+        };
+        sample(case, &st.solver, &mut st.rec, &mut st.next_sample);
+        if case.run.snapshot_every > 0.0 && st.next_snapshot <= 0.0 {
+            snapshot(&st.solver, out, &mut st.pvd)?;
+            st.next_snapshot += case.run.snapshot_every;
+        }
+        Ok(st)
     }
 
-    let outcome = loop {
-        if solver.time >= end - 1e-12 * end.max(1.0) {
-            break Ok(());
+    /// The state held by a checkpoint (already checked to belong to `case`).
+    fn resume(case: &'a Case, out: &'a Path, ck: Checkpoint) -> Result<Self, RunError> {
+        let started = Instant::now();
+        let path = out.join(checkpoint::FILE).display().to_string();
+        let inconsistent = |reason: String| {
+            RunError::Checkpoint(CheckpointError::Corrupted {
+                path: path.clone(),
+                reason,
+            })
+        };
+        let r = ck.runner;
+        if r.records.gauge_eta.len() != case.gauges.len()
+            || r.probe_cycle.len() != case.line_probes.len()
+        {
+            return Err(inconsistent("probe records do not match the case".into()));
         }
-        let n = solver.particles.len() as f64;
-        match solver.step() {
-            Ok(_) => {}
-            Err(e) => break Err(e),
+        let mut solver = Solver::new(case);
+        solver.restore(ck.solver).map_err(inconsistent)?;
+        let pvd = PvdSeries::with_entries(out.join("vtk").join("particles.pvd"), r.pvd_entries);
+        if !pvd.entries().is_empty() {
+            pvd.rewrite().map_err(io_err(pvd.path()))?;
         }
-        particle_steps += n;
-        if solver.time >= next_sample - 1e-12 {
-            sample(case, &solver, &mut rec, &mut next_sample);
+        Ok(RunState {
+            case,
+            out,
+            solver,
+            rec: r.records,
+            pvd,
+            next_sample: r.next_sample,
+            next_snapshot: r.next_snapshot,
+            next_checkpoint: r.next_checkpoint,
+            probe_cycle: r.probe_cycle,
+            particle_steps: r.particle_steps,
+            wall_before: r.wall_seconds,
+            started,
+        })
+    }
+
+    fn wall_seconds(&self) -> f64 {
+        self.wall_before + self.started.elapsed().as_secs_f64()
+    }
+
+    /// The whole state as a checkpoint.
+    fn to_checkpoint(&self) -> Checkpoint {
+        Checkpoint {
+            program_version: env!("CARGO_PKG_VERSION").to_string(),
+            case_fingerprint: checkpoint::fingerprint(self.case),
+            case_name: self.case.case.name.clone(),
+            solver: self.solver.state(),
+            runner: RunnerState {
+                next_sample: self.next_sample,
+                next_snapshot: self.next_snapshot,
+                next_checkpoint: self.next_checkpoint,
+                probe_cycle: self.probe_cycle.clone(),
+                particle_steps: self.particle_steps,
+                wall_seconds: self.wall_seconds(),
+                records: self.rec.clone(),
+                pvd_entries: self.pvd.entries().to_vec(),
+            },
         }
-        sample_line_probes(case, &solver, &mut rec, &mut probe_cycle, period);
-        if case.run.snapshot_every > 0.0 && solver.time >= next_snapshot - 1e-12 {
-            snapshot(&solver, out, &mut pvd)?;
-            while next_snapshot <= solver.time + 1e-12 {
-                next_snapshot += case.run.snapshot_every;
+    }
+
+    /// Write the CSVs and a checkpoint of the current state.
+    fn write_checkpoint(&self) -> Result<PathBuf, RunError> {
+        write_series(self.case, self.out, &self.rec)?;
+        let path = self.out.join(checkpoint::FILE);
+        checkpoint::write(self.out, &self.to_checkpoint())
+            .map(|(p, _)| p)
+            .map_err(io_err(&path))
+    }
+
+    fn done(&self) -> bool {
+        let end = self.case.run.end_time;
+        self.solver.time >= end - 1e-12 * end.max(1.0)
+    }
+
+    /// Step to the end time, or until stopped or unstable.
+    fn advance(
+        &mut self,
+        opts: &RunOptions,
+        progress: &mut impl FnMut(&Progress),
+    ) -> Result<(), RunError> {
+        let (mut last_flush, mut last_progress) = (Instant::now(), Instant::now());
+        // the state before the step in progress, for the report of an instability
+        let mut before = SolverState::default();
+        while !self.done() {
+            if opts.stop_requested() {
+                let checkpoint = self.write_checkpoint()?;
+                return Err(RunError::Interrupted {
+                    step: self.solver.step,
+                    time: self.solver.time,
+                    checkpoint,
+                });
+            }
+            self.solver.save_state_into(&mut before);
+            let n = self.solver.particles.len() as f64;
+            if let Err(e) = self.solver.step() {
+                return Err(self.unstable(e, &mut before));
+            }
+            self.particle_steps += n;
+            self.observe()?;
+            if self.case.run.checkpoint_every > 0.0 && self.solver.time >= self.next_checkpoint {
+                self.write_checkpoint()?;
+                while self.next_checkpoint <= self.solver.time {
+                    self.next_checkpoint += self.case.run.checkpoint_every;
+                }
+            }
+            if last_flush.elapsed().as_secs_f64() > opts.flush_seconds {
+                write_series(self.case, self.out, &self.rec)?;
+                last_flush = Instant::now();
+            }
+            if last_progress.elapsed().as_secs_f64() > opts.progress_seconds {
+                progress(&self.progress());
+                last_progress = Instant::now();
             }
         }
-        if last_flush.elapsed().as_secs_f64() > opts.flush_seconds {
-            write_series(case, out, &rec)?;
-            last_flush = Instant::now();
-        }
-        if last_progress.elapsed().as_secs_f64() > opts.progress_seconds {
-            let wall = started.elapsed().as_secs_f64();
-            progress(&Progress {
-                time: solver.time,
-                end_time: end,
-                step: solver.step,
-                dt: solver.last_dt.map(|d| d.dt).unwrap_or(0.0),
-                particles: solver.particles.len(),
-                particle_steps_per_second: particle_steps / wall,
-                wall_seconds: wall,
-            });
-            last_progress = Instant::now();
-        }
-    };
-    let wall = started.elapsed().as_secs_f64();
-    write_series(case, out, &rec)?;
-    if let Err(e) = outcome {
-        // keep the unstable state for diagnosis beside the last good outputs
-        let path = out.join("vtk").join("unstable.vtu");
-        write_particles(&solver, &path)?;
-        return Err(RunError::Unstable(e));
+        Ok(())
     }
-    if case.run.snapshot_every > 0.0 && pvd.entries().last().map(|e| e.0) != Some(solver.time) {
-        snapshot(&solver, out, &mut pvd)?;
+
+    /// Samples, line probes and snapshots due after a step.
+    fn observe(&mut self) -> Result<(), RunError> {
+        let (case, solver) = (self.case, &self.solver);
+        if solver.time >= self.next_sample - 1e-12 {
+            sample(case, solver, &mut self.rec, &mut self.next_sample);
+        }
+        let period = case.derived.period;
+        sample_line_probes(case, solver, &mut self.rec, &mut self.probe_cycle, period);
+        if case.run.snapshot_every > 0.0 && solver.time >= self.next_snapshot - 1e-12 {
+            snapshot(solver, self.out, &mut self.pvd)?;
+            while self.next_snapshot <= solver.time + 1e-12 {
+                self.next_snapshot += case.run.snapshot_every;
+            }
+        }
+        Ok(())
     }
-    let summary = summarise(case, &solver, &rec, wall, particle_steps);
-    let path = out.join("summary.json");
-    let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
-    write_bytes_atomic(&path, json.as_bytes()).map_err(io_err(&path))?;
-    Ok(summary)
+
+    fn progress(&self) -> Progress {
+        let wall = self.wall_seconds();
+        Progress {
+            time: self.solver.time,
+            end_time: self.case.run.end_time,
+            step: self.solver.step,
+            dt: self.solver.last_dt.map(|d| d.dt).unwrap_or(0.0),
+            particles: self.solver.particles.len(),
+            particle_steps_per_second: self.particle_steps / wall,
+            wall_seconds: wall,
+            left_domain: self.solver.left_domain,
+        }
+    }
+
+    /// After a failed step: keep the outputs up to the last good sample, the failed
+    /// state in `vtk/unstable.vtu`, and the state of the step before (`before`) in
+    /// `vtk/last_good.vtu` and a checkpoint. The failed step took no sample, so the
+    /// runner's own state is still that of the step before.
+    fn unstable(&mut self, e: Instability, before: &mut SolverState) -> RunError {
+        let result = (|| {
+            write_series(self.case, self.out, &self.rec)?;
+            write_particles(&self.solver, &self.out.join("vtk").join("unstable.vtu"))?;
+            let good = std::mem::take(before);
+            self.solver.restore(good).map_err(|reason| RunError::Io {
+                path: "last good state".into(),
+                source: std::io::Error::other(reason),
+            })?;
+            write_particles(&self.solver, &self.out.join("vtk").join("last_good.vtu"))?;
+            self.write_checkpoint()
+        })();
+        match result {
+            Ok(_) => RunError::Unstable(e),
+            Err(io) => io,
+        }
+    }
+
+    /// The final snapshot, CSVs, a final checkpoint (so `--resume` of a finished run
+    /// only rewrites its outputs) and summary.json.
+    fn finish(mut self) -> Result<Summary, RunError> {
+        let (case, out) = (self.case, self.out);
+        let t = self.solver.time;
+        if case.run.snapshot_every > 0.0 && self.pvd.entries().last().map(|e| e.0) != Some(t) {
+            snapshot(&self.solver, out, &mut self.pvd)?;
+        }
+        if case.run.checkpoint_every > 0.0 {
+            self.write_checkpoint()?;
+        } else {
+            write_series(case, out, &self.rec)?;
+        }
+        let wall = self.wall_seconds();
+        let summary = summarise(case, &self.solver, &self.rec, wall, self.particle_steps);
+        let path = out.join("summary.json");
+        let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
+        write_bytes_atomic(&path, json.as_bytes()).map_err(io_err(&path))?;
+        Ok(summary)
+    }
+}
+
+/// The first checkpoint time of a fresh run (never, with `checkpoint_every` = 0).
+fn first_checkpoint_time(case: &Case) -> f64 {
+    match case.run.checkpoint_every {
+        e if e > 0.0 => e,
+        _ => f64::INFINITY,
+    }
 }
 
 /// Record forces and gauges at the current state, and schedule the next sample.

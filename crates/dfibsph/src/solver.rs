@@ -32,8 +32,60 @@ pub struct Instability {
     pub quantity: String,
 }
 
+/// Everything in a `Solver` that later steps depend on and that the case does not give:
+/// the particle arrays in their current order (with both Beeman history levels), time,
+/// step count, the last time step, the body samples and the counters. The rates are not
+/// kept: they are a function of the particle arrays and are re-evaluated on restore.
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct SolverState {
+    pub particles: Particles,
+    pub time: f64,
+    pub step: u64,
+    pub last_dt: Option<TimeStep>,
+    pub body_samples: Vec<BodySample>,
+    pub left_domain: usize,
+    pub captured: usize,
+}
+
+impl SolverState {
+    /// Every particle array has one entry per particle, every id and owner is in range
+    /// and there is one body sample per body.
+    fn check(&self, bodies: usize) -> Result<(), String> {
+        let p = &self.particles;
+        let n = p.len();
+        let lens = [
+            p.id.len(),
+            p.kind.len(),
+            p.mass.len(),
+            p.v.len(),
+            p.rho.len(),
+            p.p.len(),
+            p.eta.len(),
+            p.owner.len(),
+            p.acc.len(),
+            p.acc_prev.len(),
+            p.drho.len(),
+            p.drho_prev.len(),
+        ];
+        if lens.iter().any(|&l| l != n) {
+            return Err(format!("particle arrays of unequal length ({n} positions)"));
+        }
+        if self.body_samples.len() != bodies {
+            return Err(format!(
+                "{} body samples for {bodies} bodies",
+                self.body_samples.len()
+            ));
+        }
+        let bad_owner = |o: u32| o != crate::particles::NO_BODY && o as usize >= bodies;
+        if p.owner.iter().any(|&o| bad_owner(o)) {
+            return Err("a particle is owned by a body that does not exist".into());
+        }
+        Ok(())
+    }
+}
+
 /// The kinematics and force of one body after a step.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BodySample {
     pub centre: DVec2,
     pub velocity: DVec2,
@@ -66,6 +118,8 @@ pub struct Solver {
     pub domain: (DVec2, DVec2),
     pub period: DVec2,
     pub density_band: [f64; 2],
+    /// The time step below which the run stops as unstable (numerics.min_time_step).
+    pub min_time_step: f64,
     pub forcing: Forcing,
     /// Whether the forced particles move with the body in the predicted state too.
     pub predictor_forcing: bool,
@@ -121,6 +175,7 @@ impl Solver {
             domain: init.domain,
             period: init.period,
             density_band: case.numerics.density_ratio_band,
+            min_time_step: case.numerics.min_time_step,
             forcing: case.numerics.forcing,
             predictor_forcing: case.numerics.predictor_forcing,
             time: 0.0,
@@ -188,9 +243,11 @@ impl Solver {
         self.rule.choose(&self.particles, self.rates.mu_max)
     }
 
-    /// Advance one Beeman step (two force evaluations).
+    /// Advance one Beeman step (two force evaluations). A time step below the floor
+    /// `min_time_step` stops the run before the step, with the state left as it was.
     pub fn step(&mut self) -> Result<TimeStep, Instability> {
         let ts = self.next_time_step();
+        self.check_time_step(&ts)?;
         self.step_with(ts)
     }
 
@@ -276,9 +333,11 @@ impl Solver {
                 }
             });
         }
+        // a non-finite position is not an escape: it is kept for `check_stability`
         let inside = |x: DVec2| {
-            (per.x > 0.0 || (x.x >= lo.x && x.x <= hi.x))
-                && (per.y > 0.0 || (x.y >= lo.y && x.y <= hi.y))
+            !x.is_finite()
+                || ((per.x > 0.0 || (x.x >= lo.x && x.x <= hi.x))
+                    && (per.y > 0.0 || (x.y >= lo.y && x.y <= hi.y)))
         };
         if self.particles.x.par_iter().all(|&x| inside(x)) {
             return;
@@ -324,6 +383,69 @@ impl Solver {
                 })
             }
         }
+    }
+
+    /// A time step that is not finite or below `min_time_step` stops the run. The
+    /// particle named is the freely moving one with the largest acceleration (the one
+    /// that sets dt_f).
+    fn check_time_step(&self, ts: &TimeStep) -> Result<(), Instability> {
+        if ts.dt.is_finite() && ts.dt >= self.min_time_step {
+            return Ok(());
+        }
+        let p = &self.particles;
+        let i = (0..p.len())
+            .filter(|&i| p.kind[i].moves() && p.eta[i] < 1.0)
+            .max_by(|&a, &b| p.acc[a].length().total_cmp(&p.acc[b].length()))
+            .unwrap_or(0);
+        let (id, at, a) = match p.len() {
+            0 => (0, DVec2::NAN, f64::NAN),
+            _ => (p.id[i], p.x[i], p.acc[i].length()),
+        };
+        Err(Instability {
+            step: self.step,
+            time: self.time,
+            id,
+            x: at.x,
+            y: at.y,
+            quantity: format!(
+                "time step dt = {:.3e} below numerics.min_time_step = {:.3e} (dt_f = {:.3e}, dt_cv = {:.3e}); largest acceleration |a| = {a:.4e}",
+                ts.dt, self.min_time_step, ts.dt_force, ts.dt_cv
+            ),
+        })
+    }
+
+    /// A copy of everything that later steps depend on (see `SolverState`).
+    pub fn state(&self) -> SolverState {
+        let mut s = SolverState::default();
+        self.save_state_into(&mut s);
+        s
+    }
+
+    /// Copy the state into `s`, reusing its allocations.
+    pub fn save_state_into(&self, s: &mut SolverState) {
+        s.particles.clone_from(&self.particles);
+        s.time = self.time;
+        s.step = self.step;
+        s.last_dt = self.last_dt;
+        s.body_samples.clone_from(&self.body_samples);
+        s.left_domain = self.left_domain;
+        s.captured = self.captured;
+    }
+
+    /// Put a saved state back and re-evaluate its rates (without re-sorting, so the
+    /// particle order and so every later sum is what it was). Refuses a state whose
+    /// arrays disagree in length or whose bodies do not match this case.
+    pub fn restore(&mut self, s: SolverState) -> Result<(), String> {
+        s.check(self.bodies.len())?;
+        self.particles = s.particles;
+        self.time = s.time;
+        self.step = s.step;
+        self.last_dt = s.last_dt;
+        self.body_samples = s.body_samples;
+        self.left_domain = s.left_domain;
+        self.captured = s.captured;
+        self.evaluate(false);
+        Ok(())
     }
 
     /// Number of particles of each kind (fluid, wall, body).

@@ -92,7 +92,7 @@ pub fn impose_body_velocity(particles: &mut Particles, body_velocity: &[DVec2]) 
 }
 
 /// The force on one body at one instant.
-#[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BodyForce {
     /// F_ib = -sum_i m_i f_i over the particles with eta_i > 0 (Eq. 11).
     pub f_ib: DVec2,

@@ -48,6 +48,7 @@ pub struct NumericsSection {
     pub predictor_forcing: Option<bool>,
     pub wall_layers: Option<i64>,
     pub density_ratio_band: Option<[f64; 2]>,
+    pub min_time_step: Option<f64>,
     pub max_particles: Option<i64>,
 }
 
@@ -92,6 +93,7 @@ pub struct RunSection {
     pub snapshot_every: Option<f64>,
     pub snapshot_start: Option<f64>,
     pub analysis_periods: Option<f64>,
+    pub checkpoint_every: Option<f64>,
 }
 
 #[derive(Debug, Clone, Default, Deserialize)]

@@ -50,6 +50,8 @@ pub struct ResolvedNumerics {
     pub predictor_forcing: bool,
     pub wall_layers: usize,
     pub density_ratio_band: [f64; 2],
+    /// A time step below this stops the run as unstable.
+    pub min_time_step: f64,
     pub max_particles: usize,
 }
 
@@ -100,6 +102,8 @@ pub struct ResolvedRun {
     pub snapshot_every: f64,
     pub snapshot_start: f64,
     pub analysis_periods: f64,
+    /// Simulated time between checkpoints; 0: none.
+    pub checkpoint_every: f64,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -465,6 +469,14 @@ impl CaseInput {
             );
         }
 
+        let checkpoint_every = run.checkpoint_every.unwrap_or(period / 20.0);
+        if !checkpoint_every.is_finite() || checkpoint_every < 0.0 {
+            return err(
+                "run.checkpoint_every",
+                format!("must be >= 0 (0: no checkpoints), got {checkpoint_every}"),
+            );
+        }
+
         // --- probes
         let mut gauges = Vec::new();
         for (k, gsec) in self.gauges.unwrap_or_default().into_iter().enumerate() {
@@ -571,6 +583,13 @@ impl CaseInput {
             }
         }
         let dt_estimate = (cfl * h / (c0 + u_amp)).min(0.125 * h * h / nu);
+        let min_time_step = num.min_time_step.unwrap_or(1e-3 * dt_estimate);
+        if !min_time_step.is_finite() || min_time_step < 0.0 {
+            return err(
+                "numerics.min_time_step",
+                format!("must be a finite number >= 0, got {min_time_step}"),
+            );
+        }
 
         Ok(Case {
             case: CaseInfo {
@@ -598,6 +617,7 @@ impl CaseInput {
                 predictor_forcing: num.predictor_forcing.unwrap_or(false),
                 wall_layers,
                 density_ratio_band: band,
+                min_time_step,
                 max_particles,
             },
             tank: ResolvedTank {
@@ -616,6 +636,7 @@ impl CaseInput {
                 snapshot_every,
                 snapshot_start,
                 analysis_periods,
+                checkpoint_every,
             },
             derived: Derived {
                 reference_length,

@@ -354,6 +354,16 @@ impl PvdSeries {
         result
     }
 
+    /// A series at `path` holding `entries` (a resumed run's), without writing it.
+    pub fn with_entries(path: PathBuf, entries: Vec<(f64, String)>) -> Self {
+        PvdSeries { path, entries }
+    }
+
+    /// Write the `.pvd` file for the entries held now (atomically).
+    pub fn rewrite(&self) -> io::Result<()> {
+        write_atomic(&self.path, |w| write_pvd_body(w, &self.entries))
+    }
+
     /// The snapshots listed so far, in the order they were pushed: (time, relative file name).
     pub fn entries(&self) -> &[(f64, String)] {
         &self.entries

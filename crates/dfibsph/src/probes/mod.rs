@@ -7,7 +7,7 @@ pub mod line;
 use crate::solver::Solver;
 
 /// One row of `forces.csv`.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct ForceRow {
     pub body: usize,
     pub t: f64,

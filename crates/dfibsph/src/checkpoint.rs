@@ -1,0 +1,335 @@
+//! Checkpoints: the complete state of a run (solver and runner) in one versioned binary
+//! file with a checksum, so a run can be resumed and finish bit-identical to a run that
+//! was never interrupted.
+//!
+//! File layout (little endian):
+//!
+//! | bytes | content |
+//! |---|---|
+//! | 0..8 | magic `DFIBCKPT` |
+//! | 8..12 | format version (u32) |
+//! | 12..20 | payload length in bytes (u64) |
+//! | 20..24 | CRC-32 (IEEE) of the payload (u32) |
+//! | 24.. | payload: a postcard-encoded [`Checkpoint`] |
+//!
+//! A run keeps two files, `checkpoint.bin` (newest) and `checkpoint.prev.bin` (the one
+//! before); a new checkpoint is written aside, synced and renamed into place, and only
+//! then does the old newest become the previous one (`output::atomic::write_rotating`).
+
+use crate::case::Case;
+use crate::output::atomic::write_rotating;
+use crate::runner::Records;
+use crate::solver::SolverState;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+
+/// Version of the file layout and payload; bumped whenever either changes.
+pub const FORMAT_VERSION: u32 = 1;
+/// The newest checkpoint in a run's output directory.
+pub const FILE: &str = "checkpoint.bin";
+/// The checkpoint before it, kept until the newest is whole.
+pub const PREV_FILE: &str = "checkpoint.prev.bin";
+
+const MAGIC: &[u8; 8] = b"DFIBCKPT";
+const HEADER_LEN: usize = 24;
+
+/// Everything a resumed run needs.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Checkpoint {
+    /// `CARGO_PKG_VERSION` of the program that wrote it.
+    pub program_version: String,
+    /// [`fingerprint`] of the case it belongs to.
+    pub case_fingerprint: u64,
+    pub case_name: String,
+    pub solver: SolverState,
+    pub runner: RunnerState,
+}
+
+/// The runner's part of a run's state: the sampling schedule and what was recorded.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RunnerState {
+    pub next_sample: f64,
+    pub next_snapshot: f64,
+    pub next_checkpoint: f64,
+    /// Samples taken so far by each line probe.
+    pub probe_cycle: Vec<usize>,
+    pub particle_steps: f64,
+    /// Wall seconds spent before this checkpoint (over every leg of the run).
+    pub wall_seconds: f64,
+    pub records: Records,
+    /// The PVD series so far: (time, file name).
+    pub pvd_entries: Vec<(f64, String)>,
+}
+
+/// Why a checkpoint was refused.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CheckpointError {
+    #[error("{path}: cannot read checkpoint: {reason}")]
+    Io { path: String, reason: String },
+    #[error("{path}: not a dfibsph checkpoint")]
+    NotACheckpoint { path: String },
+    #[error("{path}: checkpoint format version {found}, this program reads version {expected}; refusing to load it")]
+    Format {
+        path: String,
+        found: u32,
+        expected: u32,
+    },
+    #[error("{path}: truncated checkpoint ({found} of {expected} bytes)")]
+    Truncated {
+        path: String,
+        found: u64,
+        expected: u64,
+    },
+    #[error("{path}: corrupted checkpoint ({reason})")]
+    Corrupted { path: String, reason: String },
+    #[error("{path}: checkpoint written by dfibsph {found}, this is dfibsph {expected}; refusing to load it")]
+    Version {
+        path: String,
+        found: String,
+        expected: String,
+    },
+    #[error("{path}: checkpoint of a different case ({found:?}, fingerprint {found_fp:016x}; this case {expected:?} has {expected_fp:016x}); refusing to load it")]
+    OtherCase {
+        path: String,
+        found: String,
+        found_fp: u64,
+        expected: String,
+        expected_fp: u64,
+    },
+    #[error("no usable checkpoint in {dir}: {reasons}")]
+    NoneUsable { dir: String, reasons: String },
+}
+
+/// A fingerprint of the resolved case: FNV-1a (64 bit) of its TOML, with
+/// `run.checkpoint_every` left out (how often checkpoints are written does not change
+/// the results, so it may differ between legs of a run).
+pub fn fingerprint(case: &Case) -> u64 {
+    let mut c = case.clone();
+    c.run.checkpoint_every = 0.0;
+    let text = toml::to_string(&c).unwrap_or_default();
+    text.bytes().fold(0xcbf2_9ce4_8422_2325u64, |h, b| {
+        (h ^ b as u64).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
+/// The file's bytes: header and payload.
+pub fn encode(ck: &Checkpoint) -> Vec<u8> {
+    let payload = postcard::to_stdvec(ck).unwrap_or_default();
+    let mut out = Vec::with_capacity(HEADER_LEN + payload.len());
+    out.extend_from_slice(MAGIC);
+    out.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
+    out.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    out.extend_from_slice(&crc32fast::hash(&payload).to_le_bytes());
+    out.extend_from_slice(&payload);
+    out
+}
+
+/// Check the header and checksum and decode the payload; `path` names the file in
+/// messages. Never panics, whatever the bytes.
+pub fn decode(bytes: &[u8], path: &str) -> Result<Checkpoint, CheckpointError> {
+    let p = || path.to_string();
+    if bytes.len() < 8 || &bytes[..8] != MAGIC {
+        return Err(CheckpointError::NotACheckpoint { path: p() });
+    }
+    if bytes.len() < HEADER_LEN {
+        return Err(CheckpointError::Truncated {
+            path: p(),
+            found: bytes.len() as u64,
+            expected: HEADER_LEN as u64,
+        });
+    }
+    let word = |k: usize| u32::from_le_bytes([bytes[k], bytes[k + 1], bytes[k + 2], bytes[k + 3]]);
+    let format = word(8);
+    if format != FORMAT_VERSION {
+        return Err(CheckpointError::Format {
+            path: p(),
+            found: format,
+            expected: FORMAT_VERSION,
+        });
+    }
+    let len = u64::from(word(12)) | (u64::from(word(16)) << 32);
+    let crc = word(20);
+    let payload = &bytes[HEADER_LEN..];
+    let expected = (HEADER_LEN as u64).saturating_add(len);
+    if (payload.len() as u64) != len {
+        let kind = if (payload.len() as u64) < len {
+            CheckpointError::Truncated {
+                path: p(),
+                found: bytes.len() as u64,
+                expected,
+            }
+        } else {
+            CheckpointError::Corrupted {
+                path: p(),
+                reason: format!("{} bytes, the header says {expected}", bytes.len()),
+            }
+        };
+        return Err(kind);
+    }
+    if crc32fast::hash(payload) != crc {
+        return Err(CheckpointError::Corrupted {
+            path: p(),
+            reason: "checksum mismatch".into(),
+        });
+    }
+    postcard::from_bytes(payload).map_err(|e| CheckpointError::Corrupted {
+        path: p(),
+        reason: format!("cannot decode: {e}"),
+    })
+}
+
+/// Read and decode one checkpoint file.
+pub fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
+    let name = path.display().to_string();
+    let bytes = std::fs::read(path).map_err(|e| CheckpointError::Io {
+        path: name.clone(),
+        reason: e.to_string(),
+    })?;
+    decode(&bytes, &name)
+}
+
+/// Refuse a checkpoint of another program version or another case.
+pub fn check_belongs(ck: &Checkpoint, case: &Case, path: &str) -> Result<(), CheckpointError> {
+    let version = env!("CARGO_PKG_VERSION");
+    if ck.program_version != version {
+        return Err(CheckpointError::Version {
+            path: path.to_string(),
+            found: ck.program_version.clone(),
+            expected: version.to_string(),
+        });
+    }
+    let fp = fingerprint(case);
+    if ck.case_fingerprint != fp {
+        return Err(CheckpointError::OtherCase {
+            path: path.to_string(),
+            found: ck.case_name.clone(),
+            found_fp: ck.case_fingerprint,
+            expected: case.case.name.clone(),
+            expected_fp: fp,
+        });
+    }
+    Ok(())
+}
+
+/// Write a checkpoint into `dir` as `checkpoint.bin`, keeping the one before as
+/// `checkpoint.prev.bin`. Returns the path and the file size.
+pub fn write(dir: &Path, ck: &Checkpoint) -> std::io::Result<(PathBuf, usize)> {
+    let bytes = encode(ck);
+    let path = dir.join(FILE);
+    write_rotating(&path, &dir.join(PREV_FILE), &bytes)?;
+    Ok((path, bytes.len()))
+}
+
+/// A checkpoint chosen for resuming, with the files that were passed over and why.
+#[derive(Debug)]
+pub struct Found {
+    pub checkpoint: Checkpoint,
+    pub path: PathBuf,
+    pub skipped: Vec<CheckpointError>,
+}
+
+/// The newest valid checkpoint of `case` in `dir`: `Ok(None)` when there is no
+/// checkpoint file at all; a truncated or corrupted file is passed over for the other
+/// one; a whole checkpoint of another case or program version is refused outright.
+pub fn find_latest(dir: &Path, case: &Case) -> Result<Option<Found>, CheckpointError> {
+    let mut best: Option<(Checkpoint, PathBuf)> = None;
+    let mut skipped = Vec::new();
+    let mut any = false;
+    for name in [FILE, PREV_FILE] {
+        let path = dir.join(name);
+        if !path.exists() {
+            continue;
+        }
+        any = true;
+        let ck = match read(&path) {
+            Ok(ck) => ck,
+            Err(e) => {
+                skipped.push(e);
+                continue;
+            }
+        };
+        check_belongs(&ck, case, &path.display().to_string())?;
+        let newer = best
+            .as_ref()
+            .is_none_or(|(b, _)| ck.solver.step > b.solver.step);
+        if newer {
+            best = Some((ck, path));
+        }
+    }
+    match best {
+        Some((checkpoint, path)) => Ok(Some(Found {
+            checkpoint,
+            path,
+            skipped,
+        })),
+        None if any => Err(CheckpointError::NoneUsable {
+            dir: dir.display().to_string(),
+            reasons: skipped
+                .iter()
+                .map(|e| e.to_string())
+                .collect::<Vec<_>>()
+                .join("; "),
+        }),
+        None => Ok(None),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn sample() -> Checkpoint {
+        let mut solver = SolverState::default();
+        solver.particles.push(
+            crate::particles::Kind::Fluid,
+            glam::DVec2::new(0.1, f64::MIN_POSITIVE),
+            glam::DVec2::new(-0.0, 1e300),
+            1.0,
+            1.0 + f64::EPSILON,
+        );
+        solver.time = 0.1 + 0.2;
+        solver.step = 7;
+        Checkpoint {
+            program_version: env!("CARGO_PKG_VERSION").into(),
+            case_fingerprint: 42,
+            case_name: "t".into(),
+            solver,
+            runner: RunnerState {
+                next_sample: 0.35,
+                probe_cycle: vec![3],
+                pvd_entries: vec![(0.25, "snapshot_00000.vtu".into())],
+                ..Default::default()
+            },
+        }
+    }
+
+    #[test]
+    fn round_trip_is_bit_exact() {
+        let ck = sample();
+        let back = decode(&encode(&ck), "x").unwrap();
+        assert_eq!(back, ck);
+        let (a, b) = (back.solver.particles.v[0], ck.solver.particles.v[0]);
+        assert_eq!(a.x.to_bits(), b.x.to_bits());
+    }
+
+    #[test]
+    fn every_truncation_and_every_flipped_byte_is_refused() {
+        let bytes = encode(&sample());
+        for n in 0..bytes.len() {
+            assert!(decode(&bytes[..n], "x").is_err(), "truncated to {n}");
+        }
+        for k in 0..bytes.len() {
+            let mut b = bytes.clone();
+            b[k] ^= 0x10;
+            assert!(decode(&b, "x").is_err(), "byte {k} flipped");
+        }
+    }
+
+    #[test]
+    fn other_format_versions_are_named() {
+        let mut bytes = encode(&sample());
+        bytes[8] = 9;
+        let e = decode(&bytes, "x").unwrap_err();
+        assert!(e.to_string().contains("format version 9"), "{e}");
+    }
+}
