@@ -11,7 +11,7 @@ use crate::checkpoint::{self, Checkpoint, CheckpointError, RunnerState};
 use crate::output::atomic::{remove_stale_temporaries, write_bytes_atomic};
 use crate::output::vtk::{write_vtu, Field, PointData, PvdSeries};
 use crate::probes::{self, gauge, line, ForceRow, FORCE_HEADER};
-use crate::solver::{Instability, Solver, SolverState};
+use crate::solver::{Instability, Solver};
 use crate::summary::{summarise, Summary};
 use glam::DVec2;
 use std::path::{Path, PathBuf};
@@ -262,6 +262,21 @@ impl<'a> RunState<'a> {
         self.wall_before + self.started.elapsed().as_secs_f64()
     }
 
+    /// Copy the whole state into `ck`, reusing its allocations.
+    fn fill_checkpoint(&self, ck: &mut Checkpoint) {
+        self.solver.save_state_into(&mut ck.solver);
+        let r = &mut ck.runner;
+        r.next_sample = self.next_sample;
+        r.next_snapshot = self.next_snapshot;
+        r.next_checkpoint = self.next_checkpoint;
+        r.probe_cycle.clone_from(&self.probe_cycle);
+        r.particle_steps = self.particle_steps;
+        r.wall_seconds = self.wall_seconds();
+        r.records.clone_from(&self.rec);
+        r.pvd_entries.clear();
+        r.pvd_entries.extend_from_slice(self.pvd.entries());
+    }
+
     /// The whole state as a checkpoint.
     fn to_checkpoint(&self) -> Checkpoint {
         Checkpoint {
@@ -303,8 +318,7 @@ impl<'a> RunState<'a> {
         progress: &mut impl FnMut(&Progress),
     ) -> Result<(), RunError> {
         let (mut last_flush, mut last_progress) = (Instant::now(), Instant::now());
-        // the state before the step in progress, for the report of an instability
-        let mut before = SolverState::default();
+        let mut recent = self.to_checkpoint();
         while !self.done() {
             if opts.stop_requested() {
                 let checkpoint = self.write_checkpoint()?;
@@ -314,13 +328,12 @@ impl<'a> RunState<'a> {
                     checkpoint,
                 });
             }
-            self.solver.save_state_into(&mut before);
-            let n = self.solver.particles.len() as f64;
-            if let Err(e) = self.solver.step() {
-                return Err(self.unstable(e, &mut before));
+            if self.solver.step >= recent.solver.step + RECENT_EVERY {
+                self.fill_checkpoint(&mut recent);
             }
-            self.particle_steps += n;
-            self.observe()?;
+            let before = self.solver.step;
+            self.step_and_observe()
+                .map_err(|e| self.failed(e, before, recent.clone()))?;
             if self.case.run.checkpoint_every > 0.0 && self.solver.time >= self.next_checkpoint {
                 self.write_checkpoint()?;
                 while self.next_checkpoint <= self.solver.time {
@@ -335,6 +348,23 @@ impl<'a> RunState<'a> {
                 progress(&self.progress());
                 last_progress = Instant::now();
             }
+        }
+        Ok(())
+    }
+
+    /// One step and the samples and snapshots due after it.
+    fn step_and_observe(&mut self) -> Result<(), RunError> {
+        let n = self.solver.particles.len() as f64;
+        self.solver.step().map_err(RunError::Unstable)?;
+        self.particle_steps += n;
+        self.observe()
+    }
+
+    /// Replay from `recent` (a state held in memory) to step `target`, without writing
+    /// checkpoints: the same steps as before, so the same bits.
+    fn replay(&mut self, target: u64) -> Result<(), RunError> {
+        while self.solver.step < target {
+            self.step_and_observe()?;
         }
         Ok(())
     }
@@ -371,23 +401,30 @@ impl<'a> RunState<'a> {
     }
 
     /// After a failed step: keep the outputs up to the last good sample, the failed
-    /// state in `vtk/unstable.vtu`, and the state of the step before (`before`) in
-    /// `vtk/last_good.vtu` and a checkpoint. The failed step took no sample, so the
-    /// runner's own state is still that of the step before.
-    fn unstable(&mut self, e: Instability, before: &mut SolverState) -> RunError {
+    /// state in `vtk/unstable.vtu`, and the state of the step before in
+    /// `vtk/last_good.vtu` and a checkpoint. A failed time-step check leaves the state
+    /// as it was; otherwise the state of the step before is rebuilt by replaying from
+    /// `recent`, the copy of the state kept every `RECENT_EVERY` steps (a copy before
+    /// every step would cost about 3 % of the run, see docs/reliability.md).
+    fn failed(&mut self, e: RunError, before: u64, recent: Checkpoint) -> RunError {
+        if !matches!(e, RunError::Unstable(_)) {
+            return e;
+        }
         let result = (|| {
             write_series(self.case, self.out, &self.rec)?;
             write_particles(&self.solver, &self.out.join("vtk").join("unstable.vtu"))?;
-            let good = std::mem::take(before);
-            self.solver.restore(good).map_err(|reason| RunError::Io {
-                path: "last good state".into(),
-                source: std::io::Error::other(reason),
-            })?;
+            if self.solver.step != before {
+                let mut good = RunState::resume(self.case, self.out, recent)?;
+                good.wall_before = self.wall_before;
+                good.started = self.started;
+                good.replay(before)?;
+                *self = good;
+            }
             write_particles(&self.solver, &self.out.join("vtk").join("last_good.vtu"))?;
             self.write_checkpoint()
         })();
         match result {
-            Ok(_) => RunError::Unstable(e),
+            Ok(_) => e,
             Err(io) => io,
         }
     }
@@ -413,6 +450,10 @@ impl<'a> RunState<'a> {
         Ok(summary)
     }
 }
+
+/// Steps between the copies of the state held in memory, from which the step before an
+/// instability is replayed (at most this many steps).
+const RECENT_EVERY: u64 = 20;
 
 /// The first checkpoint time of a fresh run (never, with `checkpoint_every` = 0).
 fn first_checkpoint_time(case: &Case) -> f64 {
