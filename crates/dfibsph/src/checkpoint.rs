@@ -230,10 +230,12 @@ pub struct Found {
 
 /// The newest valid checkpoint of `case` in `dir`: `Ok(None)` when there is no
 /// checkpoint file at all; a truncated or corrupted file is passed over for the other
-/// one; a whole checkpoint of another case or program version is refused outright.
+/// one (and renamed to `NAME.corrupt`, so that the next rotation cannot push the good
+/// one out); a whole checkpoint of another case or program version is refused outright.
 pub fn find_latest(dir: &Path, case: &Case) -> Result<Option<Found>, CheckpointError> {
     let mut best: Option<(Checkpoint, PathBuf)> = None;
     let mut skipped = Vec::new();
+    let mut bad_paths = Vec::new();
     let mut any = false;
     for name in [FILE, PREV_FILE] {
         let path = dir.join(name);
@@ -245,6 +247,7 @@ pub fn find_latest(dir: &Path, case: &Case) -> Result<Option<Found>, CheckpointE
             Ok(ck) => ck,
             Err(e) => {
                 skipped.push(e);
+                bad_paths.push(path);
                 continue;
             }
         };
@@ -254,6 +257,13 @@ pub fn find_latest(dir: &Path, case: &Case) -> Result<Option<Found>, CheckpointE
             .is_none_or(|(b, _)| ck.solver.step > b.solver.step);
         if newer {
             best = Some((ck, path));
+        }
+    }
+    if best.is_some() {
+        for p in bad_paths {
+            let mut aside = p.clone().into_os_string();
+            aside.push(".corrupt");
+            let _ = std::fs::rename(&p, aside);
         }
     }
     match best {

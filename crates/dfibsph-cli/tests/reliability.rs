@@ -1,0 +1,441 @@
+//! Runs that survive: kill -9 at random moments and `--resume` gives the bytes of a run
+//! never interrupted (with 1 and 2 threads); SIGINT / SIGTERM stop with a checkpoint
+//! and exit 130 / 143; an unstable run exits 3 with its report and the state of the step
+//! before; corrupted, truncated and foreign checkpoints are refused (exit 2), falling
+//! back to the previous checkpoint where it is good.
+//!
+//! `DFIBSPH_KILL_SEEDS=N` sets the number of random kill schedules per thread count
+//! (default 3); docs/reliability.md gives a run with more.
+
+use dfibsph::checkpoint;
+use std::io::{BufRead, BufReader};
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+/// A small free-surface case (about 1900 particles, about 550 steps): forces, two
+/// gauges, a line probe at six phases, snapshots and a checkpoint every 0.04.
+const CASE: &str = r#"
+[case]
+name = "tiny-free-surface"
+
+[flow]
+reynolds = 100
+keulegan_carpenter = 2
+froude = 0.5
+
+[numerics]
+dx = 0.1
+
+[tank]
+length = 6
+height = 3
+water_depth = 2.5
+damping_length = 1
+
+[[bodies]]
+name = "cylinder"
+diameter = 1
+center_x = 3
+submergence = 0.5
+
+[run]
+end_time = 0.4
+analysis_periods = 0.15
+sample_every = 0.01
+snapshot_every = 0.15
+snapshot_start = 0
+checkpoint_every = 0.04
+
+[[gauges]]
+name = "g2"
+x = 2
+
+[[gauges]]
+name = "g3"
+x = 3
+
+[[line_probes]]
+name = "above"
+x = 3
+y = [2.0, 2.9]
+points = 10
+phases = [0, 18, 36, 54, 72, 90]
+"#;
+
+fn dfibsph() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_dfibsph"))
+}
+
+/// A fresh directory holding `case.toml` (the case text given).
+fn workdir(name: &str, case: &str) -> (PathBuf, PathBuf) {
+    let d = std::env::temp_dir().join(format!("dfibsph-rel-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    std::fs::create_dir_all(&d).unwrap();
+    let case_path = d.join("case.toml");
+    std::fs::write(&case_path, case).unwrap();
+    (d, case_path)
+}
+
+fn run_cmd(case: &Path, out: &Path, threads: usize, resume: bool) -> Command {
+    let mut c = dfibsph();
+    c.arg("run").arg(case).arg("--out").arg(out);
+    c.args(["--threads", &threads.to_string()]);
+    if resume {
+        c.arg("--resume");
+    }
+    c
+}
+
+fn run_to_end(case: &Path, out: &Path, threads: usize, resume: bool) -> Output {
+    let o = run_cmd(case, out, threads, resume).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    o
+}
+
+/// The outputs compared byte for byte: the CSVs, the PVD, every snapshot and
+/// summary.json without its two timing fields.
+fn outputs(out: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut names: Vec<String> = [
+        "forces.csv",
+        "gauges.csv",
+        "probes.csv",
+        "vtk/particles.pvd",
+    ]
+    .map(String::from)
+    .to_vec();
+    let mut snaps: Vec<String> = std::fs::read_dir(out.join("vtk"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .filter(|n| n.starts_with("snapshot_"))
+        .map(|n| format!("vtk/{n}"))
+        .collect();
+    snaps.sort();
+    assert!(!snaps.is_empty());
+    names.extend(snaps);
+    let mut v: Vec<(String, Vec<u8>)> = names
+        .into_iter()
+        .map(|n| {
+            let bytes = std::fs::read(out.join(&n)).unwrap_or_else(|e| panic!("{n}: {e}"));
+            (n, bytes)
+        })
+        .collect();
+    let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    let kept: String = summary
+        .lines()
+        .filter(|l| !l.contains("\"wall_seconds\"") && !l.contains("\"particle_steps_per_second\""))
+        .collect::<Vec<_>>()
+        .join("\n");
+    v.push(("summary.json".into(), kept.into_bytes()));
+    v
+}
+
+fn assert_same_outputs(want: &[(String, Vec<u8>)], got: &[(String, Vec<u8>)], what: &str) {
+    let names = |v: &[(String, Vec<u8>)]| v.iter().map(|(n, _)| n.clone()).collect::<Vec<_>>();
+    assert_eq!(names(want), names(got), "{what}: files differ");
+    for ((n, a), (_, b)) in want.iter().zip(got) {
+        assert!(a == b, "{what}: {n} differs");
+    }
+}
+
+/// Nothing in `out` is half-written: every checkpoint decodes, every CSV ends with a
+/// newline, every VTU/PVD is closed, summary.json is closed.
+fn assert_whole(out: &Path) {
+    for name in [checkpoint::FILE, checkpoint::PREV_FILE] {
+        let p = out.join(name);
+        if p.exists() {
+            checkpoint::read(&p).unwrap_or_else(|e| panic!("{e}"));
+        }
+    }
+    for dir in [out.to_path_buf(), out.join("vtk")] {
+        let Ok(entries) = std::fs::read_dir(&dir) else {
+            continue;
+        };
+        for e in entries {
+            let path = e.unwrap().path();
+            let name = path.file_name().unwrap().to_string_lossy().into_owned();
+            if name.contains(".tmp") || path.is_dir() {
+                continue; // temporaries are removed by the next run
+            }
+            let bytes = std::fs::read(&path).unwrap();
+            let ok = if name.ends_with(".csv") || name.ends_with(".toml") {
+                bytes.ends_with(b"\n")
+            } else if name.ends_with(".vtu") || name.ends_with(".pvd") {
+                bytes.ends_with(b"</VTKFile>\n")
+            } else if name.ends_with(".json") {
+                bytes.ends_with(b"}")
+            } else {
+                true
+            };
+            assert!(ok, "{} is not whole", path.display());
+        }
+    }
+}
+
+/// The uninterrupted run (1 thread), computed once, with its wall time.
+fn reference() -> &'static (Vec<(String, Vec<u8>)>, Duration) {
+    static REF: OnceLock<(Vec<(String, Vec<u8>)>, Duration)> = OnceLock::new();
+    REF.get_or_init(|| {
+        let (d, case) = workdir("reference", CASE);
+        let t = Instant::now();
+        run_to_end(&case, &d.join("out"), 1, false);
+        let wall = t.elapsed();
+        let v = outputs(&d.join("out"));
+        assert_whole(&d.join("out"));
+        (v, wall)
+    })
+}
+
+/// xorshift64*: a small deterministic generator for the kill delays.
+struct Rng(u64);
+
+impl Rng {
+    fn next_f64(&mut self) -> f64 {
+        self.0 ^= self.0 >> 12;
+        self.0 ^= self.0 << 25;
+        self.0 ^= self.0 >> 27;
+        (self.0.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
+/// Kill the child with SIGKILL if it is still running; whether it was.
+fn kill9(child: &mut Child) -> bool {
+    let running = child.try_wait().unwrap().is_none();
+    if running {
+        child.kill().unwrap(); // SIGKILL on Unix
+    }
+    child.wait().unwrap();
+    running
+}
+
+fn kill_and_resume(threads: usize) {
+    let (want, wall) = reference();
+    let seeds: u64 = std::env::var("DFIBSPH_KILL_SEEDS")
+        .ok()
+        .and_then(|s| s.parse().ok())
+        .unwrap_or(3);
+    let mut kills = 0;
+    for seed in 1..=seeds {
+        let mut rng = Rng(0x9e37_79b9_7f4a_7c15 ^ (seed * 7919 + threads as u64));
+        let (d, case) = workdir(&format!("kill-{threads}-{seed}"), CASE);
+        let out = d.join("out");
+        // up to three kills, each at a random moment of the run, then run to the end
+        for _ in 0..3 {
+            let mut child = run_cmd(&case, &out, threads, true)
+                .stderr(Stdio::null())
+                .spawn()
+                .unwrap();
+            let delay = wall.mul_f64(0.05 + 0.9 * rng.next_f64());
+            std::thread::sleep(delay);
+            if !kill9(&mut child) {
+                break;
+            }
+            kills += 1;
+            assert_whole(&out);
+        }
+        run_to_end(&case, &out, threads, true);
+        assert_same_outputs(
+            want,
+            &outputs(&out),
+            &format!("seed {seed}, {threads} threads"),
+        );
+        assert_whole(&out);
+        let _ = std::fs::remove_dir_all(&d);
+    }
+    eprintln!("kill -9 survived: {kills} kills over {seeds} seeds with {threads} thread(s)");
+    assert!(kills > 0, "no run was killed while running");
+}
+
+#[test]
+fn kill9_at_random_moments_then_resume_matches_uninterrupted_1_thread() {
+    kill_and_resume(1);
+}
+
+#[test]
+fn kill9_at_random_moments_then_resume_matches_uninterrupted_2_threads() {
+    kill_and_resume(2);
+}
+
+/// Spawn a run and wait for its first line on stderr (printed after the signal
+/// handlers are installed); the rest of stderr is read by the returned thread.
+fn spawn_running(case: &Path, out: &Path) -> (Child, std::thread::JoinHandle<String>) {
+    let mut child = run_cmd(case, out, 1, false)
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut err = BufReader::new(child.stderr.take().unwrap());
+    let mut first = String::new();
+    err.read_line(&mut first).unwrap();
+    assert!(first.contains("dfibsph"), "{first}");
+    let rest = std::thread::spawn(move || {
+        let mut s = String::new();
+        for line in err.lines() {
+            s.push_str(&line.unwrap());
+            s.push('\n');
+        }
+        s
+    });
+    (child, rest)
+}
+
+fn signal_stops_with_checkpoint(sig: i32, code: i32, name: &str) {
+    let (want, wall) = reference();
+    let (d, case) = workdir(&format!("signal-{name}"), CASE);
+    let out = d.join("out");
+    let (mut child, rest) = spawn_running(&case, &out);
+    std::thread::sleep(wall.mul_f64(0.4));
+    assert_eq!(unsafe { libc::kill(child.id() as i32, sig) }, 0);
+    let status = child.wait().unwrap();
+    let err = rest.join().unwrap();
+    assert_eq!(status.code(), Some(code), "{err}");
+    assert!(err.contains(name) && err.contains("--resume"), "{err}");
+    let ck = checkpoint::read(&out.join(checkpoint::FILE)).unwrap();
+    assert!(
+        ck.solver.time < 0.4,
+        "stopped at the end: t = {}",
+        ck.solver.time
+    );
+    assert_whole(&out);
+    run_to_end(&case, &out, 2, true);
+    assert_same_outputs(want, &outputs(&out), name);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn sigint_stops_with_a_checkpoint_exit_130_and_resumes_identically() {
+    signal_stops_with_checkpoint(libc::SIGINT, 130, "SIGINT");
+}
+
+#[test]
+fn sigterm_stops_with_a_checkpoint_exit_143_and_resumes_identically() {
+    signal_stops_with_checkpoint(libc::SIGTERM, 143, "SIGTERM");
+}
+
+#[test]
+fn a_second_sigint_exits_at_once_with_130_and_leaves_whole_files() {
+    let (_, wall) = reference();
+    let (d, case) = workdir("double-sigint", CASE);
+    let out = d.join("out");
+    let (mut child, rest) = spawn_running(&case, &out);
+    std::thread::sleep(wall.mul_f64(0.3));
+    for _ in 0..2 {
+        assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
+    }
+    let status = child.wait().unwrap();
+    let err = rest.join().unwrap();
+    assert_eq!(status.code(), Some(130), "{err}");
+    assert_whole(&out);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+/// Parse "at step N" out of an instability message.
+fn failed_step(msg: &str) -> u64 {
+    let k = msg.find("at step ").expect("names the step") + "at step ".len();
+    msg[k..]
+        .split(|c: char| !c.is_ascii_digit())
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap()
+}
+
+#[test]
+fn a_time_step_too_large_ends_with_status_3_and_the_state_of_the_step_before() {
+    // cfl = 1 is accepted (the range is 0.001 ... 1) but unstable for this case
+    let (d, case) = workdir("unstable", &CASE.replace("dx = 0.1", "dx = 0.1\ncfl = 1.0"));
+    let out = d.join("out");
+    let o = run_cmd(&case, &out, 2, false).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(3), "{err}");
+    let msg = err.lines().last().unwrap();
+    assert!(
+        msg.contains("unstable at step")
+            && msg.contains("particle")
+            && msg.contains("density ratio"),
+        "{msg}"
+    );
+    for f in [
+        "vtk/unstable.vtu",
+        "vtk/last_good.vtu",
+        "forces.csv",
+        "gauges.csv",
+    ] {
+        assert!(out.join(f).is_file(), "{f} missing");
+    }
+    let ck = checkpoint::read(&out.join(checkpoint::FILE)).unwrap();
+    assert_eq!(ck.solver.step + 1, failed_step(msg), "{msg}");
+    assert_whole(&out);
+    // resuming the checkpoint of the step before fails again, the same way
+    let o = run_cmd(&case, &out, 1, true).output().unwrap();
+    let again = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(3), "{again}");
+    assert_eq!(again.lines().last().unwrap(), msg);
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn a_time_step_below_the_floor_ends_with_status_3_naming_the_particle() {
+    let case_text = CASE.replace("dx = 0.1", "dx = 0.1\nmin_time_step = 0.01");
+    let (d, case) = workdir("dt-floor", &case_text);
+    let out = d.join("out");
+    let o = run_cmd(&case, &out, 1, false).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(3), "{err}");
+    let msg = err.lines().last().unwrap();
+    assert!(
+        msg.contains("numerics.min_time_step") && msg.contains("particle"),
+        "{msg}"
+    );
+    assert!(out.join("vtk/last_good.vtu").is_file() && out.join(checkpoint::FILE).is_file());
+    let _ = std::fs::remove_dir_all(&d);
+}
+
+#[test]
+fn corrupted_truncated_and_foreign_checkpoints_are_refused() {
+    let (want, _) = reference();
+    let (d, case) = workdir("corrupt", CASE);
+    let out = d.join("out");
+    run_to_end(&case, &out, 1, false);
+    let (newest, prev) = (out.join(checkpoint::FILE), out.join(checkpoint::PREV_FILE));
+    let good_prev = std::fs::read(&prev).unwrap();
+    // a flipped byte in the newest: refused with a warning, the previous one is used
+    let mut bytes = std::fs::read(&newest).unwrap();
+    let k = bytes.len() / 2;
+    bytes[k] ^= 0x01;
+    std::fs::write(&newest, &bytes).unwrap();
+    let o = run_to_end(&case, &out, 2, true);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("corrupted checkpoint") && err.contains("prev"),
+        "{err}"
+    );
+    assert_same_outputs(want, &outputs(&out), "fallback to the previous checkpoint");
+    // both bad (one truncated, one corrupted): exit 2, one line, nothing loaded
+    let whole = std::fs::read(&newest).unwrap();
+    std::fs::write(&newest, &whole[..whole.len() - 100]).unwrap();
+    let mut p = good_prev.clone();
+    p[40] ^= 0x80;
+    std::fs::write(&prev, &p).unwrap();
+    let o = run_cmd(&case, &out, 1, true).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("truncated") && err.contains("corrupted"),
+        "{err}"
+    );
+    // a whole checkpoint of another case: refused, exit 2
+    std::fs::write(&newest, &whole).unwrap();
+    let (_, other) = workdir(
+        "corrupt-other",
+        &CASE.replace("reynolds = 100", "reynolds = 101"),
+    );
+    let o = run_cmd(&other, &out, 1, true).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains("different case"), "{err}");
+    assert!(!err.contains("panicked"), "{err}");
+    let _ = std::fs::remove_dir_all(&d);
+}
