@@ -439,6 +439,12 @@ impl CaseInput {
             (None, Some(t)) => positive("run.end_time", t)?,
             _ => 6.0 * period,
         };
+        if !end_time.is_finite() {
+            return err(
+                "run",
+                format!("the run length {end_time} (period T = {period}) is not finite"),
+            );
+        }
         let periods = end_time / period;
         let sample_every = positive(
             "run.sample_every",
