@@ -58,6 +58,44 @@ fn bad_inputs_are_refused_with_one_line() {
     refused("not toml at all [", "bad.toml:");
 }
 
+/// Hostile inputs from the fuzz corpus (crates/dfibsph/tests/fuzz-corpus): exit 2, one
+/// line on stderr, no panic, from both `check` and `run`.
+#[test]
+fn hostile_inputs_exit_2_with_one_line() {
+    let corpus = concat!(env!("CARGO_MANIFEST_DIR"), "/../dfibsph/tests/fuzz-corpus");
+    let dir = temp("hostile");
+    for name in [
+        "binary-garbage.toml",
+        "deep-arrays.toml",
+        "deep-tables.toml",
+        "empty.toml",
+        "huge-values.toml",
+        "nan-spacing.toml",
+        "min-i64-wall-layers.toml",
+        "max-i64-points.toml",
+        "unicode-key.toml",
+        "tiny-spacing.toml",
+        "utf8-in-error-span.toml",
+    ] {
+        let path = std::path::Path::new(corpus).join(name);
+        for sub in ["check", "run"] {
+            let mut cmd = dfibsph();
+            cmd.arg(sub).arg(&path);
+            if sub == "run" {
+                cmd.arg("--out").arg(dir.join("out"));
+            }
+            let out = cmd.output().unwrap();
+            let err = String::from_utf8_lossy(&out.stderr);
+            assert_eq!(out.status.code(), Some(2), "{name} {sub}: {err}");
+            assert_eq!(err.trim().lines().count(), 1, "{name} {sub}: {err}");
+            assert!(
+                err.starts_with("error: ") && !err.contains("panicked"),
+                "{name}: {err}"
+            );
+        }
+    }
+}
+
 #[test]
 fn missing_file_is_refused() {
     let out = dfibsph()

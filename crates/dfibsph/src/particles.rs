@@ -80,11 +80,16 @@ impl Particles {
 
     /// Reorder every array so that new index n holds old particle `order[n]`.
     pub fn permute(&mut self, order: &[u32]) {
+        assert_eq!(order.len(), self.len());
+        self.select(order);
+    }
+
+    /// Keep only the particles `keep` (old indices), in that order.
+    pub fn select(&mut self, order: &[u32]) {
         fn apply<T: Copy>(v: &mut Vec<T>, order: &[u32]) {
             let reordered: Vec<T> = order.iter().map(|&o| v[o as usize]).collect();
             *v = reordered;
         }
-        assert_eq!(order.len(), self.len());
         apply(&mut self.id, order);
         apply(&mut self.kind, order);
         apply(&mut self.mass, order);

@@ -346,7 +346,7 @@ impl Solver {
             .filter(|&i| inside(self.particles.x[i as usize]))
             .collect();
         self.left_domain += self.particles.len() - keep.len();
-        self.particles.permute(&keep);
+        self.particles.select(&keep);
     }
 
     /// NaN, infinite or out-of-band values stop the run, naming the first particle.

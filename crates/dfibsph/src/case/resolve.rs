@@ -442,7 +442,7 @@ impl CaseInput {
         if !end_time.is_finite() {
             return err(
                 "run",
-                format!("the run length {end_time} (period T = {period}) is not finite"),
+                format!("the run length {end_time} (period T = {period:?}) is not finite"),
             );
         }
         let periods = end_time / period;
