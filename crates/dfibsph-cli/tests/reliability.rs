@@ -96,7 +96,7 @@ fn run_to_end(case: &Path, out: &Path, threads: usize, resume: bool) -> Output {
 
 /// The outputs compared byte for byte: the CSVs, the PVD, every snapshot and
 /// summary.json without its two timing fields.
-fn outputs(out: &Path) -> Vec<(String, Vec<u8>)> {
+fn outputs(out: &Path) -> Outputs {
     let mut names: Vec<String> = [
         "forces.csv",
         "gauges.csv",
@@ -114,7 +114,7 @@ fn outputs(out: &Path) -> Vec<(String, Vec<u8>)> {
     snaps.sort();
     assert!(!snaps.is_empty());
     names.extend(snaps);
-    let mut v: Vec<(String, Vec<u8>)> = names
+    let mut v: Outputs = names
         .into_iter()
         .map(|n| {
             let bytes = std::fs::read(out.join(&n)).unwrap_or_else(|e| panic!("{n}: {e}"));
@@ -173,9 +173,12 @@ fn assert_whole(out: &Path) {
     }
 }
 
+/// Output files by name, with their bytes.
+type Outputs = Vec<(String, Vec<u8>)>;
+
 /// The uninterrupted run (1 thread), computed once, with its wall time.
-fn reference() -> &'static (Vec<(String, Vec<u8>)>, Duration) {
-    static REF: OnceLock<(Vec<(String, Vec<u8>)>, Duration)> = OnceLock::new();
+fn reference() -> &'static (Outputs, Duration) {
+    static REF: OnceLock<(Outputs, Duration)> = OnceLock::new();
     REF.get_or_init(|| {
         let (d, case) = workdir("reference", CASE);
         let t = Instant::now();
