@@ -223,13 +223,14 @@ fn kill_and_resume(threads: usize) {
         let mut rng = Rng(0x9e37_79b9_7f4a_7c15 ^ (seed * 7919 + threads as u64));
         let (d, case) = workdir(&format!("kill-{threads}-{seed}"), CASE);
         let out = d.join("out");
-        // up to three kills, each at a random moment of the run, then run to the end
-        for _ in 0..3 {
+        // up to three kills, each at a random moment of what is left of the run (a
+        // resumed leg has less to do: its window shrinks), then run to the end
+        for leg in 0..3 {
             let mut child = run_cmd(&case, &out, threads, true)
                 .stderr(Stdio::null())
                 .spawn()
                 .unwrap();
-            let delay = wall.mul_f64(0.05 + 0.9 * rng.next_f64());
+            let delay = wall.mul_f64((0.05 + 0.6 * rng.next_f64()) * 0.6f64.powi(leg));
             std::thread::sleep(delay);
             if !kill9(&mut child) {
                 break;
