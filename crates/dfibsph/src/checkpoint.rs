@@ -231,11 +231,14 @@ pub struct Found {
 /// The newest valid checkpoint of `case` in `dir`: `Ok(None)` when there is no
 /// checkpoint file at all; a truncated or corrupted file is passed over for the other
 /// one (and renamed to `NAME.corrupt`, so that the next rotation cannot push the good
-/// one out); a whole checkpoint of another case or program version is refused outright.
+/// one out). A whole checkpoint of another case or program version is never loaded: it
+/// is passed over when the other file is a checkpoint of this case (a stale previous
+/// checkpoint left by an earlier run in the same directory), and refused otherwise.
 pub fn find_latest(dir: &Path, case: &Case) -> Result<Option<Found>, CheckpointError> {
     let mut best: Option<(Checkpoint, PathBuf)> = None;
     let mut skipped = Vec::new();
     let mut bad_paths = Vec::new();
+    let mut foreign = Vec::new();
     let mut any = false;
     for name in [FILE, PREV_FILE] {
         let path = dir.join(name);
@@ -251,7 +254,10 @@ pub fn find_latest(dir: &Path, case: &Case) -> Result<Option<Found>, CheckpointE
                 continue;
             }
         };
-        check_belongs(&ck, case, &path.display().to_string())?;
+        if let Err(e) = check_belongs(&ck, case, &path.display().to_string()) {
+            foreign.push(e);
+            continue;
+        }
         let newer = best
             .as_ref()
             .is_none_or(|(b, _)| ck.solver.step > b.solver.step);
@@ -266,6 +272,10 @@ pub fn find_latest(dir: &Path, case: &Case) -> Result<Option<Found>, CheckpointE
             let _ = std::fs::rename(&p, aside);
         }
     }
+    if best.is_none() && !foreign.is_empty() {
+        return Err(foreign.swap_remove(0));
+    }
+    skipped.extend(foreign);
     match best {
         Some((checkpoint, path)) => Ok(Some(Found {
             checkpoint,
@@ -333,6 +343,51 @@ mod tests {
             b[k] ^= 0x10;
             assert!(decode(&b, "x").is_err(), "byte {k} flipped");
         }
+    }
+
+    fn quick_case(extra: &str) -> Case {
+        let text = include_str!("../../../cases/dutsch-kc5-quick.toml");
+        crate::case::parse(
+            &text.replace("\ndx = 0.1\n", &format!("\ndx = 0.1\n{extra}\n")),
+            "q",
+        )
+        .unwrap()
+    }
+
+    fn of_case(case: &Case, step: u64, version: &str) -> Checkpoint {
+        let mut ck = sample();
+        ck.case_fingerprint = fingerprint(case);
+        ck.solver.step = step;
+        ck.program_version = version.into();
+        ck
+    }
+
+    #[test]
+    fn foreign_checkpoints_are_refused_or_passed_over() {
+        let dir = std::env::temp_dir().join(format!("dfibsph-find-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let (this, other) = (quick_case(""), quick_case("delta = 0.2"));
+        let v = env!("CARGO_PKG_VERSION");
+        // only another case's checkpoints: refused, naming the case
+        std::fs::write(dir.join(FILE), encode(&of_case(&other, 9, v))).unwrap();
+        let e = find_latest(&dir, &this).unwrap_err();
+        assert!(e.to_string().contains("different case"), "{e}");
+        // another program version: refused, naming both versions
+        std::fs::write(dir.join(FILE), encode(&of_case(&this, 9, "0.0.1"))).unwrap();
+        let e = find_latest(&dir, &this).unwrap_err();
+        assert!(e.to_string().contains("dfibsph 0.0.1"), "{e}");
+        // a stale previous checkpoint of another case beside this case's newest: passed over
+        std::fs::write(dir.join(FILE), encode(&of_case(&this, 3, v))).unwrap();
+        std::fs::write(dir.join(PREV_FILE), encode(&of_case(&other, 50, v))).unwrap();
+        let f = find_latest(&dir, &this).unwrap().unwrap();
+        assert_eq!((f.checkpoint.solver.step, f.skipped.len()), (3, 1));
+        // checkpoint_every is not part of the fingerprint; other keys are
+        assert_eq!(fingerprint(&this), fingerprint(&quick_case("")));
+        let mut c = this.clone();
+        c.run.checkpoint_every = 1.0;
+        assert_eq!(fingerprint(&this), fingerprint(&c));
+        assert_ne!(fingerprint(&this), fingerprint(&other));
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
