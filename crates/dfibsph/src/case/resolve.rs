@@ -52,6 +52,8 @@ pub struct ResolvedNumerics {
     pub predictor_forcing: bool,
     pub wall_layers: usize,
     pub density_ratio_band: [f64; 2],
+    /// A time step below this stops the run as unstable.
+    pub min_time_step: f64,
     pub max_particles: usize,
 }
 
@@ -104,6 +106,8 @@ pub struct ResolvedRun {
     pub snapshot_every: f64,
     pub snapshot_start: f64,
     pub analysis_periods: f64,
+    /// Simulated time between checkpoints; 0: none.
+    pub checkpoint_every: f64,
 }
 
 #[derive(Debug, Clone, Serialize)]
@@ -439,6 +443,12 @@ impl CaseInput {
             (None, Some(t)) => positive("run.end_time", t)?,
             _ => 6.0 * period,
         };
+        if !end_time.is_finite() {
+            return err(
+                "run",
+                format!("the run length {end_time} (period T = {period:?}) is not finite"),
+            );
+        }
         let periods = end_time / period;
         let sample_every = positive(
             "run.sample_every",
@@ -466,6 +476,14 @@ impl CaseInput {
             return err(
                 "run.analysis_periods",
                 format!("must be positive and at most the run's {periods} periods, got {analysis_periods}"),
+            );
+        }
+
+        let checkpoint_every = run.checkpoint_every.unwrap_or(period / 20.0);
+        if !checkpoint_every.is_finite() || checkpoint_every < 0.0 {
+            return err(
+                "run.checkpoint_every",
+                format!("must be >= 0 (0: no checkpoints), got {checkpoint_every}"),
             );
         }
 
@@ -575,6 +593,13 @@ impl CaseInput {
             }
         }
         let dt_estimate = (cfl * h / (c0 + u_amp)).min(0.125 * h * h / nu);
+        let min_time_step = num.min_time_step.unwrap_or(1e-3 * dt_estimate);
+        if !min_time_step.is_finite() || min_time_step < 0.0 {
+            return err(
+                "numerics.min_time_step",
+                format!("must be a finite number >= 0, got {min_time_step}"),
+            );
+        }
 
         Ok(Case {
             case: CaseInfo {
@@ -603,6 +628,7 @@ impl CaseInput {
                 predictor_forcing: num.predictor_forcing.unwrap_or(false),
                 wall_layers,
                 density_ratio_band: band,
+                min_time_step,
                 max_particles,
             },
             tank: ResolvedTank {
@@ -621,6 +647,7 @@ impl CaseInput {
                 snapshot_every,
                 snapshot_start,
                 analysis_periods,
+                checkpoint_every,
             },
             derived: Derived {
                 reference_length,
