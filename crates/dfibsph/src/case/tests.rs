@@ -163,7 +163,22 @@ fn periodic_axis_needs_whole_spacings() {
         ("damping_length = 4", "damping_length = 0"),
     ]));
     assert!(msg.starts_with("tank.length:"), "{msg}");
-    let msg = refusal(&with(&[("length = 20", "length = 20\nperiodic_x = true")]));
+    // damping layers on a periodic seam are a far-field frame: accepted
+    parse(&with(&[("length = 20", "length = 20\nperiodic_x = true")]), "t.toml").unwrap();
+}
+
+#[test]
+fn damping_frame_of_a_periodic_cell_must_fit_its_height() {
+    let cell = |damping: f64| {
+        format!(
+            "[flow]\nreynolds = 100\nkeulegan_carpenter = 5\n[numerics]\ndx = 0.1\n\
+             [tank]\nlength = 8\nheight = 6\nperiodic_x = true\nperiodic_y = true\n\
+             damping_length = {damping}\n[[bodies]]\ndiameter = 1\ncenter = [4, 3]\n"
+        )
+    };
+    parse(&cell(1.5), "t.toml").unwrap();
+    let msg = refusal(&cell(3.5));
+    assert!(msg.contains("height"), "{msg}");
     assert!(msg.starts_with("tank.damping_length:"), "{msg}");
 }
 
