@@ -164,7 +164,11 @@ fn periodic_axis_needs_whole_spacings() {
     ]));
     assert!(msg.starts_with("tank.length:"), "{msg}");
     // damping layers on a periodic seam are a far-field frame: accepted
-    parse(&with(&[("length = 20", "length = 20\nperiodic_x = true")]), "t.toml").unwrap();
+    parse(
+        &with(&[("length = 20", "length = 20\nperiodic_x = true")]),
+        "t.toml",
+    )
+    .unwrap();
 }
 
 #[test]
