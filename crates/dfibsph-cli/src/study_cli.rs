@@ -87,6 +87,10 @@ fn report_event(e: Event) {
             eprintln!("{case}: finished in {wall_seconds:.1} s")
         }
         Event::Failed { case, reason } => eprintln!("{case}: FAILED: {reason}"),
+        Event::SetAside { case, to } => eprintln!(
+            "{case}: an earlier finished run with other settings or another version was moved to {}",
+            to.display()
+        ),
     }
 }
 

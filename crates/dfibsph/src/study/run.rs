@@ -56,6 +56,12 @@ pub enum Event {
         case: String,
         reason: String,
     },
+    /// A finished run of an earlier version of the case (other settings or program
+    /// version) was moved aside to `to`, not deleted, before the case is rerun.
+    SetAside {
+        case: String,
+        to: PathBuf,
+    },
 }
 
 /// The state of a case's run directory.
@@ -110,6 +116,22 @@ pub fn status(out: &Path, case: &StudyCase) -> CaseStatus {
     }
 }
 
+/// Move a finished run directory that no longer matches its case to the first free
+/// `NAME.superseded-K` beside it: finished work is never deleted.
+fn set_aside(dir: &Path) -> Result<PathBuf, StudyError> {
+    let name = dir
+        .file_name()
+        .unwrap_or_default()
+        .to_string_lossy()
+        .into_owned();
+    let to = (1..)
+        .map(|k| dir.with_file_name(format!("{name}.superseded-{k}")))
+        .find(|p| !p.exists())
+        .unwrap_or_else(|| dir.with_file_name(format!("{name}.superseded")));
+    std::fs::rename(dir, &to).map_err(|e| StudyError::io(dir, e))?;
+    Ok(to)
+}
+
 /// Run every case of `study` that is not finished; returns the names that failed (this
 /// time or kept from before).
 pub fn run_study(
@@ -138,7 +160,13 @@ pub fn run_study(
     }
     for c in &todo {
         let dir = run_dir(&opts.out, &c.name);
-        if dir.exists() {
+        if dir.join("summary.json").exists() {
+            let to = set_aside(&dir)?;
+            on_event(Event::SetAside {
+                case: c.name.clone(),
+                to,
+            });
+        } else if dir.exists() {
             std::fs::remove_dir_all(&dir).map_err(|e| StudyError::io(&dir, e))?;
         }
     }
@@ -233,4 +261,28 @@ fn record_failure(out: &Path, case: &str, reason: &str) {
     // the run may have failed before creating its directory
     let _ = std::fs::create_dir_all(&dir);
     let _ = write_bytes_atomic(&dir.join("failure.txt"), format!("{reason}\n").as_bytes());
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A superseded finished run is renamed to the first free NAME.superseded-K, with
+    /// its files intact.
+    #[test]
+    fn set_aside_keeps_every_superseded_run() {
+        let root = std::env::temp_dir().join(format!("dfibsph-set-aside-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        let dir = root.join("kc3-h0.5");
+        for k in 1..=2 {
+            std::fs::create_dir_all(&dir).unwrap();
+            std::fs::write(dir.join("summary.json"), format!("{{\"k\": {k}}}")).unwrap();
+            let to = set_aside(&dir).unwrap();
+            assert_eq!(to, root.join(format!("kc3-h0.5.superseded-{k}")));
+            assert!(!dir.exists());
+            let kept = std::fs::read_to_string(to.join("summary.json")).unwrap();
+            assert_eq!(kept, format!("{{\"k\": {k}}}"));
+        }
+        std::fs::remove_dir_all(&root).unwrap();
+    }
 }
