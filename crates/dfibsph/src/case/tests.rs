@@ -199,3 +199,27 @@ fn unreadable_file_is_one_line() {
         .to_string()
         .starts_with("/nonexistent/case.toml: cannot read"));
 }
+
+#[test]
+fn start_ramp_is_zero_or_at_least_half_a_period() {
+    let ramp = |v: &str| {
+        with(&[(
+            "center_x = 10",
+            &format!("center_x = 10\nramp_periods = {v}"),
+        )])
+    };
+    let case = parse(&ramp("0"), "t.toml").unwrap();
+    assert_eq!(case.bodies[0].ramp_periods, 0.0);
+    assert_eq!(
+        parse(&ramp("1.5"), "t.toml").unwrap().bodies[0].ramp_periods,
+        1.5
+    );
+    assert_eq!(parse(BASE, "t.toml").unwrap().bodies[0].ramp_periods, 0.5);
+    let msg = refusal(&ramp("0.3"));
+    assert!(msg.starts_with("bodies[0].ramp_periods:"), "{msg}");
+    let msg = refusal(&with(&[(
+        "center_x = 10",
+        "center_x = 10\nmotion = \"fixed\"\nramp_periods = 1",
+    )]));
+    assert!(msg.starts_with("bodies[0].ramp_periods:"), "{msg}");
+}
