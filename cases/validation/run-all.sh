@@ -14,5 +14,5 @@ run() {
 }
 mkdir -p "$out"
 ( run dutsch-kc5-dx0.05; run dutsch-kc5-large-dx0.05 ) &
-( run dutsch-kc5 ) &
+( run dutsch-kc5; run wang-kc1-beta20; run wang-kc1-beta20-dx0.025 ) &
 wait

@@ -381,6 +381,17 @@ fn print_check(c: &Case) {
         d.period, c.run.end_time, c.run.periods
     );
     println!("dt estimate = {:.4e}, steps ~ {:.0}", d.dt_estimate, steps);
+    if !d.free_surface {
+        println!(
+            "background pressure = {:.4} (potential-flow suction on the body: {:.4})",
+            c.numerics.background_pressure, d.suction_estimate
+        );
+        if c.numerics.background_pressure < d.suction_estimate {
+            println!(
+                "note: numerics.background_pressure is below the suction estimate; negative pressure behind the body opens voids there (docs/validation.md)"
+            );
+        }
+    }
     println!(
         "particle-steps ~ {:.3e}, memory ~ {:.2} GiB",
         steps * p.len() as f64,

@@ -32,7 +32,7 @@ pub fn study(
             .unwrap_or(1)
     });
     eprintln!(
-        "dfibsph {}: study {} ({} cases) -> {}, {jobs} at a time, {threads} threads",
+        "dfibsph {}: study {} ({} cases) -> {}, {jobs} at a time, {threads} thread(s) each",
         env!("CARGO_PKG_VERSION"),
         s.name,
         s.cases.len(),

@@ -40,7 +40,7 @@ pub struct NumericsSection {
     pub delta: Option<f64>,
     pub cfl: Option<f64>,
     pub sound_speed_factor: Option<f64>,
-    pub background_pressure: Option<f64>,
+    pub background_pressure: Option<BackgroundPressureInput>,
     pub correction_min_eigenvalue: Option<f64>,
     pub kernel_correction: Option<crate::equations::correction::CorrectionMode>,
     pub body_outline_offset: Option<f64>,
@@ -51,6 +51,38 @@ pub struct NumericsSection {
     pub density_ratio_band: Option<[f64; 2]>,
     pub min_time_step: Option<f64>,
     pub max_particles: Option<i64>,
+}
+
+/// `numerics.background_pressure`: a number, or the name of a rule (`"suction"`).
+#[derive(Debug, Clone)]
+pub enum BackgroundPressureInput {
+    Value(f64),
+    Rule(String),
+}
+
+impl<'de> Deserialize<'de> for BackgroundPressureInput {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl serde::de::Visitor<'_> for V {
+            type Value = BackgroundPressureInput;
+            fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+                f.write_str("a number >= 0 or \"suction\" for numerics.background_pressure")
+            }
+            fn visit_f64<E>(self, v: f64) -> Result<Self::Value, E> {
+                Ok(BackgroundPressureInput::Value(v))
+            }
+            fn visit_i64<E>(self, v: i64) -> Result<Self::Value, E> {
+                Ok(BackgroundPressureInput::Value(v as f64))
+            }
+            fn visit_u64<E>(self, v: u64) -> Result<Self::Value, E> {
+                Ok(BackgroundPressureInput::Value(v as f64))
+            }
+            fn visit_str<E>(self, v: &str) -> Result<Self::Value, E> {
+                Ok(BackgroundPressureInput::Rule(v.to_owned()))
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 #[derive(Debug, Clone, Default, Deserialize)]

@@ -139,6 +139,9 @@ pub struct Derived {
     pub free_surface: bool,
     /// Still-water depth used in Eq. 13 for c0.
     pub depth_for_sound_speed: f64,
+    /// The deepest suction of potential flow on an oscillating body's surface,
+    /// rho U (omega D/2 + 3U/2) (`eos::potential_flow_suction`); 0 without a moving body.
+    pub suction_estimate: f64,
     pub amplitude: f64,
     pub dt_estimate: f64,
     pub steps_estimate: f64,
@@ -358,19 +361,6 @@ impl CaseInput {
         }
         let closed_and_full = lid && blocks.is_empty() && water_depth >= height;
         let free_surface = !(periodic_y || closed_and_full);
-        let background_pressure = num.background_pressure.unwrap_or(0.0);
-        if !background_pressure.is_finite() || background_pressure < 0.0 {
-            return err(
-                "numerics.background_pressure",
-                format!("must be >= 0, got {background_pressure}"),
-            );
-        }
-        if background_pressure > 0.0 && free_surface {
-            return err(
-                "numerics.background_pressure",
-                "must be 0 with a free surface (p = 0 there)",
-            );
-        }
         if dx > 0.25 * height.min(length) {
             return err(
                 "numerics.dx",
@@ -433,6 +423,13 @@ impl CaseInput {
             max_body_speed.max(u_amp)
         };
         let c0 = crate::equations::eos::sound_speed(ssf, g, depth_for_sound_speed, body_speed);
+        let suction_estimate = if max_body_speed > 0.0 {
+            crate::equations::eos::potential_flow_suction(1.0, u_amp, omega, reference_length)
+        } else {
+            0.0
+        };
+        let background_pressure =
+            resolve_background_pressure(num.background_pressure, free_surface, suction_estimate)?;
 
         // --- run
         if run.periods.is_some() && run.end_time.is_some() {
@@ -660,6 +657,7 @@ impl CaseInput {
                 c0,
                 free_surface,
                 depth_for_sound_speed,
+                suction_estimate,
                 amplitude,
                 dt_estimate,
                 steps_estimate: (end_time / dt_estimate).ceil(),
@@ -672,6 +670,47 @@ impl CaseInput {
             line_probes,
         })
     }
+}
+
+/// `numerics.background_pressure`: a number >= 0, or `"suction"` for the potential-flow
+/// suction estimate. Without a free surface the default is `"suction"`: with p_b = 0
+/// the pressure behind the body goes negative and the tensile instability opens voids
+/// there (docs/validation.md, "Negative pressure behind the body"). With a free surface
+/// p_b must be 0 (p = 0 on the surface).
+fn resolve_background_pressure(
+    input: Option<super::input::BackgroundPressureInput>,
+    free_surface: bool,
+    suction_estimate: f64,
+) -> Result<f64, CaseError> {
+    use super::input::BackgroundPressureInput as In;
+    const KEY: &str = "numerics.background_pressure";
+    let value = match input {
+        None if free_surface => 0.0,
+        None => suction_estimate,
+        Some(In::Rule(r)) if r == "suction" => {
+            if free_surface {
+                return err(
+                    KEY,
+                    "\"suction\" needs a case without a free surface (p = 0 there)",
+                );
+            }
+            suction_estimate
+        }
+        Some(In::Rule(r)) => {
+            return err(
+                KEY,
+                format!("must be a number >= 0 or \"suction\", got \"{r}\""),
+            )
+        }
+        Some(In::Value(v)) => v,
+    };
+    if !value.is_finite() || value < 0.0 {
+        return err(KEY, format!("must be >= 0, got {value}"));
+    }
+    if value > 0.0 && free_surface {
+        return err(KEY, "must be 0 with a free surface (p = 0 there)");
+    }
+    Ok(value)
 }
 
 const GIB: f64 = 1024.0 * 1024.0 * 1024.0;

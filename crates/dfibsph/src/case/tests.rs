@@ -223,3 +223,76 @@ fn start_ramp_is_zero_or_at_least_half_a_period() {
     )]));
     assert!(msg.starts_with("bodies[0].ramp_periods:"), "{msg}");
 }
+
+const PERIODIC_KC5: &str = r#"
+[flow]
+reynolds = 100
+keulegan_carpenter = 5
+[numerics]
+dx = 0.1
+[tank]
+length = 6
+height = 6
+periodic_x = true
+periodic_y = true
+[[bodies]]
+diameter = 1
+center = [3, 3]
+"#;
+
+#[test]
+fn background_pressure_defaults_to_the_suction_estimate_without_a_free_surface() {
+    // KC = 5: omega = 2 pi / 5, suction rho U (omega D / 2 + 3 U / 2)
+    let want = std::f64::consts::PI / 5.0 + 1.5;
+    let c = parse(PERIODIC_KC5, "t.toml").unwrap();
+    assert!(!c.derived.free_surface);
+    assert!((c.derived.suction_estimate - want).abs() < 1e-12);
+    assert_eq!(c.numerics.background_pressure, c.derived.suction_estimate);
+    let named = PERIODIC_KC5.replace("dx = 0.1", "dx = 0.1\nbackground_pressure = \"suction\"");
+    assert_eq!(
+        parse(&named, "t.toml")
+            .unwrap()
+            .numerics
+            .background_pressure,
+        c.numerics.background_pressure
+    );
+    let zero = PERIODIC_KC5.replace("dx = 0.1", "dx = 0.1\nbackground_pressure = 0");
+    assert_eq!(
+        parse(&zero, "t.toml").unwrap().numerics.background_pressure,
+        0.0
+    );
+    // the resolved file records the number the rule gave
+    let text = toml::to_string(&c).unwrap();
+    assert!(
+        text.contains(&format!("background_pressure = {}", want)),
+        "{text}"
+    );
+    // with a free surface the default stays 0
+    assert_eq!(
+        parse(BASE, "t.toml").unwrap().numerics.background_pressure,
+        0.0
+    );
+}
+
+#[test]
+fn bad_background_pressure_is_refused() {
+    for (value, why) in [
+        ("-1", "must be >= 0"),
+        ("\"vacuum\"", "must be a number >= 0 or \"suction\""),
+        ("true", "expected a number >= 0 or \"suction\""),
+    ] {
+        let t = PERIODIC_KC5.replace(
+            "dx = 0.1",
+            &format!("dx = 0.1\nbackground_pressure = {value}"),
+        );
+        let msg = refusal(&t);
+        assert!(
+            msg.contains("background_pressure") && msg.contains(why),
+            "{msg}"
+        );
+    }
+    let fs = with(&[("dx = 0.1", "dx = 0.1\nbackground_pressure = \"suction\"")]);
+    assert!(refusal(&fs).contains("needs a case without a free surface"));
+    let fs = with(&[("dx = 0.1", "dx = 0.1\nbackground_pressure = 1")]);
+    assert!(refusal(&fs).contains("must be 0 with a free surface"));
+}

@@ -41,9 +41,46 @@ pub fn sound_speed(factor: f64, gravity: Option<f64>, depth: f64, max_body_speed
     factor * u_max
 }
 
+/// The deepest suction (magnitude of the lowest pressure) of potential flow on the
+/// surface of a circular body of diameter `d` oscillating at speed amplitude `u` and
+/// angular frequency `omega`. On the surface of a cylinder moving at U(t) with
+/// acceleration a(t), p = rho a R cos(theta) + rho U^2 (cos 2 theta - 1/2) relative to
+/// the far field (theta from the direction of motion); its minimum over theta and t is
+/// bounded by rho (a_max R + 3 U^2 / 2) = rho u (omega d / 2 + 3 u / 2), returned here.
+/// Without a free surface this is the background pressure that keeps the absolute
+/// pressure near the body positive (docs/validation.md).
+pub fn potential_flow_suction(rho0: f64, u: f64, omega: f64, d: f64) -> f64 {
+    rho0 * u * (0.5 * omega * d + 1.5 * u)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The estimate bounds the potential-flow surface pressure of an oscillating cylinder
+    /// from below (p >= -estimate everywhere on the surface, at every phase) and is not
+    /// loose by more than a factor 2, at small and large KC.
+    #[test]
+    fn suction_estimate_bounds_the_potential_flow_surface_pressure() {
+        for kc in [1.0, 5.0, 10.0] {
+            let (u, d) = (1.0, 1.0);
+            let omega = 2.0 * std::f64::consts::PI * u / (kc * d);
+            let est = potential_flow_suction(1.0, u, omega, d);
+            let mut p_min = f64::INFINITY;
+            for it in 0..400 {
+                let wt = 2.0 * std::f64::consts::PI * it as f64 / 400.0;
+                let (vel, acc) = (-u * wt.cos(), u * omega * wt.sin());
+                // theta from the x axis (the cos 2 theta term is the same either way)
+                for ith in 0..360 {
+                    let th = (ith as f64).to_radians();
+                    let p = acc * 0.5 * d * th.cos() + vel * vel * ((2.0 * th).cos() - 0.5);
+                    p_min = p_min.min(p);
+                }
+            }
+            assert!(p_min >= -est - 1e-12, "KC {kc}: {p_min} below -{est}");
+            assert!(p_min <= -0.5 * est, "KC {kc}: {p_min} vs {est}");
+        }
+    }
 
     #[test]
     fn pressure_and_density_are_inverse() {
