@@ -424,7 +424,7 @@ impl CaseInput {
         };
         let c0 = crate::equations::eos::sound_speed(ssf, g, depth_for_sound_speed, body_speed);
         let suction_estimate = if max_body_speed > 0.0 {
-            crate::equations::eos::potential_flow_suction(1.0, u_amp, omega, reference_length)
+            crate::equations::eos::potential_flow_suction(u_amp, omega, reference_length)
         } else {
             0.0
         };

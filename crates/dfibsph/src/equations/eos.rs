@@ -41,7 +41,7 @@ pub fn sound_speed(factor: f64, gravity: Option<f64>, depth: f64, max_body_speed
     factor * u_max
 }
 
-/// The deepest suction (magnitude of the lowest pressure) of potential flow on the
+/// The deepest suction (magnitude of the lowest pressure, rho0 = 1) of potential flow on the
 /// surface of a circular body of diameter `d` oscillating at speed amplitude `u` and
 /// angular frequency `omega`. On the surface of a cylinder moving at U(t) with
 /// acceleration a(t), p = rho a R cos(theta) + rho U^2 (cos 2 theta - 1/2) relative to
@@ -49,8 +49,8 @@ pub fn sound_speed(factor: f64, gravity: Option<f64>, depth: f64, max_body_speed
 /// bounded by rho (a_max R + 3 U^2 / 2) = rho u (omega d / 2 + 3 u / 2), returned here.
 /// Without a free surface this is the background pressure that keeps the absolute
 /// pressure near the body positive (docs/validation.md).
-pub fn potential_flow_suction(rho0: f64, u: f64, omega: f64, d: f64) -> f64 {
-    rho0 * u * (0.5 * omega * d + 1.5 * u)
+pub fn potential_flow_suction(u: f64, omega: f64, d: f64) -> f64 {
+    u * (0.5 * omega * d + 1.5 * u)
 }
 
 #[cfg(test)]
@@ -65,7 +65,7 @@ mod tests {
         for kc in [1.0, 5.0, 10.0] {
             let (u, d) = (1.0, 1.0);
             let omega = 2.0 * std::f64::consts::PI * u / (kc * d);
-            let est = potential_flow_suction(1.0, u, omega, d);
+            let est = potential_flow_suction(u, omega, d);
             let mut p_min = f64::INFINITY;
             for it in 0..400 {
                 let wt = 2.0 * std::f64::consts::PI * it as f64 / 400.0;
