@@ -406,7 +406,7 @@ fn bench(dx: f64, steps: u64) -> ExitCode {
         Err(e) => return bad_input(&e),
     };
     let mut solver = Solver::new(&case);
-    let n = solver.particles.len();
+    let n = solver.state.particles.len();
     println!(
         "bench: paper case KC = 10, H/D = 0.5, dx = {dx}: {n} particles, {} threads, {steps} steps",
         rayon::current_num_threads()
@@ -418,7 +418,7 @@ fn bench(dx: f64, steps: u64) -> ExitCode {
     let t = Instant::now();
     let mut particle_steps = 0.0;
     for _ in 0..steps {
-        particle_steps += solver.particles.len() as f64;
+        particle_steps += solver.state.particles.len() as f64;
         if let Err(e) = solver.step() {
             eprintln!("error: {e}");
             return ExitCode::from(3);

@@ -308,7 +308,7 @@ impl<'a> RunState<'a> {
 
     fn done(&self) -> bool {
         let end = self.case.run.end_time;
-        self.solver.time >= end - 1e-12 * end.max(1.0)
+        self.solver.state.time >= end - 1e-12 * end.max(1.0)
     }
 
     /// Step to the end time, or until stopped or unstable.
@@ -323,20 +323,22 @@ impl<'a> RunState<'a> {
             if opts.stop_requested() {
                 let checkpoint = self.write_checkpoint()?;
                 return Err(RunError::Interrupted {
-                    step: self.solver.step,
-                    time: self.solver.time,
+                    step: self.solver.state.step,
+                    time: self.solver.state.time,
                     checkpoint,
                 });
             }
-            if self.solver.step >= recent.solver.step + RECENT_EVERY {
+            if self.solver.state.step >= recent.solver.step + RECENT_EVERY {
                 self.fill_checkpoint(&mut recent);
             }
-            let before = self.solver.step;
+            let before = self.solver.state.step;
             self.step_and_observe()
                 .map_err(|e| self.failed(e, before, recent.clone()))?;
-            if self.case.run.checkpoint_every > 0.0 && self.solver.time >= self.next_checkpoint {
+            if self.case.run.checkpoint_every > 0.0
+                && self.solver.state.time >= self.next_checkpoint
+            {
                 self.write_checkpoint()?;
-                while self.next_checkpoint <= self.solver.time {
+                while self.next_checkpoint <= self.solver.state.time {
                     self.next_checkpoint += self.case.run.checkpoint_every;
                 }
             }
@@ -354,7 +356,7 @@ impl<'a> RunState<'a> {
 
     /// One step and the samples and snapshots due after it.
     fn step_and_observe(&mut self) -> Result<(), RunError> {
-        let n = self.solver.particles.len() as f64;
+        let n = self.solver.state.particles.len() as f64;
         self.solver.step().map_err(RunError::Unstable)?;
         self.particle_steps += n;
         self.observe()
@@ -363,7 +365,7 @@ impl<'a> RunState<'a> {
     /// Replay from `recent` (a state held in memory) to step `target`, without writing
     /// checkpoints: the same steps as before, so the same bits.
     fn replay(&mut self, target: u64) -> Result<(), RunError> {
-        while self.solver.step < target {
+        while self.solver.state.step < target {
             self.step_and_observe()?;
         }
         Ok(())
@@ -372,14 +374,14 @@ impl<'a> RunState<'a> {
     /// Samples, line probes and snapshots due after a step.
     fn observe(&mut self) -> Result<(), RunError> {
         let (case, solver) = (self.case, &self.solver);
-        if solver.time >= self.next_sample - 1e-12 {
+        if solver.state.time >= self.next_sample - 1e-12 {
             sample(case, solver, &mut self.rec, &mut self.next_sample);
         }
         let period = case.derived.period;
         sample_line_probes(case, solver, &mut self.rec, &mut self.probe_cycle, period);
-        if case.run.snapshot_every > 0.0 && solver.time >= self.next_snapshot - 1e-12 {
+        if case.run.snapshot_every > 0.0 && solver.state.time >= self.next_snapshot - 1e-12 {
             snapshot(solver, self.out, &mut self.pvd)?;
-            while self.next_snapshot <= solver.time + 1e-12 {
+            while self.next_snapshot <= solver.state.time + 1e-12 {
                 self.next_snapshot += case.run.snapshot_every;
             }
         }
@@ -389,14 +391,14 @@ impl<'a> RunState<'a> {
     fn progress(&self) -> Progress {
         let wall = self.wall_seconds();
         Progress {
-            time: self.solver.time,
+            time: self.solver.state.time,
             end_time: self.case.run.end_time,
-            step: self.solver.step,
-            dt: self.solver.last_dt.map(|d| d.dt).unwrap_or(0.0),
-            particles: self.solver.particles.len(),
+            step: self.solver.state.step,
+            dt: self.solver.state.last_dt.map(|d| d.dt).unwrap_or(0.0),
+            particles: self.solver.state.particles.len(),
             particle_steps_per_second: self.particle_steps / wall,
             wall_seconds: wall,
-            left_domain: self.solver.left_domain,
+            left_domain: self.solver.state.left_domain,
         }
     }
 
@@ -413,7 +415,7 @@ impl<'a> RunState<'a> {
         let result = (|| {
             write_series(self.case, self.out, &self.rec)?;
             write_particles(&self.solver, &self.out.join("vtk").join("unstable.vtu"))?;
-            if self.solver.step != before {
+            if self.solver.state.step != before {
                 let mut good = RunState::resume(self.case, self.out, recent)?;
                 good.wall_before = self.wall_before;
                 good.started = self.started;
@@ -433,7 +435,7 @@ impl<'a> RunState<'a> {
     /// only rewrites its outputs) and summary.json.
     fn finish(mut self) -> Result<Summary, RunError> {
         let (case, out) = (self.case, self.out);
-        let t = self.solver.time;
+        let t = self.solver.state.time;
         if case.run.snapshot_every > 0.0 && self.pvd.entries().last().map(|e| e.0) != Some(t) {
             snapshot(&self.solver, out, &mut self.pvd)?;
         }
@@ -468,7 +470,7 @@ fn sample(case: &Case, solver: &Solver, rec: &mut Records, next: &mut f64) {
     rec.forces
         .extend(probes::force_rows(solver, case.derived.reference_length));
     if !case.gauges.is_empty() {
-        rec.gauge_t.push(solver.time);
+        rec.gauge_t.push(solver.state.time);
         let fields = solver.fields();
         for (g, series) in case.gauges.iter().zip(rec.gauge_eta.iter_mut()) {
             let y = gauge::surface_height(
@@ -481,7 +483,7 @@ fn sample(case: &Case, solver: &Solver, rec: &mut Records, next: &mut f64) {
             series.push(y.map(|y| y - case.tank.water_depth).unwrap_or(f64::NAN));
         }
     }
-    while *next <= solver.time + 1e-12 {
+    while *next <= solver.state.time + 1e-12 {
         *next += case.run.sample_every;
     }
 }
@@ -500,7 +502,7 @@ fn sample_line_probes(
         loop {
             let (c, ph) = (cycle[k] / per_cycle, lp.phases[cycle[k] % per_cycle]);
             let t_at = (c as f64 + ph / 360.0) * period;
-            if solver.time < t_at - 1e-12 {
+            if solver.state.time < t_at - 1e-12 {
                 break;
             }
             let fields = solver.fields();
@@ -560,12 +562,13 @@ fn snapshot(solver: &Solver, out: &Path, pvd: &mut PvdSeries) -> Result<(), RunE
     let path = out.join("vtk").join(&name);
     write_particles(solver, &path)?;
     let pvd_path = pvd.path().to_path_buf();
-    pvd.push(solver.time, &name).map_err(io_err(&pvd_path))
+    pvd.push(solver.state.time, &name)
+        .map_err(io_err(&pvd_path))
 }
 
 /// Particles in their original (id) order with the fields ParaView shows.
 pub fn write_particles(solver: &Solver, path: &Path) -> Result<(), RunError> {
-    let p = &solver.particles;
+    let p = &solver.state.particles;
     let mut order: Vec<usize> = (0..p.len()).collect();
     order.sort_by_key(|&i| p.id[i]);
     let vort = solver.vorticity();

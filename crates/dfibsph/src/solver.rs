@@ -109,7 +109,8 @@ fn fields_of(p: &Particles, period: DVec2) -> Fields<'_> {
 }
 
 pub struct Solver {
-    pub particles: Particles,
+    /// Everything later steps depend on that the case does not give (see `SolverState`).
+    pub state: SolverState,
     pub bodies: Vec<Body>,
     pub scheme: Scheme,
     pub eos: EquationOfState,
@@ -123,14 +124,6 @@ pub struct Solver {
     pub forcing: Forcing,
     /// Whether the forced particles move with the body in the predicted state too.
     pub predictor_forcing: bool,
-    pub time: f64,
-    pub step: u64,
-    pub last_dt: Option<TimeStep>,
-    pub body_samples: Vec<BodySample>,
-    /// Particles removed because they left the domain.
-    pub left_domain: usize,
-    /// Fluid particles captured by a body (forcing = "volume").
-    pub captured: usize,
     grid: CellGrid,
     cells: CellList,
     nl: NeighbourList,
@@ -163,7 +156,10 @@ impl Solver {
             CellGrid::with_period(init.domain.0, init.domain.1, kernel.support(), init.period);
         let cells = CellList::build(grid, &init.particles.x);
         let mut s = Solver {
-            particles: init.particles,
+            state: SolverState {
+                particles: init.particles,
+                ..SolverState::default()
+            },
             bodies: init.bodies,
             scheme,
             eos: EquationOfState {
@@ -178,12 +174,6 @@ impl Solver {
             min_time_step: case.numerics.min_time_step,
             forcing: case.numerics.forcing,
             predictor_forcing: case.numerics.predictor_forcing,
-            time: 0.0,
-            step: 0,
-            last_dt: None,
-            body_samples: Vec::new(),
-            left_domain: 0,
-            captured: 0,
             grid,
             cells,
             nl: NeighbourList::default(),
@@ -191,19 +181,19 @@ impl Solver {
             star: Rates::default(),
             start: StepStart::default(),
         };
-        assign_volume_of_solid(&mut s.particles, &s.bodies, 0.0, s.forcing);
+        assign_volume_of_solid(&mut s.state.particles, &s.bodies, 0.0, s.forcing);
         s.sort_by_cell();
         s.evaluate(false);
-        s.particles.acc.clone_from(&s.rates.acc);
-        s.particles.drho.clone_from(&s.rates.drho);
-        s.particles.acc_prev.clone_from(&s.rates.acc);
-        s.particles.drho_prev.clone_from(&s.rates.drho);
-        s.body_samples = s.sample_bodies(&vec![BodyForce::default(); s.bodies.len()]);
+        s.state.particles.acc.clone_from(&s.rates.acc);
+        s.state.particles.drho.clone_from(&s.rates.drho);
+        s.state.particles.acc_prev.clone_from(&s.rates.acc);
+        s.state.particles.drho_prev.clone_from(&s.rates.drho);
+        s.state.body_samples = s.sample_bodies(&vec![BodyForce::default(); s.bodies.len()]);
         s
     }
 
     pub fn fields(&self) -> Fields<'_> {
-        fields_of(&self.particles, self.period)
+        fields_of(&self.state.particles, self.period)
     }
 
     /// The neighbour list and corrections of the last evaluation (the current state).
@@ -219,17 +209,17 @@ impl Solver {
 
     /// Reorder the particle arrays by cell for memory locality.
     fn sort_by_cell(&mut self) {
-        let cells = CellList::build(self.grid, &self.particles.x);
-        self.particles.permute(cells.order());
+        let cells = CellList::build(self.grid, &self.state.particles.x);
+        self.state.particles.permute(cells.order());
     }
 
     /// Rebuild the cell and neighbour lists for the current positions and evaluate the
     /// rates, into `self.star` (at the predicted state) or `self.rates` (at a new state).
     fn evaluate(&mut self, predicted: bool) {
-        self.cells = CellList::build(self.grid, &self.particles.x);
+        self.cells = CellList::build(self.grid, &self.state.particles.x);
         self.nl
-            .rebuild(&self.cells, &self.particles.x, &self.scheme.kernel);
-        let fields = fields_of(&self.particles, self.period);
+            .rebuild(&self.cells, &self.state.particles.x, &self.scheme.kernel);
+        let fields = fields_of(&self.state.particles, self.period);
         let out = if predicted {
             &mut self.star
         } else {
@@ -240,7 +230,7 @@ impl Solver {
 
     /// Choose the next time step from the current state.
     pub fn next_time_step(&self) -> TimeStep {
-        self.rule.choose(&self.particles, self.rates.mu_max)
+        self.rule.choose(&self.state.particles, self.rates.mu_max)
     }
 
     /// Advance one Beeman step (two force evaluations). A time step below the floor
@@ -256,21 +246,21 @@ impl Solver {
         let dt = ts.dt;
         let eos = self.eos;
         // 1-2: predictor and the rates at the predicted state
-        self.start.save(&self.particles);
-        predict(&mut self.particles, dt, &eos);
+        self.start.save(&self.state.particles);
+        predict(&mut self.state.particles, dt, &eos);
         if self.predictor_forcing {
             let u_pred: Vec<DVec2> = self
                 .bodies
                 .iter()
-                .map(|b| b.motion.velocity(self.time + dt))
+                .map(|b| b.motion.velocity(self.state.time + dt))
                 .collect();
-            impose_body_velocity(&mut self.particles, &u_pred);
+            impose_body_velocity(&mut self.state.particles, &u_pred);
         }
         self.evaluate(true);
         // 3: corrector
-        correct(&mut self.particles, &self.start, &self.star, dt, &eos);
+        correct(&mut self.state.particles, &self.start, &self.star, dt, &eos);
         // 4-5: move the bodies, apply the virtual force
-        let t_new = self.time + dt;
+        let t_new = self.state.time + dt;
         let u_s: Vec<DVec2> = self
             .bodies
             .iter()
@@ -279,24 +269,29 @@ impl Solver {
         let dx_s: Vec<DVec2> = self
             .bodies
             .iter()
-            .map(|b| b.centre(t_new) - b.centre(self.time))
+            .map(|b| b.centre(t_new) - b.centre(self.state.time))
             .collect();
-        let forces = apply_virtual_force(&mut self.particles, &u_s, &dx_s, dt);
-        self.time = t_new;
-        self.step += 1;
-        self.last_dt = Some(ts);
-        self.body_samples = self.sample_bodies(&forces);
+        let forces = apply_virtual_force(&mut self.state.particles, &u_s, &dx_s, dt);
+        self.state.time = t_new;
+        self.state.step += 1;
+        self.state.last_dt = Some(ts);
+        self.state.body_samples = self.sample_bodies(&forces);
         // 6: damping layers; volume of solid at the new body positions
-        apply_damping(&mut self.particles, &self.damping);
+        apply_damping(&mut self.state.particles, &self.damping);
         self.remove_escaped();
-        assign_volume_of_solid(&mut self.particles, &self.bodies, self.time, self.forcing);
+        assign_volume_of_solid(
+            &mut self.state.particles,
+            &self.bodies,
+            self.state.time,
+            self.forcing,
+        );
         if self.forcing == Forcing::Volume {
-            self.captured += capture_inside_fluid(&mut self.particles);
+            self.state.captured += capture_inside_fluid(&mut self.state.particles);
         }
         // 7: rates at the new state for the next step
         self.sort_by_cell();
         self.evaluate(false);
-        advance_history(&mut self.particles, &self.rates);
+        advance_history(&mut self.state.particles, &self.rates);
         self.check_stability()?;
         Ok(ts)
     }
@@ -306,10 +301,10 @@ impl Solver {
             .iter()
             .zip(forces)
             .map(|(b, f)| {
-                let a = b.motion.acceleration(self.time);
+                let a = b.motion.acceleration(self.state.time);
                 BodySample {
-                    centre: b.centre(self.time),
-                    velocity: b.motion.velocity(self.time),
+                    centre: b.centre(self.state.time),
+                    velocity: b.motion.velocity(self.state.time),
                     acceleration: a,
                     force: *f,
                     f: f.force(a),
@@ -324,7 +319,7 @@ impl Solver {
         let per = self.period;
         if per != DVec2::ZERO {
             // wrap positions back into [0, period) along periodic axes
-            self.particles.x.par_iter_mut().for_each(|x| {
+            self.state.particles.x.par_iter_mut().for_each(|x| {
                 if per.x > 0.0 {
                     x.x = x.x.rem_euclid(per.x);
                 }
@@ -339,19 +334,19 @@ impl Solver {
                 || ((per.x > 0.0 || (x.x >= lo.x && x.x <= hi.x))
                     && (per.y > 0.0 || (x.y >= lo.y && x.y <= hi.y)))
         };
-        if self.particles.x.par_iter().all(|&x| inside(x)) {
+        if self.state.particles.x.par_iter().all(|&x| inside(x)) {
             return;
         }
-        let keep: Vec<u32> = (0..self.particles.len() as u32)
-            .filter(|&i| inside(self.particles.x[i as usize]))
+        let keep: Vec<u32> = (0..self.state.particles.len() as u32)
+            .filter(|&i| inside(self.state.particles.x[i as usize]))
             .collect();
-        self.left_domain += self.particles.len() - keep.len();
-        self.particles.select(&keep);
+        self.state.left_domain += self.state.particles.len() - keep.len();
+        self.state.particles.select(&keep);
     }
 
     /// NaN, infinite or out-of-band values stop the run, naming the first particle.
     fn check_stability(&self) -> Result<(), Instability> {
-        let p = &self.particles;
+        let p = &self.state.particles;
         let [lo, hi] = self.density_band;
         let bad = (0..p.len()).into_par_iter().find_first(|&i| {
             !(p.x[i].is_finite() && p.v[i].is_finite() && p.rho[i].is_finite())
@@ -374,8 +369,8 @@ impl Solver {
                     )
                 };
                 Err(Instability {
-                    step: self.step,
-                    time: self.time,
+                    step: self.state.step,
+                    time: self.state.time,
                     id: p.id[i],
                     x: p.x[i].x,
                     y: p.x[i].y,
@@ -392,7 +387,7 @@ impl Solver {
         if ts.dt.is_finite() && ts.dt >= self.min_time_step {
             return Ok(());
         }
-        let p = &self.particles;
+        let p = &self.state.particles;
         let i = (0..p.len())
             .filter(|&i| p.kind[i].moves() && p.eta[i] < 1.0)
             .max_by(|&a, &b| p.acc[a].length().total_cmp(&p.acc[b].length()))
@@ -402,8 +397,8 @@ impl Solver {
             _ => (p.id[i], p.x[i], p.acc[i].length()),
         };
         Err(Instability {
-            step: self.step,
-            time: self.time,
+            step: self.state.step,
+            time: self.state.time,
             id,
             x: at.x,
             y: at.y,
@@ -416,20 +411,12 @@ impl Solver {
 
     /// A copy of everything that later steps depend on (see `SolverState`).
     pub fn state(&self) -> SolverState {
-        let mut s = SolverState::default();
-        self.save_state_into(&mut s);
-        s
+        self.state.clone()
     }
 
-    /// Copy the state into `s`, reusing its allocations.
+    /// Copy the state into `s` (a checkpoint being filled in place).
     pub fn save_state_into(&self, s: &mut SolverState) {
-        s.particles.clone_from(&self.particles);
-        s.time = self.time;
-        s.step = self.step;
-        s.last_dt = self.last_dt;
-        s.body_samples.clone_from(&self.body_samples);
-        s.left_domain = self.left_domain;
-        s.captured = self.captured;
+        s.clone_from(&self.state);
     }
 
     /// Put a saved state back and re-evaluate its rates (without re-sorting, so the
@@ -437,13 +424,7 @@ impl Solver {
     /// arrays disagree in length or whose bodies do not match this case.
     pub fn restore(&mut self, s: SolverState) -> Result<(), String> {
         s.check(self.bodies.len())?;
-        self.particles = s.particles;
-        self.time = s.time;
-        self.step = s.step;
-        self.last_dt = s.last_dt;
-        self.body_samples = s.body_samples;
-        self.left_domain = s.left_domain;
-        self.captured = s.captured;
+        self.state = s;
         self.evaluate(false);
         Ok(())
     }
@@ -451,9 +432,9 @@ impl Solver {
     /// Number of particles of each kind (fluid, wall, body).
     pub fn counts(&self) -> [usize; 3] {
         [
-            self.particles.count(Kind::Fluid),
-            self.particles.count(Kind::Wall),
-            self.particles.count(Kind::Body),
+            self.state.particles.count(Kind::Fluid),
+            self.state.particles.count(Kind::Wall),
+            self.state.particles.count(Kind::Body),
         ]
     }
 

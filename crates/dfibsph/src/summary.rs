@@ -81,7 +81,7 @@ pub fn summarise(
     wall_seconds: f64,
     particle_steps: f64,
 ) -> Summary {
-    let end = solver.time;
+    let end = solver.state.time;
     let t0 = (end - case.run.analysis_periods * case.derived.period).max(0.0);
     let f0 = 1.0 / case.derived.period;
     let kc = case.flow.keulegan_carpenter;
@@ -109,6 +109,7 @@ pub fn summarise(
                 cd_peak_f_over_f0: peak_f_over_f0(&spectrum(t, &cd, f0), MIN_PEAK_F),
                 cl_peak_f_over_f0: peak_f_over_f0(&spectrum(t, &cl, f0), MIN_PEAK_F),
                 inside_mass: solver
+                    .state
                     .body_samples
                     .get(b)
                     .map(|s| s.force.inside_mass)
@@ -147,16 +148,16 @@ pub fn summarise(
             body,
             total: fluid + wall + body,
         },
-        steps: solver.step,
-        simulated_time: solver.time,
+        steps: solver.state.step,
+        simulated_time: solver.state.time,
         wall_seconds,
         particle_steps_per_second: if wall_seconds > 0.0 {
             particle_steps / wall_seconds
         } else {
             0.0
         },
-        left_domain: solver.left_domain,
-        captured_by_bodies: solver.captured,
+        left_domain: solver.state.left_domain,
+        captured_by_bodies: solver.state.captured,
         analysis_window: [t0, end],
         bodies,
         gauges,

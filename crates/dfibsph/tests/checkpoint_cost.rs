@@ -56,7 +56,7 @@ fn paper_case_checkpoint_cost() {
     std::fs::remove_dir_all(&dir).unwrap();
     println!(
         "particles {}, threads {}: step {:.3} s; state copy {:.4} s ({:.2} % of a step); checkpoint {} bytes ({:.1} MB), write {:.3} s, read {:.3} s, restore (setup + evaluation) {:.3} s",
-        s.particles.len(),
+        s.state.particles.len(),
         rayon::current_num_threads(),
         step,
         copy,

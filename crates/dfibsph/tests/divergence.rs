@@ -36,33 +36,33 @@ fn solver(extra: &str) -> Solver {
 
 /// Index of the fluid particle with the given id.
 fn index_of(s: &Solver, id: u32) -> usize {
-    s.particles.id.iter().position(|&i| i == id).unwrap()
+    s.state.particles.id.iter().position(|&i| i == id).unwrap()
 }
 
 #[test]
 fn a_particle_leaving_the_tank_is_removed_and_counted() {
     let mut s = solver("");
-    let n = s.particles.len();
+    let n = s.state.particles.len();
     let i = index_of(&s, 10);
-    s.particles.x[i] = DVec2::new(-40.0, 80.0);
-    s.particles.v[i] = DVec2::new(-50.0, 50.0);
+    s.state.particles.x[i] = DVec2::new(-40.0, 80.0);
+    s.state.particles.v[i] = DVec2::new(-50.0, 50.0);
     for _ in 0..3 {
         s.step().expect("an escaped particle is not an instability");
     }
-    assert_eq!(s.left_domain, 1);
-    assert_eq!(s.particles.len(), n - 1);
-    assert!(!s.particles.id.contains(&10));
+    assert_eq!(s.state.left_domain, 1);
+    assert_eq!(s.state.particles.len(), n - 1);
+    assert!(!s.state.particles.id.contains(&10));
 }
 
 #[test]
 fn a_non_finite_position_is_an_instability_naming_the_particle() {
     let mut s = solver("");
     let i = index_of(&s, 10);
-    s.particles.v[i] = DVec2::new(f64::NAN, 0.0);
+    s.state.particles.v[i] = DVec2::new(f64::NAN, 0.0);
     let e = s.step().unwrap_err();
     assert_eq!(e.id, 10, "{e}");
     assert!(e.quantity.contains("not finite"), "{e}");
-    assert_eq!(s.left_domain, 0, "counted as escaped: {e}");
+    assert_eq!(s.state.left_domain, 0, "counted as escaped: {e}");
 }
 
 #[test]

@@ -36,9 +36,9 @@ fn tank_at_rest_keeps_hydrostatic_pressure() {
     let dx = c.numerics.dx;
     let probes = [0.6, 1.0, 1.4].map(|xp| DVec2::new(xp, 2.0 * dx));
     let (mut sum, mut n) = ([0.0; 3], 0);
-    while s.time < c.run.end_time {
+    while s.state.time < c.run.end_time {
         s.step().expect("a tank at rest must stay stable");
-        if s.time > c.run.end_time - 1.0 && s.step.is_multiple_of(10) {
+        if s.state.time > c.run.end_time - 1.0 && s.state.step.is_multiple_of(10) {
             let fields = s.fields();
             for (k, at) in probes.iter().enumerate() {
                 sum[k] += line::interpolate(&fields, s.cells(), &s.scheme.kernel, *at)
@@ -49,9 +49,9 @@ fn tank_at_rest_keeps_hydrostatic_pressure() {
         }
     }
     // no particle through a wall, none lost
-    assert_eq!(s.left_domain, 0);
-    for (i, x) in s.particles.x.iter().enumerate() {
-        if s.particles.kind[i] == Kind::Fluid {
+    assert_eq!(s.state.left_domain, 0);
+    for (i, x) in s.state.particles.x.iter().enumerate() {
+        if s.state.particles.kind[i] == Kind::Fluid {
             assert!(
                 x.x > 0.0 && x.x < c.tank.length && x.y > 0.0,
                 "particle {i} at {x}"
@@ -80,10 +80,11 @@ fn tank_at_rest_keeps_hydrostatic_pressure() {
     );
     // and the liquid is (nearly) at rest
     let vmax = s
+        .state
         .particles
         .v
         .iter()
-        .zip(&s.particles.kind)
+        .zip(&s.state.particles.kind)
         .filter(|(_, k)| **k == Kind::Fluid)
         .map(|(v, _)| v.length())
         .fold(0.0, f64::max);
