@@ -380,7 +380,21 @@ fn print_check(c: &Case) {
         "period T = {:.4}, end time = {:.4} ({:.2} periods)",
         d.period, c.run.end_time, c.run.periods
     );
-    println!("dt estimate = {:.4e}, steps ~ {:.0}", d.dt_estimate, steps);
+    println!(
+        "dt estimate = {:.4e} (viscous limit {:.4e}), steps ~ {:.0}",
+        d.dt_estimate, d.dt_viscous, steps
+    );
+    if !init.bodies.is_empty() {
+        match c.numerics.body_no_slip {
+            dfibsph::equations::momentum::BodyNoSlip::Extrapolated => println!(
+                "no-slip on bodies: extrapolated through the outline (beta <= {})",
+                c.numerics.no_slip_max_factor
+            ),
+            dfibsph::equations::momentum::BodyNoSlip::Plain => {
+                println!("no-slip on bodies: plain body velocities (Eq. 7 as written)")
+            }
+        }
+    }
     if !d.free_surface {
         println!(
             "background pressure = {:.4} (potential-flow suction on the body: {:.4})",

@@ -15,7 +15,7 @@
 use crate::equations::continuity::{diffusion_term, divergence_term, psi};
 use crate::equations::correction::{correction_pass, Correction, CorrectionMode};
 use crate::equations::density_gradient::density_gradient_pass;
-use crate::equations::momentum::{pressure_term, viscous_term};
+use crate::equations::momentum::{no_slip_factor, pressure_term, viscous_term};
 use crate::equations::{kernel_gradient, Fields};
 use crate::kernel::Wendland;
 use crate::neighbours::NeighbourList;
@@ -39,6 +39,9 @@ pub struct Scheme {
     pub correction_min_eigenvalue: f64,
     /// Where the kernel gradient correction applies.
     pub correction_mode: CorrectionMode,
+    /// Cap of the no-slip factor on fluid-body pairs of the viscous term
+    /// (`momentum::no_slip_factor`), or None for plain body velocities (the paper).
+    pub no_slip_max_factor: Option<f64>,
 }
 
 /// Rates of change from one evaluation, plus scratch that later passes and output reuse.
@@ -91,6 +94,22 @@ impl Scheme {
             .reduce(|| 0.0, f64::max);
     }
 
+    /// The no-slip factor of pair (i, j): beta for a fluid-body pair when the no-slip
+    /// extrapolation is on (the same for (i, j) and (j, i), so the pair forces stay
+    /// equal and opposite), 1 otherwise.
+    #[inline]
+    fn no_slip_factor_of(&self, f: &Fields, i: usize, j: usize) -> f64 {
+        let Some(max) = self.no_slip_max_factor else {
+            return 1.0;
+        };
+        let d = f.surface_distance;
+        match (f.kind[i], f.kind[j]) {
+            (Kind::Fluid, Kind::Body) => no_slip_factor(d[i], -d[j], max),
+            (Kind::Body, Kind::Fluid) => no_slip_factor(d[j], -d[i], max),
+            _ => 1.0,
+        }
+    }
+
     /// a_i, drho_i/dt and the largest Monaghan-Kos factor over i's pairs.
     #[inline]
     fn rates_at(
@@ -134,9 +153,102 @@ impl Scheme {
                 drho += diffusion_term(delta_h_c0, ps, gw, v_j);
             }
             acc += pressure_term(f.mass[j], p_rho2[i], p_rho2[j], gw);
-            acc += viscous_term(two_nu, u_ji, x_ij, r2 + eps2, g_i, gw, v_j);
+            let visc = viscous_term(two_nu, u_ji, x_ij, r2 + eps2, g_i, gw, v_j);
+            acc += visc * self.no_slip_factor_of(f, i, j);
             mu_max = mu_max.max((h * u_ji.dot(x_ij) / (r2 + mk_eps2)).abs());
         }
         (acc + self.gravity, drho, mu_max)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::equations::testing::Lattice;
+
+    const NU: f64 = 0.01;
+    const SHEAR: f64 = 2.0;
+
+    /// A plane Couette profile u = G (y - y_w) over a flat body outline at y_w, midway
+    /// between lattice rows 9 and 10: rows 0-9 are body particles at rest, the rest fluid.
+    /// Returns the lattice, its surface distances and the rates at that state.
+    fn couette(no_slip_max_factor: Option<f64>) -> (Lattice, Vec<f64>, Rates) {
+        let mut lat = Lattice::new(30, 0.04, 0.0);
+        let y_w = 9.5 * lat.dx;
+        let dist: Vec<f64> = lat.x.iter().map(|x| x.y - y_w).collect();
+        for (i, &d) in dist.iter().enumerate() {
+            if d < 0.0 {
+                lat.kind[i] = Kind::Body;
+            } else {
+                lat.v[i] = DVec2::new(SHEAR * d, 0.0);
+            }
+        }
+        let scheme = Scheme {
+            kernel: lat.kernel,
+            c0: 10.0,
+            delta: 0.1,
+            nu: NU,
+            gravity: DVec2::ZERO,
+            correction_min_eigenvalue: 0.3,
+            correction_mode: CorrectionMode::None,
+            no_slip_max_factor,
+        };
+        let mut rates = Rates::default();
+        let fields = Fields {
+            surface_distance: &dist,
+            ..lat.fields()
+        };
+        scheme.evaluate(&fields, &lat.nl, &mut rates);
+        (lat, dist, rates)
+    }
+
+    /// Columns far enough from the lattice's side edges that their kernels are full.
+    fn central(lat: &Lattice, x: DVec2) -> bool {
+        let s = lat.kernel.support() + 0.5 * lat.dx;
+        let w = (lat.n - 1) as f64 * lat.dx;
+        x.x > s && x.x < w - s
+    }
+
+    /// With the velocity continued linearly through the outline, the viscous
+    /// acceleration of a linear profile vanishes next to the body as in the interior;
+    /// with plain body velocities the first fluid rows see a kink.
+    #[test]
+    fn extrapolated_no_slip_keeps_a_linear_profile_at_rest() {
+        let scale = NU * SHEAR / 0.04; // nu |grad u| / dx
+        for (max, expect_small) in [(Some(100.0), true), (None, false)] {
+            let (lat, dist, rates) = couette(max);
+            let worst = (0..lat.x.len())
+                .filter(|&i| central(&lat, lat.x[i]))
+                .filter(|&i| dist[i] > 0.0 && dist[i] < 3.0 * lat.dx)
+                .map(|i| rates.acc[i].length())
+                .fold(0.0, f64::max);
+            if expect_small {
+                assert!(worst < 1e-9 * scale, "{max:?}: worst {worst}");
+            } else {
+                assert!(worst > 0.3 * scale, "{max:?}: worst {worst}");
+            }
+        }
+    }
+
+    /// The viscous force on the body per unit outline length is the wall shear stress
+    /// rho nu G of the Couette profile (rho = 1). With the extrapolation it comes within
+    /// 5 % (measured 3.6 % low: the lattice sum of the Morris form at h = 1.2 dx); with
+    /// plain body velocities every fluid-body pair sees only the fluid particle's part of
+    /// the velocity difference, and the stress comes out half (measured 0.48).
+    #[test]
+    fn extrapolated_no_slip_gives_the_wall_shear_stress() {
+        for (max, expect) in [(Some(100.0), 1.0), (None, 0.5)] {
+            let (lat, dist, rates) = couette(max);
+            // one column of body particles in the middle of the lattice
+            let column = 15.0 * lat.dx;
+            let f: DVec2 = (0..lat.x.len())
+                .filter(|&i| dist[i] < 0.0 && (lat.x[i].x - column).abs() < 0.25 * lat.dx)
+                .map(|i| lat.mass[i] * rates.acc[i])
+                .sum();
+            let stress = f / lat.dx;
+            let ratio = stress.x / (NU * SHEAR);
+            assert!((ratio - expect).abs() < 0.05 * expect, "{max:?}: {ratio}");
+            assert!(stress.y.abs() < 1e-9, "{stress}");
+        }
     }
 }

@@ -6,10 +6,11 @@ use crate::body::forcing::{
     apply_virtual_force, assign_volume_of_solid, capture_inside_fluid, impose_body_velocity,
     BodyForce, Forcing,
 };
-use crate::body::Body;
+use crate::body::{surface_distances, Body};
 use crate::boundary::damping::{apply_damping, DampingLayer};
 use crate::case::Case;
 use crate::equations::eos::EquationOfState;
+use crate::equations::momentum::BodyNoSlip;
 use crate::equations::Fields;
 use crate::integrate::{advance_history, correct, predict, StepStart, TimeStep, TimeStepRule};
 use crate::kernel::Wendland;
@@ -96,7 +97,7 @@ pub struct BodySample {
 }
 
 /// The equations' view of a particle set.
-fn fields_of(p: &Particles, period: DVec2) -> Fields<'_> {
+fn fields_of<'a>(p: &'a Particles, surface_distance: &'a [f64], period: DVec2) -> Fields<'a> {
     Fields {
         x: &p.x,
         v: &p.v,
@@ -104,6 +105,7 @@ fn fields_of(p: &Particles, period: DVec2) -> Fields<'_> {
         p: &p.p,
         mass: &p.mass,
         kind: &p.kind,
+        surface_distance,
         period,
     }
 }
@@ -127,6 +129,9 @@ pub struct Solver {
     grid: CellGrid,
     cells: CellList,
     nl: NeighbourList,
+    /// Signed distance of each particle to the nearest body outline at the evaluated
+    /// state (empty when the no-slip extrapolation is off).
+    surface_distance: Vec<f64>,
     rates: Rates,
     star: Rates,
     start: StepStart,
@@ -145,12 +150,16 @@ impl Solver {
             gravity: DVec2::from(case.derived.gravity),
             correction_min_eigenvalue: case.numerics.correction_min_eigenvalue,
             correction_mode: case.numerics.kernel_correction,
+            no_slip_max_factor: match case.numerics.body_no_slip {
+                BodyNoSlip::Extrapolated => Some(case.numerics.no_slip_max_factor),
+                BodyNoSlip::Plain => None,
+            },
         };
         let rule = TimeStepRule {
             cfl: case.numerics.cfl,
             h: case.derived.h,
             c0: case.derived.c0,
-            dt_viscous: 0.125 * case.derived.h * case.derived.h / case.derived.nu,
+            dt_viscous: case.derived.dt_viscous,
         };
         let grid =
             CellGrid::with_period(init.domain.0, init.domain.1, kernel.support(), init.period);
@@ -177,6 +186,7 @@ impl Solver {
             grid,
             cells,
             nl: NeighbourList::default(),
+            surface_distance: Vec::new(),
             rates: Rates::default(),
             star: Rates::default(),
             start: StepStart::default(),
@@ -193,7 +203,7 @@ impl Solver {
     }
 
     pub fn fields(&self) -> Fields<'_> {
-        fields_of(&self.state.particles, self.period)
+        fields_of(&self.state.particles, &self.surface_distance, self.period)
     }
 
     /// The neighbour list and corrections of the last evaluation (the current state).
@@ -219,7 +229,18 @@ impl Solver {
         self.cells = CellList::build(self.grid, &self.state.particles.x);
         self.nl
             .rebuild(&self.cells, &self.state.particles.x, &self.scheme.kernel);
-        let fields = fields_of(&self.state.particles, self.period);
+        if self.scheme.no_slip_max_factor.is_some() {
+            // the body particles sit where the bodies were at state.time, in the
+            // predicted state too (Eq. 16 does not move them)
+            surface_distances(
+                &self.state.particles,
+                &self.bodies,
+                self.state.time,
+                self.period,
+                &mut self.surface_distance,
+            );
+        }
+        let fields = fields_of(&self.state.particles, &self.surface_distance, self.period);
         let out = if predicted {
             &mut self.star
         } else {

@@ -42,6 +42,8 @@ const SCHEMA: &[(&str, bool, &[&str])] = &[
             "body_outline_offset",
             "forcing",
             "predictor_forcing",
+            "body_no_slip",
+            "no_slip_max_factor",
             "wall_layers",
             "density_ratio_band",
             "min_time_step",

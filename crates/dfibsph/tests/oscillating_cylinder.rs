@@ -5,14 +5,14 @@
 //!
 //! At dx = 0.1 D the Stokes layer (thickness sqrt(2 nu / omega) = 0.13 D) spans about one
 //! particle, so the coarse run is not expected to match: measured here, with the default
-//! background pressure (the potential-flow suction, 2.13 rho U^2), c_d = 1.63 and
-//! c_i = 1.07 (docs/validation.md gives the finer runs). The band below is what this
-//! resolution supports: c_d within -30 % ... +15 % and c_i within -40 % ... +10 % of the
-//! reference. It fails if the force bookkeeping breaks (c_i moves by 1 without the inside
-//! fluid's inertia, see `morison_ib`), if the flow is wrong, or if the pressure behind
-//! the body goes negative again: with `background_pressure = 0` this run gave
-//! c_d = 2.53 (+20 %), outside the band.
-
+//! background pressure (the potential-flow suction, 2.13 rho U^2) and the extrapolated
+//! no-slip on the body, c_d = 2.175 and c_i = 1.204 (docs/validation.md gives the finer
+//! runs). The band below is what this resolution supports: c_d within +-15 % and c_i
+//! within -25 % ... +10 % of the reference. It fails if the force bookkeeping breaks
+//! (c_i moves by 1 without the inside fluid's inertia, see `morison_ib`), if the flow is
+//! wrong, if the pressure behind the body goes negative again (`background_pressure = 0`
+//! gave c_d = 2.761, c_i = 1.281: c_d +31 %), or if the body's no-slip falls back to plain
+//! body velocities (`body_no_slip = "plain"` gave c_d = 1.627, c_i = 1.073: -23 %, -26 %).
 use dfibsph::case;
 use dfibsph::runner::{run, RunOptions};
 
@@ -33,12 +33,12 @@ fn coarse_oscillating_cylinder_morison_coefficients() {
     );
     let (cd_ref, ci_ref) = (2.10, 1.45);
     assert!(
-        b.morison.c_d > 0.7 * cd_ref && b.morison.c_d < 1.15 * cd_ref,
+        b.morison.c_d > 0.85 * cd_ref && b.morison.c_d < 1.15 * cd_ref,
         "c_d = {}",
         b.morison.c_d
     );
     assert!(
-        b.morison.c_i > 0.6 * ci_ref && b.morison.c_i < 1.1 * ci_ref,
+        b.morison.c_i > 0.75 * ci_ref && b.morison.c_i < 1.1 * ci_ref,
         "c_i = {}",
         b.morison.c_i
     );

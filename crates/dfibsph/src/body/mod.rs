@@ -32,6 +32,33 @@ impl Body {
     }
 }
 
+/// Signed distance of every particle to the nearest body outline at time t (negative
+/// inside a body), in a domain with the given period (0: not periodic on that axis).
+/// Wall particles get +infinity. Used by the no-slip extrapolation of the viscous term
+/// (`equations::momentum::no_slip_factor`).
+pub fn surface_distances(
+    particles: &crate::particles::Particles,
+    bodies: &[Body],
+    t: f64,
+    period: DVec2,
+    out: &mut Vec<f64>,
+) {
+    use rayon::prelude::*;
+    let centres: Vec<DVec2> = bodies.iter().map(|b| b.centre(t)).collect();
+    out.resize(particles.len(), f64::INFINITY);
+    out.par_iter_mut()
+        .zip(particles.x.par_iter().zip(particles.kind.par_iter()))
+        .for_each(|(d, (x, kind))| {
+            *d = f64::INFINITY;
+            if kind.moves() {
+                for (b, c) in bodies.iter().zip(&centres) {
+                    let local = crate::equations::minimum_image(*x - *c, period);
+                    *d = d.min(b.shape.signed_distance(local));
+                }
+            }
+        });
+}
+
 /// How a body's region is filled with particles at t = 0.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]

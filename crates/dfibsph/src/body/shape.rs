@@ -15,6 +15,9 @@ pub struct FillParticle {
 pub trait Shape: Send + Sync + std::fmt::Debug {
     /// Volume of solid eta in [0, 1] at a point relative to the reference point.
     fn volume_of_solid(&self, local: DVec2) -> f64;
+    /// Signed distance from a point relative to the reference point to the outline:
+    /// negative inside, positive outside.
+    fn signed_distance(&self, local: DVec2) -> f64;
     /// Area of the shape.
     fn area(&self) -> f64;
     /// Radius of a circle about the reference point that contains the shape.
@@ -48,6 +51,10 @@ impl Shape for Circle {
         } else {
             0.0
         }
+    }
+
+    fn signed_distance(&self, local: DVec2) -> f64 {
+        local.length() - self.radius
     }
 
     fn area(&self) -> f64 {

@@ -47,6 +47,8 @@ pub struct NumericsSection {
     pub forcing: Option<crate::body::forcing::Forcing>,
     pub body_layout: Option<crate::body::BodyLayout>,
     pub predictor_forcing: Option<bool>,
+    pub body_no_slip: Option<crate::equations::momentum::BodyNoSlip>,
+    pub no_slip_max_factor: Option<f64>,
     pub wall_layers: Option<i64>,
     pub density_ratio_band: Option<[f64; 2]>,
     pub min_time_step: Option<f64>,

@@ -50,6 +50,10 @@ pub struct ResolvedNumerics {
     /// How the body is filled with particles (body-fitted rings or the fluid lattice).
     pub body_layout: crate::body::BodyLayout,
     pub predictor_forcing: bool,
+    /// How the body's particles enter the viscous term next to fluid particles.
+    pub body_no_slip: crate::equations::momentum::BodyNoSlip,
+    /// Cap of the no-slip factor 1 + depth/distance (used when body_no_slip = extrapolated).
+    pub no_slip_max_factor: f64,
     pub wall_layers: usize,
     pub density_ratio_band: [f64; 2],
     /// A time step below this stops the run as unstable.
@@ -143,6 +147,10 @@ pub struct Derived {
     /// rho U (omega D/2 + 3U/2) (`eos::potential_flow_suction`); 0 without a moving body.
     pub suction_estimate: f64,
     pub amplitude: f64,
+    /// Viscous limit of the time step, 0.125 h^2 / (nu beta_max): the no-slip factor
+    /// (at most `no_slip_max_factor`) raises the viscous coupling of a fluid particle
+    /// next to a body by up to that factor.
+    pub dt_viscous: f64,
     pub dt_estimate: f64,
     pub steps_estimate: f64,
     pub particles_estimate: usize,
@@ -217,6 +225,12 @@ impl CaseInput {
             num.body_outline_offset.unwrap_or(0.5),
             0.0,
             1.0,
+        )?;
+        let no_slip_max = in_range(
+            "numerics.no_slip_max_factor",
+            num.no_slip_max_factor.unwrap_or(3.0),
+            1.0,
+            100.0,
         )?;
         let h = h_over_dx * dx;
         let min_layers = (2.0 * h / dx - 1e-9).ceil() as usize;
@@ -589,7 +603,12 @@ impl CaseInput {
                 );
             }
         }
-        let dt_estimate = (cfl * h / (c0 + u_amp)).min(0.125 * h * h / nu);
+        let viscous_factor = match num.body_no_slip.unwrap_or_default() {
+            crate::equations::momentum::BodyNoSlip::Extrapolated => no_slip_max,
+            crate::equations::momentum::BodyNoSlip::Plain => 1.0,
+        };
+        let dt_viscous = 0.125 * h * h / (nu * viscous_factor);
+        let dt_estimate = (cfl * h / (c0 + u_amp)).min(dt_viscous);
         let min_time_step = num.min_time_step.unwrap_or(1e-3 * dt_estimate);
         if !min_time_step.is_finite() || min_time_step < 0.0 {
             return err(
@@ -623,6 +642,8 @@ impl CaseInput {
                 forcing: num.forcing.unwrap_or(crate::body::forcing::Forcing::Volume),
                 body_layout: num.body_layout.unwrap_or_default(),
                 predictor_forcing: num.predictor_forcing.unwrap_or(false),
+                body_no_slip: num.body_no_slip.unwrap_or_default(),
+                no_slip_max_factor: no_slip_max,
                 wall_layers,
                 density_ratio_band: band,
                 min_time_step,
@@ -659,6 +680,7 @@ impl CaseInput {
                 depth_for_sound_speed,
                 suction_estimate,
                 amplitude,
+                dt_viscous,
                 dt_estimate,
                 steps_estimate: (end_time / dt_estimate).ceil(),
                 particles_estimate,

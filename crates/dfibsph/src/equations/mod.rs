@@ -24,6 +24,9 @@ pub struct Fields<'a> {
     pub p: &'a [f64],
     pub mass: &'a [f64],
     pub kind: &'a [Kind],
+    /// Signed distance of each particle to the nearest body outline (negative inside),
+    /// for the no-slip extrapolation of the viscous term; empty when it is not used.
+    pub surface_distance: &'a [f64],
     /// Period of a periodic domain along x and y (0: not periodic along that axis).
     pub period: DVec2,
 }
@@ -149,6 +152,7 @@ pub(crate) mod testing {
                 p: &self.p,
                 mass: &self.mass,
                 kind: &self.kind,
+                surface_distance: &[],
                 period: DVec2::ZERO,
             }
         }

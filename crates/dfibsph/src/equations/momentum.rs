@@ -30,6 +30,38 @@ pub fn viscous_term(
     two_nu * (x_ij / r2_eps - g_i).dot(grad_w) * v_j * u_ji
 }
 
+/// How body particles enter the viscous term of their fluid neighbours
+/// (`numerics.body_no_slip`).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BodyNoSlip {
+    /// With the body's velocity continued linearly through the outline
+    /// (`no_slip_factor`): second-order no-slip on the outline.
+    #[default]
+    Extrapolated,
+    /// With their own velocity, the body's (Eq. 7 as the paper writes it).
+    Plain,
+}
+
+/// No-slip factor of the viscous term for a pair of a fluid particle at distance
+/// `d_fluid` outside a body outline and a body particle at depth `depth_body` inside it
+/// (Morris, Fox & Zhu 1997, Eq. 27 there): the body particle takes, for this pair, the
+/// velocity u_s - (u_f - u_s) depth_body / d_fluid, the linear continuation of the fluid's
+/// velocity through the outline that vanishes relative to the body on the outline, so the
+/// relative velocity is the plain one times beta = 1 + depth_body / d_fluid, capped at
+/// `max_factor` (a fluid particle almost on the outline would make it unbounded).
+/// Without it the body's interior holds the wall velocity at every depth and the viscous
+/// term sees a kink at the outline: the wall shear of a Stokes layer a few spacings thick
+/// comes out too small and too close to the velocity's phase (docs/validation.md).
+#[inline]
+pub fn no_slip_factor(d_fluid: f64, depth_body: f64, max_factor: f64) -> f64 {
+    let depth = depth_body.max(0.0);
+    if d_fluid * max_factor <= d_fluid + depth {
+        return max_factor;
+    }
+    1.0 + depth / d_fluid
+}
+
 #[cfg(test)]
 #[allow(clippy::needless_range_loop)] // index loops read like the equations
 mod tests {

@@ -128,6 +128,7 @@ mod tests {
             p: &p,
             mass: &m,
             kind,
+            surface_distance: &[],
             period: DVec2::ZERO,
         };
         let k = Wendland::new(1.2 * dx);
