@@ -1,18 +1,32 @@
 #!/usr/bin/env bash
 # Reproduces the numbers of docs/validation.md. Runs two cases at a time with one thread
-# each (results do not depend on the thread count).
+# each (results do not depend on the thread count). The longest, dutsch-kc5-dx0.025,
+# is about 3e9 particle-steps (some 100 minutes on one core).
 # Usage: bash cases/validation/run-all.sh [OUTDIR]   (default runs/validation)
 set -uo pipefail
 cd "$(dirname "$0")/../.."
 out=${1:-runs/validation}
 cargo build --release || exit 1
+mkdir -p "$out"
 run() {
-  local c=$1 f=cases/validation/$1.toml
+  local c=$1 f=${2:-cases/validation/$1.toml}
   [ -f "$f" ] || f=cases/$1.toml
   [ -f "$out/$c/summary.json" ] && return 0
   ./target/release/dfibsph run "$f" --out "$out/$c" --threads 1 > "$out/$c.log" 2>&1 || echo "$c: run failed (status $?)"
 }
-mkdir -p "$out"
-( run dutsch-kc5-dx0.05; run dutsch-kc5-large-dx0.05 ) &
-( run dutsch-kc5; run wang-kc1-beta20; run wang-kc1-beta20-dx0.025 ) &
+# The cell-size check at dx = 0.1 D: the quick case over 4 periods (last 2 analysed) in
+# periodic cells of 6, 9 and 12 D.
+cell_case() {
+  local l=$1 c
+  c=$(awk "BEGIN { print $l / 2 }")
+  sed -e "s/^length = 6$/length = $l/" -e "s/^height = 6$/height = $l/" \
+      -e "s/^center = \[3, 3\]$/center = [$c, $c]/" \
+      -e "s/^periods = 2$/periods = 4/" -e "s/^analysis_periods = 1$/analysis_periods = 2/" \
+      -e "s/^name = \"dutsch-kc5-quick\"$/name = \"cell-size-dx0.1-L$l\"/" \
+      cases/dutsch-kc5-quick.toml > "$out/cell-size-dx0.1-L$l.toml"
+}
+for l in 6 9 12; do cell_case $l; done
+( run dutsch-kc5-dx0.025; run dutsch-kc5-dx0.05; run dutsch-kc5-large-dx0.05 ) &
+( run dutsch-kc5; run dutsch-kc5-cell6; run wang-kc1-beta20; run wang-kc1-beta20-dx0.025
+  for l in 6 9 12; do run cell-size-dx0.1-L$l "$out/cell-size-dx0.1-L$l.toml"; done ) &
 wait

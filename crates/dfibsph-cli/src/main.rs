@@ -456,6 +456,23 @@ fn plot_cycle(
         let forces = postprocess::read_forces(&run.join("forces.csv"), None)?;
         let curve = reference.map(postprocess::read_curve).transpose()?;
         let out = out.unwrap_or_else(|| run.join("cd-cycle.png"));
+        if let Some((x, y)) = &curve {
+            match postprocess::compare_cycle(&forces, period, cycles, x, y) {
+                Ok(c) => println!(
+                    "against {label} at its {} phases: rms difference {:.3} ({:.1} % of its peak |C| {:.3}), largest {:.3}; Morison fit at those phases: run c_d {:.3}, c_i {:.3}; {label} c_d {:.3}, c_i {:.3}",
+                    c.phases,
+                    c.rms,
+                    100.0 * c.rms / c.reference_peak,
+                    c.reference_peak,
+                    c.max_abs,
+                    c.run.cd,
+                    c.run.ci,
+                    c.reference.cd,
+                    c.reference.ci
+                ),
+                Err(e) => println!("no comparison with {label}: {e}"),
+            }
+        }
         let reference = curve
             .as_ref()
             .map(|(x, y)| (x.as_slice(), y.as_slice(), label));

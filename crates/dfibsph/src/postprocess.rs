@@ -186,6 +186,108 @@ pub fn plot_cycle(
     Ok(())
 }
 
+/// A run's limit cycle against a reference curve, at the reference's own phases.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CycleComparison {
+    /// Distinct phases compared (a point at t/T = 1 repeats the one at 0 and is dropped).
+    pub phases: usize,
+    /// Root-mean-square and largest difference of C = F_x / (0.5 rho U^2 D).
+    pub rms: f64,
+    pub max_abs: f64,
+    /// Largest |C| of the reference.
+    pub reference_peak: f64,
+    /// Morison coefficients of the run and of the reference from the same phases.
+    pub run: crate::analysis::Morison,
+    pub reference: crate::analysis::Morison,
+}
+
+/// Half-width, in t/T, of the phase window whose samples give the run's value at a
+/// reference phase.
+const PHASE_WINDOW: f64 = 0.01;
+
+/// Compare the last `cycles` periods of `forces` with a reference curve
+/// (t/T, F/(rho U^2 D)), so C_ref = 2 x the second column. At each reference phase the
+/// run's value is the mean of its samples within +-0.01 T of that phase. The Morison
+/// coefficients of both come from the same phases by the periodic trapezoid rule (on
+/// equally spaced phases the discrete Fourier transform, exact for the harmonics that
+/// the points resolve), with KC = the period (U = D = 1).
+pub fn compare_cycle(
+    forces: &ForceSeries,
+    period: f64,
+    cycles: f64,
+    ref_phase: &[f64],
+    ref_half_c: &[f64],
+) -> Result<CycleComparison, String> {
+    let t1 = *forces.t.last().ok_or("no force samples")?;
+    let t0 = t1 - cycles * period;
+    let mut points: Vec<(f64, f64)> = ref_phase
+        .iter()
+        .zip(ref_half_c)
+        .map(|(&p, &c)| (p.rem_euclid(1.0), 2.0 * c))
+        .collect();
+    points.sort_by(|a, b| a.0.total_cmp(&b.0));
+    points.dedup_by(|a, b| (a.0 - b.0).abs() < 1e-9);
+    if points.len() < 3 {
+        return Err("the reference curve needs at least 3 distinct phases".into());
+    }
+    let mut run = Vec::with_capacity(points.len());
+    for &(ph, _) in &points {
+        let (mut sum, mut n) = (0.0, 0usize);
+        for (&t, &c) in forces.t.iter().zip(&forces.cd) {
+            let d = ((t / period).rem_euclid(1.0) - ph).abs();
+            if t >= t0 && d.min(1.0 - d) <= PHASE_WINDOW {
+                sum += c;
+                n += 1;
+            }
+        }
+        if n == 0 {
+            return Err(format!(
+                "no sample of the run within 0.01 T of phase {ph:.4}"
+            ));
+        }
+        run.push(sum / n as f64);
+    }
+    let diffs: Vec<f64> = run.iter().zip(&points).map(|(r, p)| r - p.1).collect();
+    let phases: Vec<f64> = points.iter().map(|p| p.0).collect();
+    let reference: Vec<f64> = points.iter().map(|p| p.1).collect();
+    Ok(CycleComparison {
+        phases: points.len(),
+        rms: (diffs.iter().map(|d| d * d).sum::<f64>() / diffs.len() as f64).sqrt(),
+        max_abs: diffs.iter().fold(0.0, |m: f64, d| m.max(d.abs())),
+        reference_peak: reference.iter().fold(0.0, |m: f64, c| m.max(c.abs())),
+        run: morison_of_cycle(&phases, &run, period),
+        reference: morison_of_cycle(&phases, &reference, period),
+    })
+}
+
+/// Morison coefficients of one cycle given at sorted phases in [0, 1), by the periodic
+/// trapezoid rule (C = cd cos|cos| - ci (pi^2/KC) sin, phi = 2 pi t/T).
+fn morison_of_cycle(phase: &[f64], c: &[f64], kc: f64) -> crate::analysis::Morison {
+    use std::f64::consts::PI;
+    let n = phase.len();
+    let (mut a1, mut b1) = (0.0, 0.0);
+    for k in 0..n {
+        let next = if k + 1 < n {
+            phase[k + 1]
+        } else {
+            phase[0] + 1.0
+        };
+        let prev = if k > 0 {
+            phase[k - 1]
+        } else {
+            phase[n - 1] - 1.0
+        };
+        let w = 0.5 * (next - prev);
+        let (s, co) = (2.0 * PI * phase[k]).sin_cos();
+        a1 += 2.0 * w * c[k] * co;
+        b1 += 2.0 * w * c[k] * s;
+    }
+    crate::analysis::Morison {
+        cd: 3.0 * PI * a1 / 8.0,
+        ci: -b1 * kc / (PI * PI),
+    }
+}
+
 /// The oscillation period, case name and analysis periods of a finished run, from its
 /// `case.resolved.toml`.
 pub fn run_info(run_dir: &Path) -> Result<(f64, String, f64), PostError> {
@@ -208,6 +310,45 @@ pub fn run_info(run_dir: &Path) -> Result<(f64, String, f64), PostError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::f64::consts::PI;
+
+    /// The Morison curve C = cd cos|cos| - ci (pi^2/KC) sin at phase p.
+    fn morison_curve(cd: f64, ci: f64, kc: f64, p: f64) -> f64 {
+        let (s, c) = (2.0 * PI * p).sin_cos();
+        cd * c * c.abs() - ci * PI * PI / kc * s
+    }
+
+    /// A run that is the reference curve compares with zero difference, and the Morison
+    /// fit at 10 equally spaced phases (the Dütsch file's sampling) recovers the
+    /// coefficients of a pure Morison curve to the aliasing of its 9th and 11th
+    /// harmonics (under 1 %); an offset of 0.1 shows as rms and largest difference 0.1.
+    #[test]
+    fn cycle_comparison_against_a_reference() {
+        let (kc, cd, ci) = (5.0, 2.1, 1.45);
+        let mut f = ForceSeries::default();
+        for k in 0..30000 {
+            let t = k as f64 * 0.001;
+            f.t.push(t);
+            f.cd.push(morison_curve(cd, ci, kc, t / kc));
+        }
+        let ph: Vec<f64> = (0..=10).map(|k| k as f64 / 10.0).collect();
+        let half: Vec<f64> = ph
+            .iter()
+            .map(|&p| 0.5 * morison_curve(cd, ci, kc, p))
+            .collect();
+        let c = compare_cycle(&f, kc, 3.0, &ph, &half).unwrap();
+        assert_eq!(c.phases, 10);
+        assert!(c.rms < 0.01 && c.max_abs < 0.02, "{c:?}");
+        assert!((c.reference.cd - cd).abs() < 0.01 * cd, "{c:?}");
+        assert!((c.reference.ci - ci).abs() < 0.01 * ci, "{c:?}");
+        assert!((c.run.cd - c.reference.cd).abs() < 0.01, "{c:?}");
+        let shifted: Vec<f64> = half.iter().map(|h| h - 0.05).collect();
+        let c = compare_cycle(&f, kc, 3.0, &ph, &shifted).unwrap();
+        assert!(
+            (c.rms - 0.1).abs() < 0.01 && (c.max_abs - 0.1).abs() < 0.02,
+            "{c:?}"
+        );
+    }
 
     #[test]
     fn phase_average_of_a_periodic_signal() {
