@@ -167,6 +167,32 @@ fn short_run_writes_every_output() {
     assert!(forces.lines().count() > 20);
     let summary = std::fs::read_to_string(out_dir.join("summary.json")).unwrap();
     assert!(summary.contains("\"particle_steps_per_second\""));
+    // the cycle plot against the Dütsch curve; this run covers a twentieth of a period,
+    // so the comparison at the curve's phases is refused in one line, not a failure
+    let png = dir.join("cd.png");
+    let out = dfibsph()
+        .args(["plot", "cycle"])
+        .arg(&out_dir)
+        .arg("--reference")
+        .arg(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/../../cases/validation/dutsch1998_kc5_re100_inline_force.csv"
+        ))
+        .arg("--out")
+        .arg(&png)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(png.is_file());
+    let s = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        s.contains("no comparison with reference: no sample of the run within"),
+        "{s}"
+    );
     // no temporary files left behind
     for e in std::fs::read_dir(&out_dir).unwrap() {
         assert!(!e.unwrap().file_name().to_string_lossy().contains(".tmp"));
