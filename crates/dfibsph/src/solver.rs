@@ -10,7 +10,6 @@ use crate::body::{surface_distances, Body};
 use crate::boundary::damping::{apply_damping, DampingLayer};
 use crate::case::Case;
 use crate::equations::eos::EquationOfState;
-use crate::equations::momentum::BodyNoSlip;
 use crate::equations::Fields;
 use crate::integrate::{advance_history, correct, predict, StepStart, TimeStep, TimeStepRule};
 use crate::kernel::Wendland;
@@ -150,10 +149,10 @@ impl Solver {
             gravity: DVec2::from(case.derived.gravity),
             correction_min_eigenvalue: case.numerics.correction_min_eigenvalue,
             correction_mode: case.numerics.kernel_correction,
-            no_slip_max_factor: match case.numerics.body_no_slip {
-                BodyNoSlip::Extrapolated => Some(case.numerics.no_slip_max_factor),
-                BodyNoSlip::Plain => None,
-            },
+            no_slip_max_factor: case
+                .numerics
+                .body_no_slip
+                .factor_cap(case.numerics.no_slip_max_factor),
         };
         let rule = TimeStepRule {
             cfl: case.numerics.cfl,

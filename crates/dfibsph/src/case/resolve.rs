@@ -603,10 +603,11 @@ impl CaseInput {
                 );
             }
         }
-        let viscous_factor = match num.body_no_slip.unwrap_or_default() {
-            crate::equations::momentum::BodyNoSlip::Extrapolated => no_slip_max,
-            crate::equations::momentum::BodyNoSlip::Plain => 1.0,
-        };
+        let viscous_factor = num
+            .body_no_slip
+            .unwrap_or_default()
+            .factor_cap(no_slip_max)
+            .unwrap_or(1.0);
         let dt_viscous = 0.125 * h * h / (nu * viscous_factor);
         let dt_estimate = (cfl * h / (c0 + u_amp)).min(dt_viscous);
         let min_time_step = num.min_time_step.unwrap_or(1e-3 * dt_estimate);

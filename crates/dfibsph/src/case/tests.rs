@@ -296,3 +296,28 @@ fn bad_background_pressure_is_refused() {
     let fs = with(&[("dx = 0.1", "dx = 0.1\nbackground_pressure = 1")]);
     assert!(refusal(&fs).contains("must be 0 with a free surface"));
 }
+
+#[test]
+fn body_no_slip_defaults_and_refusals() {
+    let c = parse(BASE, "t.toml").unwrap();
+    assert_eq!(
+        c.numerics.body_no_slip,
+        crate::equations::momentum::BodyNoSlip::Extrapolated
+    );
+    assert_eq!(c.numerics.no_slip_max_factor, 3.0);
+    // the viscous time-step limit is divided by the cap
+    let plain = with(&[("dx = 0.1", "dx = 0.1\nbody_no_slip = \"plain\"")]);
+    let p = parse(&plain, "t.toml").unwrap();
+    assert!(
+        (p.derived.dt_viscous - 3.0 * c.derived.dt_viscous).abs() < 1e-12 * p.derived.dt_viscous
+    );
+    for (line, why) in [
+        ("no_slip_max_factor = 0.5", "no_slip_max_factor"),
+        ("no_slip_max_factor = \"big\"", "expected f64"),
+        ("body_no_slip = \"mirror\"", "unknown variant"),
+    ] {
+        let t = with(&[("dx = 0.1", &format!("dx = 0.1\n{line}"))]);
+        let msg = refusal(&t);
+        assert!(msg.contains(why), "{line}: {msg}");
+    }
+}

@@ -43,6 +43,17 @@ pub enum BodyNoSlip {
     Plain,
 }
 
+impl BodyNoSlip {
+    /// The cap of the no-slip factor this setting uses with `max_factor` from the case,
+    /// or None for plain body velocities (factor 1 everywhere).
+    pub fn factor_cap(self, max_factor: f64) -> Option<f64> {
+        match self {
+            BodyNoSlip::Extrapolated => Some(max_factor),
+            BodyNoSlip::Plain => None,
+        }
+    }
+}
+
 /// No-slip factor of the viscous term for a pair of a fluid particle at distance
 /// `d_fluid` outside a body outline and a body particle at depth `depth_body` inside it
 /// (Morris, Fox & Zhu 1997, Eq. 27 there): the body particle takes, for this pair, the
