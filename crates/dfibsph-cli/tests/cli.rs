@@ -13,6 +13,15 @@ fn temp(name: &str) -> std::path::PathBuf {
     d
 }
 
+/// The command succeeded; otherwise fail with its stderr.
+fn assert_success(out: &std::process::Output) {
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+}
+
 fn refused(case_text: &str, expect: &str) {
     let dir = temp("bad");
     let path = dir.join("bad.toml");
@@ -146,11 +155,7 @@ fn short_run_writes_every_output() {
         .args(["--threads", "2"])
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     for f in [
         "case.resolved.toml",
         "forces.csv",
@@ -182,11 +187,7 @@ fn short_run_writes_every_output() {
         .arg(&png)
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     assert!(png.is_file());
     let s = String::from_utf8_lossy(&out.stdout);
     assert!(
@@ -205,11 +206,7 @@ fn bench_prints_particle_steps_per_second_last() {
         .args(["bench", "--dx", "0.2", "--steps", "3", "--threads", "1"])
         .output()
         .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert_success(&out);
     let s = String::from_utf8_lossy(&out.stdout);
     let last = s.trim().lines().last().unwrap();
     assert!(last.starts_with("particle-steps/s: "), "{last}");
