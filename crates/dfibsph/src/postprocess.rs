@@ -282,10 +282,7 @@ fn morison_of_cycle(phase: &[f64], c: &[f64], kc: f64) -> crate::analysis::Moris
         a1 += 2.0 * w * c[k] * co;
         b1 += 2.0 * w * c[k] * s;
     }
-    crate::analysis::Morison {
-        cd: 3.0 * PI * a1 / 8.0,
-        ci: -b1 * kc / (PI * PI),
-    }
+    crate::analysis::Morison::from_first_harmonic(a1, b1, kc)
 }
 
 /// The oscillation period, case name and analysis periods of a finished run, from its

@@ -174,9 +174,18 @@ pub struct Morison {
 /// periods (use [`window`] on multiples of `KC`), otherwise the projection leaks.
 pub fn morison_coefficients(t: &[f64], c_inline: &[f64], kc: f64) -> Morison {
     let (a1, b1) = first_harmonic(t, c_inline, 2.0 * PI / kc);
-    Morison {
-        cd: 3.0 * PI * a1 / 8.0,
-        ci: -b1 * kc / (PI * PI),
+    Morison::from_first_harmonic(a1, b1, kc)
+}
+
+impl Morison {
+    /// The coefficients from the first harmonic `C ≈ a1 cos φ + b1 sin φ` of the in-line
+    /// force coefficient: `cd = 3π a1 / 8`, `ci = −b1 KC / π²` (see
+    /// [`morison_coefficients`]).
+    pub fn from_first_harmonic(a1: f64, b1: f64, kc: f64) -> Morison {
+        Morison {
+            cd: 3.0 * PI * a1 / 8.0,
+            ci: -b1 * kc / (PI * PI),
+        }
     }
 }
 

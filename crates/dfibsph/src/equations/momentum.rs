@@ -36,7 +36,7 @@ pub fn viscous_term(
 #[serde(rename_all = "kebab-case")]
 pub enum BodyNoSlip {
     /// With the body's velocity continued linearly through the outline
-    /// (`no_slip_factor`): second-order no-slip on the outline.
+    /// (`no_slip_factor`): exact for a velocity profile linear across the outline.
     #[default]
     Extrapolated,
     /// With their own velocity, the body's (Eq. 7 as the paper writes it).
@@ -56,7 +56,7 @@ impl BodyNoSlip {
 
 /// No-slip factor of the viscous term for a pair of a fluid particle at distance
 /// `d_fluid` outside a body outline and a body particle at depth `depth_body` inside it
-/// (Morris, Fox & Zhu 1997, Eq. 27 there): the body particle takes, for this pair, the
+/// (after Morris, Fox & Zhu 1997): the body particle takes, for this pair, the
 /// velocity u_s - (u_f - u_s) depth_body / d_fluid, the linear continuation of the fluid's
 /// velocity through the outline that vanishes relative to the body on the outline, so the
 /// relative velocity is the plain one times beta = 1 + depth_body / d_fluid, capped at
