@@ -387,7 +387,12 @@ fn print_check(c: &Case) {
     if !init.bodies.is_empty() {
         match c.numerics.body_no_slip {
             dfibsph::equations::momentum::BodyNoSlip::Extrapolated => println!(
-                "no-slip on bodies: extrapolated through the outline (beta <= {})",
+                "no-slip on bodies: continued linearly through the outline (beta <= {})",
+                c.numerics.no_slip_max_factor
+            ),
+            dfibsph::equations::momentum::BodyNoSlip::Quadratic => println!(
+                "no-slip on bodies: continued quadratically through the outline, wall \
+                 curvature from the momentum balance (beta <= {})",
                 c.numerics.no_slip_max_factor
             ),
             dfibsph::equations::momentum::BodyNoSlip::Plain => {

@@ -6,11 +6,11 @@ use crate::body::forcing::{
     apply_virtual_force, assign_volume_of_solid, capture_inside_fluid, impose_body_velocity,
     BodyForce, Forcing,
 };
-use crate::body::{surface_distances, Body};
+use crate::body::{near_bodies, Body};
 use crate::boundary::damping::{apply_damping, DampingLayer};
 use crate::case::Case;
 use crate::equations::eos::EquationOfState;
-use crate::equations::Fields;
+use crate::equations::{Fields, NearBody};
 use crate::integrate::{advance_history, correct, predict, StepStart, TimeStep, TimeStepRule};
 use crate::kernel::Wendland;
 use crate::neighbours::{CellGrid, CellList, NeighbourList};
@@ -96,7 +96,7 @@ pub struct BodySample {
 }
 
 /// The equations' view of a particle set.
-fn fields_of<'a>(p: &'a Particles, surface_distance: &'a [f64], period: DVec2) -> Fields<'a> {
+fn fields_of<'a>(p: &'a Particles, near_body: &'a [NearBody], period: DVec2) -> Fields<'a> {
     Fields {
         x: &p.x,
         v: &p.v,
@@ -104,7 +104,7 @@ fn fields_of<'a>(p: &'a Particles, surface_distance: &'a [f64], period: DVec2) -
         p: &p.p,
         mass: &p.mass,
         kind: &p.kind,
-        surface_distance,
+        near_body,
         period,
     }
 }
@@ -130,7 +130,7 @@ pub struct Solver {
     nl: NeighbourList,
     /// Signed distance of each particle to the nearest body outline at the evaluated
     /// state (empty when the no-slip extrapolation is off).
-    surface_distance: Vec<f64>,
+    near_body: Vec<NearBody>,
     rates: Rates,
     star: Rates,
     start: StepStart,
@@ -153,6 +153,7 @@ impl Solver {
                 .numerics
                 .body_no_slip
                 .factor_cap(case.numerics.no_slip_max_factor),
+            no_slip_curvature: case.numerics.body_no_slip.uses_wall_curvature(),
         };
         let rule = TimeStepRule {
             cfl: case.numerics.cfl,
@@ -185,7 +186,7 @@ impl Solver {
             grid,
             cells,
             nl: NeighbourList::default(),
-            surface_distance: Vec::new(),
+            near_body: Vec::new(),
             rates: Rates::default(),
             star: Rates::default(),
             start: StepStart::default(),
@@ -202,7 +203,7 @@ impl Solver {
     }
 
     pub fn fields(&self) -> Fields<'_> {
-        fields_of(&self.state.particles, &self.surface_distance, self.period)
+        fields_of(&self.state.particles, &self.near_body, self.period)
     }
 
     /// The neighbour list and corrections of the last evaluation (the current state).
@@ -231,15 +232,15 @@ impl Solver {
         if self.scheme.no_slip_max_factor.is_some() {
             // the body particles sit where the bodies were at state.time, in the
             // predicted state too (Eq. 16 does not move them)
-            surface_distances(
+            near_bodies(
                 &self.state.particles,
                 &self.bodies,
                 self.state.time,
                 self.period,
-                &mut self.surface_distance,
+                &mut self.near_body,
             );
         }
-        let fields = fields_of(&self.state.particles, &self.surface_distance, self.period);
+        let fields = fields_of(&self.state.particles, &self.near_body, self.period);
         let out = if predicted {
             &mut self.star
         } else {

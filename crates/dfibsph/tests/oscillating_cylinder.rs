@@ -5,14 +5,15 @@
 //!
 //! At dx = 0.1 D the Stokes layer (thickness sqrt(2 nu / omega) = 0.13 D) spans about one
 //! particle, so the coarse run is not expected to match: measured here, with the default
-//! background pressure (the potential-flow suction, 2.13 rho U^2) and the extrapolated
-//! no-slip on the body, c_d = 2.175 and c_i = 1.204 (docs/validation.md gives the finer
-//! runs). The band below is what this resolution supports: c_d within +-15 % and c_i
-//! within -25 % ... +10 % of the reference. It fails if the force bookkeeping breaks
-//! (c_i moves by 1 without the inside fluid's inertia, see `morison_ib`), if the flow is
-//! wrong, if the pressure behind the body goes negative again (`background_pressure = 0`
-//! gave c_d = 2.761, c_i = 1.281: c_d +31 %), or if the body's no-slip falls back to plain
-//! body velocities (`body_no_slip = "plain"` gave c_d = 1.627, c_i = 1.073: -23 %, -26 %).
+//! background pressure (the potential-flow suction, 2.13 rho U^2) and the default
+//! quadratic no-slip continuation on the body, c_d = 2.222 and c_i = 1.348
+//! (docs/validation.md gives the finer runs). The band below is what this resolution
+//! supports: c_d within +-15 % and c_i within -12 % ... +10 % of the reference. It fails
+//! if the force bookkeeping breaks (c_i moves by 1 without the inside fluid's inertia,
+//! see `morison_ib`), if the flow is wrong, if the pressure behind the body goes negative
+//! again (`background_pressure = 0` gave c_d = 2.776: +32 %), or if the body's no-slip
+//! falls back to the linear continuation (`body_no_slip = "extrapolated"` gave
+//! c_i = 1.201: -17 %) or to plain body velocities (`"plain"`: c_d = 1.627, c_i = 1.073).
 use dfibsph::case;
 use dfibsph::runner::{run, RunOptions};
 
@@ -38,7 +39,7 @@ fn coarse_oscillating_cylinder_morison_coefficients() {
         b.morison.c_d
     );
     assert!(
-        b.morison.c_i > 0.75 * ci_ref && b.morison.c_i < 1.1 * ci_ref,
+        b.morison.c_i > 0.88 * ci_ref && b.morison.c_i < 1.1 * ci_ref,
         "c_i = {}",
         b.morison.c_i
     );

@@ -6,6 +6,7 @@ pub mod forcing;
 pub mod motion;
 pub mod shape;
 
+use crate::equations::NearBody;
 use glam::DVec2;
 pub use motion::{Motion, Oscillation, Stationary};
 pub use shape::{Circle, Shape};
@@ -32,28 +33,43 @@ impl Body {
     }
 }
 
-/// Signed distance of every particle to the nearest body outline at time t (negative
-/// inside a body), in a domain with the given period (0: not periodic on that axis).
-/// Wall particles get +infinity. Used by the no-slip extrapolation of the viscous term
-/// (`equations::momentum::no_slip_factor`).
-pub fn surface_distances(
+/// Where every particle stands relative to the nearest body outline at time t (signed
+/// distance, negative inside; normal, curvature; that body's velocity and acceleration),
+/// in a domain with the given period (0: not periodic on that axis). Wall particles get
+/// `NearBody::FAR`. Used by the no-slip continuation of the viscous term
+/// (`equations::momentum`).
+pub fn near_bodies(
     particles: &crate::particles::Particles,
     bodies: &[Body],
     t: f64,
     period: DVec2,
-    out: &mut Vec<f64>,
+    out: &mut Vec<NearBody>,
 ) {
     use rayon::prelude::*;
     let centres: Vec<DVec2> = bodies.iter().map(|b| b.centre(t)).collect();
-    out.resize(particles.len(), f64::INFINITY);
+    let motion: Vec<(DVec2, DVec2)> = bodies
+        .iter()
+        .map(|b| (b.motion.velocity(t), b.motion.acceleration(t)))
+        .collect();
+    out.resize(particles.len(), NearBody::FAR);
     out.par_iter_mut()
         .zip(particles.x.par_iter().zip(particles.kind.par_iter()))
-        .for_each(|(d, (x, kind))| {
-            *d = f64::INFINITY;
-            if kind.moves() {
-                for (b, c) in bodies.iter().zip(&centres) {
-                    let local = crate::equations::minimum_image(*x - *c, period);
-                    *d = d.min(b.shape.signed_distance(local));
+        .for_each(|(nb, (x, kind))| {
+            *nb = NearBody::FAR;
+            if !kind.moves() {
+                return;
+            }
+            for ((b, c), (u, a)) in bodies.iter().zip(&centres).zip(&motion) {
+                let local = crate::equations::minimum_image(*x - *c, period);
+                let d = b.shape.signed_distance(local);
+                if d < nb.distance {
+                    *nb = NearBody {
+                        distance: d,
+                        normal: b.shape.outward_normal(local),
+                        curvature: b.shape.curvature(local),
+                        velocity: *u,
+                        acceleration: *a,
+                    };
                 }
             }
         });

@@ -18,6 +18,11 @@ pub trait Shape: Send + Sync + std::fmt::Debug {
     /// Signed distance from a point relative to the reference point to the outline:
     /// negative inside, positive outside.
     fn signed_distance(&self, local: DVec2) -> f64;
+    /// Unit outward normal of the outline at the point nearest to `local`.
+    fn outward_normal(&self, local: DVec2) -> DVec2;
+    /// Curvature of the outline at the point nearest to `local` (1/R for a circle of
+    /// radius R; positive where the body is convex).
+    fn curvature(&self, local: DVec2) -> f64;
     /// Area of the shape.
     fn area(&self) -> f64;
     /// Radius of a circle about the reference point that contains the shape.
@@ -55,6 +60,15 @@ impl Shape for Circle {
 
     fn signed_distance(&self, local: DVec2) -> f64 {
         local.length() - self.radius
+    }
+
+    fn outward_normal(&self, local: DVec2) -> DVec2 {
+        // the centre has no nearest outline point; any direction will do there
+        local.try_normalize().unwrap_or(DVec2::X)
+    }
+
+    fn curvature(&self, _local: DVec2) -> f64 {
+        1.0 / self.radius
     }
 
     fn area(&self) -> f64 {
@@ -128,6 +142,26 @@ mod tests {
         assert_eq!(c.volume_of_solid(DVec2::new(0.3, 0.3)), 1.0);
         assert_eq!(c.volume_of_solid(DVec2::new(0.5, 0.0)), 1.0);
         assert_eq!(c.volume_of_solid(DVec2::new(0.36, 0.36)), 0.0);
+    }
+
+    /// The outward normal is the gradient of the signed distance (central differences),
+    /// inside and outside the outline.
+    #[test]
+    fn outward_normal_is_the_gradient_of_the_signed_distance() {
+        let c = Circle { radius: 0.5 };
+        let e = 1e-6;
+        for p in [
+            DVec2::new(0.3, -0.1),
+            DVec2::new(-0.7, 0.4),
+            DVec2::new(0.0, 0.45),
+        ] {
+            let g = DVec2::new(
+                c.signed_distance(p + DVec2::X * e) - c.signed_distance(p - DVec2::X * e),
+                c.signed_distance(p + DVec2::Y * e) - c.signed_distance(p - DVec2::Y * e),
+            ) / (2.0 * e);
+            assert!((g - c.outward_normal(p)).length() < 1e-8, "{p}: {g}");
+        }
+        assert_eq!(c.curvature(DVec2::new(0.1, 0.2)), 2.0);
     }
 
     #[test]

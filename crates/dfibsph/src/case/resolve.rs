@@ -52,7 +52,7 @@ pub struct ResolvedNumerics {
     pub predictor_forcing: bool,
     /// How the body's particles enter the viscous term next to fluid particles.
     pub body_no_slip: crate::equations::momentum::BodyNoSlip,
-    /// Cap of the no-slip factor 1 + depth/distance (used when body_no_slip = extrapolated).
+    /// Cap of the no-slip factor 1 + depth/distance (used unless body_no_slip = plain).
     pub no_slip_max_factor: f64,
     pub wall_layers: usize,
     pub density_ratio_band: [f64; 2],

@@ -299,11 +299,9 @@ fn bad_background_pressure_is_refused() {
 
 #[test]
 fn body_no_slip_defaults_and_refusals() {
+    use crate::equations::momentum::BodyNoSlip;
     let c = parse(BASE, "t.toml").unwrap();
-    assert_eq!(
-        c.numerics.body_no_slip,
-        crate::equations::momentum::BodyNoSlip::Extrapolated
-    );
+    assert_eq!(c.numerics.body_no_slip, BodyNoSlip::Quadratic);
     assert_eq!(c.numerics.no_slip_max_factor, 3.0);
     // the viscous time-step limit is divided by the cap
     let plain = with(&[("dx = 0.1", "dx = 0.1\nbody_no_slip = \"plain\"")]);
@@ -311,6 +309,11 @@ fn body_no_slip_defaults_and_refusals() {
     assert!(
         (p.derived.dt_viscous - 3.0 * c.derived.dt_viscous).abs() < 1e-12 * p.derived.dt_viscous
     );
+    // the linear continuation has the same viscous coupling cap
+    let lin = with(&[("dx = 0.1", "dx = 0.1\nbody_no_slip = \"extrapolated\"")]);
+    let l = parse(&lin, "t.toml").unwrap();
+    assert_eq!(l.numerics.body_no_slip, BodyNoSlip::Extrapolated);
+    assert_eq!(l.derived.dt_viscous, c.derived.dt_viscous);
     for (line, why) in [
         ("no_slip_max_factor = 0.5", "no_slip_max_factor"),
         ("no_slip_max_factor = \"big\"", "expected f64"),

@@ -24,11 +24,37 @@ pub struct Fields<'a> {
     pub p: &'a [f64],
     pub mass: &'a [f64],
     pub kind: &'a [Kind],
-    /// Signed distance of each particle to the nearest body outline (negative inside),
-    /// for the no-slip extrapolation of the viscous term; empty when it is not used.
-    pub surface_distance: &'a [f64],
+    /// Each particle's place relative to the nearest body outline, for the no-slip
+    /// continuation of the viscous term; empty when it is not used.
+    pub near_body: &'a [NearBody],
     /// Period of a periodic domain along x and y (0: not periodic along that axis).
     pub period: DVec2,
+}
+
+/// A particle's place relative to the nearest body outline and that body's motion.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NearBody {
+    /// Signed distance to the outline (negative inside); +infinity for wall particles
+    /// and where there is no body.
+    pub distance: f64,
+    /// Unit outward normal of the outline at the nearest point.
+    pub normal: DVec2,
+    /// Curvature of the outline there (1/R for a circle).
+    pub curvature: f64,
+    /// The body's velocity and acceleration (rigid translation).
+    pub velocity: DVec2,
+    pub acceleration: DVec2,
+}
+
+impl NearBody {
+    /// No body in reach.
+    pub const FAR: NearBody = NearBody {
+        distance: f64::INFINITY,
+        normal: DVec2::X,
+        curvature: 0.0,
+        velocity: DVec2::ZERO,
+        acceleration: DVec2::ZERO,
+    };
 }
 
 /// The minimum-image form of a separation in a domain with the given period
@@ -152,7 +178,7 @@ pub(crate) mod testing {
                 p: &self.p,
                 mass: &self.mass,
                 kind: &self.kind,
-                surface_distance: &[],
+                near_body: &[],
                 period: DVec2::ZERO,
             }
         }

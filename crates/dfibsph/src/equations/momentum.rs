@@ -35,10 +35,15 @@ pub fn viscous_term(
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum BodyNoSlip {
-    /// With the body's velocity continued linearly through the outline
+    /// With the fluid's velocity continued linearly through the outline
     /// (`no_slip_factor`): exact for a velocity profile linear across the outline.
-    #[default]
     Extrapolated,
+    /// With the fluid's velocity continued quadratically through the outline: the linear
+    /// continuation plus the wall curvature of the tangential velocity that the momentum
+    /// balance at the wall requires (`wall_curvature`, `curvature_continuation`): exact
+    /// for a profile quadratic across the outline.
+    #[default]
+    Quadratic,
     /// With their own velocity, the body's (Eq. 7 as the paper writes it).
     Plain,
 }
@@ -48,10 +53,51 @@ impl BodyNoSlip {
     /// or None for plain body velocities (factor 1 everywhere).
     pub fn factor_cap(self, max_factor: f64) -> Option<f64> {
         match self {
-            BodyNoSlip::Extrapolated => Some(max_factor),
+            BodyNoSlip::Extrapolated | BodyNoSlip::Quadratic => Some(max_factor),
             BodyNoSlip::Plain => None,
         }
     }
+
+    /// Whether the continuation carries the wall curvature (the quadratic term).
+    pub fn uses_wall_curvature(self) -> bool {
+        self == BodyNoSlip::Quadratic
+    }
+}
+
+/// Half the second normal derivative at the wall, b = (1/2) d^2 w/dn^2, of the velocity
+/// relative to the body, w = u - u_s, seen from a fluid particle near the outline.
+/// At the wall the fluid moves with the body, Du/Dt = a_s, so the momentum balance there
+/// (Eq. 7 at the wall) reads nu lap u = a_s - a_np, with a_np the non-viscous
+/// acceleration (-grad p/rho + g). Along the outline of curvature kappa, for w tangential
+/// and zero on the wall, lap w = w'' + kappa w' (polar form at r = R), so
+///   b = t [ (a_s - a_np) . t / nu - kappa w'_t ] / 2,
+/// with t the unit tangent and w'_t = (w . t)/d the linear estimate of the wall shear
+/// from the fluid particle's relative velocity `w` at distance `d`. Only the tangential
+/// part is kept: the normal part of the balance is carried by the pressure across the
+/// layer and its SPH estimate is the noisier one.
+#[inline]
+pub fn wall_curvature(
+    nu: f64,
+    a_wall: DVec2,
+    a_non_viscous: DVec2,
+    w: DVec2,
+    d: f64,
+    normal: DVec2,
+    kappa: f64,
+) -> DVec2 {
+    let t = normal.perp();
+    let shear = w.dot(t) / d;
+    0.5 * t * ((a_wall - a_non_viscous).dot(t) / nu - kappa * shear)
+}
+
+/// The part of the relative velocity, ghost minus fluid, that the wall curvature `b` adds
+/// to the linear continuation for a fluid particle at distance `d_fluid` and a body
+/// particle at depth `depth_body`: with w = a n + b n^2 through w(0) = 0 and the fluid
+/// particle's value, w(-depth) = -(depth/d_fluid) w_f + b depth (d_fluid + depth).
+#[inline]
+pub fn curvature_continuation(b: DVec2, d_fluid: f64, depth_body: f64) -> DVec2 {
+    let depth = depth_body.max(0.0);
+    b * (depth * (d_fluid + depth))
 }
 
 /// No-slip factor of the viscous term for a pair of a fluid particle at distance

@@ -128,7 +128,7 @@ mod tests {
             p: &p,
             mass: &m,
             kind,
-            surface_distance: &[],
+            near_body: &[],
             period: DVec2::ZERO,
         };
         let k = Wendland::new(1.2 * dx);
