@@ -283,15 +283,42 @@ fn spawn_running(case: &Path, out: &Path) -> (Child, std::thread::JoinHandle<Str
     (child, rest)
 }
 
+/// Spawn a run, wait `frac` of the reference wall time, then send it `sig`, `times` times
+/// in a row; its exit status and stderr. The reference wall time was measured under
+/// whatever load the test suite had at that moment: if the run has already finished
+/// when the signal is due (the machine is less loaded now), start it again with half
+/// the wait, up to three times.
+fn run_and_signal(
+    case: &Path,
+    out: &Path,
+    wall: Duration,
+    frac: f64,
+    sig: i32,
+    times: usize,
+) -> (std::process::ExitStatus, String) {
+    let mut frac = frac;
+    for _ in 0..3 {
+        let _ = std::fs::remove_dir_all(out);
+        let (mut child, rest) = spawn_running(case, out);
+        std::thread::sleep(wall.mul_f64(frac));
+        if child.try_wait().unwrap().is_none() {
+            for _ in 0..times {
+                assert_eq!(unsafe { libc::kill(child.id() as i32, sig) }, 0);
+            }
+            let status = child.wait().unwrap();
+            return (status, rest.join().unwrap());
+        }
+        let _ = rest.join();
+        frac *= 0.5;
+    }
+    panic!("the run ended before the signal was due, three times");
+}
+
 fn signal_stops_with_checkpoint(sig: i32, code: i32, name: &str) {
     let (want, wall) = reference();
     let (d, case) = workdir(&format!("signal-{name}"), CASE);
     let out = d.join("out");
-    let (mut child, rest) = spawn_running(&case, &out);
-    std::thread::sleep(wall.mul_f64(0.4));
-    assert_eq!(unsafe { libc::kill(child.id() as i32, sig) }, 0);
-    let status = child.wait().unwrap();
-    let err = rest.join().unwrap();
+    let (status, err) = run_and_signal(&case, &out, *wall, 0.4, sig, 1);
     assert_eq!(status.code(), Some(code), "{err}");
     assert!(err.contains(name) && err.contains("--resume"), "{err}");
     let ck = checkpoint::read(&out.join(checkpoint::FILE)).unwrap();
@@ -321,13 +348,7 @@ fn a_second_sigint_exits_at_once_with_130_and_leaves_whole_files() {
     let (_, wall) = reference();
     let (d, case) = workdir("double-sigint", CASE);
     let out = d.join("out");
-    let (mut child, rest) = spawn_running(&case, &out);
-    std::thread::sleep(wall.mul_f64(0.3));
-    for _ in 0..2 {
-        assert_eq!(unsafe { libc::kill(child.id() as i32, libc::SIGINT) }, 0);
-    }
-    let status = child.wait().unwrap();
-    let err = rest.join().unwrap();
+    let (status, err) = run_and_signal(&case, &out, *wall, 0.3, libc::SIGINT, 2);
     assert_eq!(status.code(), Some(130), "{err}");
     assert_whole(&out);
     let _ = std::fs::remove_dir_all(&d);
