@@ -128,8 +128,8 @@ pub struct Solver {
     grid: CellGrid,
     cells: CellList,
     nl: NeighbourList,
-    /// Signed distance of each particle to the nearest body outline at the evaluated
-    /// state (empty when the no-slip extrapolation is off).
+    /// Each particle's place relative to the nearest body outline at the evaluated state
+    /// (`body::near_bodies`; empty with plain body velocities in the viscous term).
     near_body: Vec<NearBody>,
     rates: Rates,
     star: Rates,

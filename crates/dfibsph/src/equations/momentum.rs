@@ -40,8 +40,9 @@ pub enum BodyNoSlip {
     Extrapolated,
     /// With the fluid's velocity continued quadratically through the outline: the linear
     /// continuation plus the wall curvature of the tangential velocity that the momentum
-    /// balance at the wall requires (`wall_curvature`, `curvature_continuation`): exact
-    /// for a profile quadratic across the outline.
+    /// balance at the wall requires (`wall_curvature`, `curvature_continuation`). Over a
+    /// flat outline it reproduces a profile quadratic across it, with the curvature as
+    /// accurate as the SPH pressure gradient (a unit test: 0.9 % of nu u'').
     #[default]
     Quadratic,
     /// With their own velocity, the body's (Eq. 7 as the paper writes it).
