@@ -27,6 +27,6 @@ cell_case() {
 }
 for l in 6 9 12; do cell_case $l; done
 ( run dutsch-kc5-dx0.025; run dutsch-kc5-dx0.05; run dutsch-kc5-large-dx0.05 ) &
-( run dutsch-kc5; run dutsch-kc5-cell6; run wang-kc1-beta20; run wang-kc1-beta20-dx0.025
+( run dutsch-kc5; run dutsch-kc5-cell6; run dutsch-kc5-cell12; run wang-kc1-beta20; run wang-kc1-beta20-dx0.025
   for l in 6 9 12; do run cell-size-dx0.1-L$l "$out/cell-size-dx0.1-L$l.toml"; done ) &
 wait

@@ -317,8 +317,9 @@ fn run(
             );
             for b in &s.bodies {
                 eprintln!(
-                    "{}: c_d = {:.4}, c_i = {:.4} (F_ib alone: c_d = {:.4}, c_i = {:.4}), C_l rms = {:.4}, C_l mean = {:.4}",
-                    b.name, b.morison.c_d, b.morison.c_i, b.morison_ib.c_d, b.morison_ib.c_i, b.cl_rms, b.cl_mean
+                    "{}: c_d = {:.4}, c_i = {:.4} (F_ib alone: c_d = {:.4}, c_i = {:.4}; least squares: c_d = {:.4}, c_i = {:.4}), C_l rms = {:.4}, C_l mean = {:.4}",
+                    b.name, b.morison.c_d, b.morison.c_i, b.morison_ib.c_d, b.morison_ib.c_i,
+                    b.morison_least_squares.c_d, b.morison_least_squares.c_i, b.cl_rms, b.cl_mean
                 );
             }
             for g in &s.gauges {

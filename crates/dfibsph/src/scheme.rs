@@ -18,7 +18,7 @@ use crate::equations::continuity::{diffusion_term, divergence_term, psi};
 use crate::equations::correction::{correction_pass, Correction, CorrectionMode};
 use crate::equations::density_gradient::density_gradient_pass;
 use crate::equations::momentum::{
-    curvature_continuation, no_slip_factor, pressure_term, viscous_term, wall_curvature,
+    curvature_continuation, no_slip_factor, pressure_term, viscous_term, wall_curvature, BodyNoSlip,
 };
 use crate::equations::{kernel_gradient, Fields};
 use crate::kernel::Wendland;
@@ -43,11 +43,11 @@ pub struct Scheme {
     pub correction_min_eigenvalue: f64,
     /// Where the kernel gradient correction applies.
     pub correction_mode: CorrectionMode,
-    /// Cap of the no-slip factor on fluid-body pairs of the viscous term
-    /// (`momentum::no_slip_factor`), or None for plain body velocities (the paper).
-    pub no_slip_max_factor: Option<f64>,
-    /// Whether the no-slip continuation is quadratic (carries the wall curvature).
-    pub no_slip_curvature: bool,
+    /// How body particles enter the viscous term of their fluid neighbours.
+    pub body_no_slip: BodyNoSlip,
+    /// Cap of the no-slip factor on fluid-body pairs (`momentum::no_slip_factor`);
+    /// not used with plain body velocities.
+    pub no_slip_max_factor: f64,
 }
 
 /// Rates of change from one evaluation, plus scratch that later passes and output reuse.
@@ -98,7 +98,7 @@ impl Scheme {
             .par_iter_mut()
             .enumerate()
             .for_each(|(i, q)| *q = fields.p[i] / (fields.rho[i] * fields.rho[i]));
-        if self.no_slip_curvature && self.no_slip_max_factor.is_some() {
+        if self.body_no_slip.uses_wall_curvature() {
             self.wall_curvature_pass(
                 fields,
                 nl,
@@ -178,7 +178,7 @@ impl Scheme {
     /// Otherwise (1, 0).
     #[inline]
     fn viscous_continuation(&self, f: &Fields, curv: &[DVec2], i: usize, j: usize) -> (f64, DVec2) {
-        let Some(max) = self.no_slip_max_factor else {
+        let Some(max) = self.body_no_slip.factor_cap(self.no_slip_max_factor) else {
             return (1.0, DVec2::ZERO);
         };
         let nb = f.near_body;
@@ -265,20 +265,12 @@ mod tests {
     const NU: f64 = 0.01;
     const SHEAR: f64 = 2.0;
 
-    /// How the tests continue the velocity through the body outline.
-    #[derive(Clone, Copy, Debug)]
-    enum Continuation {
-        Plain,
-        Linear,
-        Quadratic,
-    }
-
     /// A plane shear profile u = G n + B n^2 (n = y - y_w) over a flat body outline at
     /// y_w, midway between lattice rows 9 and 10: rows 0-9 are body particles at rest,
     /// the rest fluid. The pressure p = 1 + P x drives the plane Poiseuille part, P =
     /// 2 nu B, so the whole profile is a steady state of the Navier-Stokes equations.
     /// Returns the lattice, its surface distances and the rates at that state.
-    fn shear_flow(cont: Continuation, curvature: f64) -> (Lattice, Vec<f64>, Rates) {
+    fn shear_flow(cont: BodyNoSlip, curvature: f64) -> (Lattice, Vec<f64>, Rates) {
         let mut lat = Lattice::new(30, 0.04, 0.0);
         let y_w = 9.5 * lat.dx;
         let dist: Vec<f64> = lat.x.iter().map(|x| x.y - y_w).collect();
@@ -305,7 +297,7 @@ mod tests {
 
     /// The rates of a lattice state with the given body proximities and continuation
     /// (no gravity, uncorrected kernel gradients as in the shipped cases).
-    fn evaluate_with(lat: &Lattice, near: &[NearBody], cont: Continuation) -> Rates {
+    fn evaluate_with(lat: &Lattice, near: &[NearBody], cont: BodyNoSlip) -> Rates {
         let scheme = Scheme {
             kernel: lat.kernel,
             c0: 10.0,
@@ -314,11 +306,8 @@ mod tests {
             gravity: DVec2::ZERO,
             correction_min_eigenvalue: 0.3,
             correction_mode: CorrectionMode::None,
-            no_slip_max_factor: match cont {
-                Continuation::Plain => None,
-                _ => Some(100.0),
-            },
-            no_slip_curvature: matches!(cont, Continuation::Quadratic),
+            body_no_slip: cont,
+            no_slip_max_factor: 100.0,
         };
         let mut rates = Rates::default();
         let fields = Fields {
@@ -329,7 +318,7 @@ mod tests {
         rates
     }
 
-    fn couette(cont: Continuation) -> (Lattice, Vec<f64>, Rates) {
+    fn couette(cont: BodyNoSlip) -> (Lattice, Vec<f64>, Rates) {
         shear_flow(cont, 0.0)
     }
 
@@ -347,9 +336,9 @@ mod tests {
     fn extrapolated_no_slip_keeps_a_linear_profile_at_rest() {
         let scale = NU * SHEAR / 0.04; // nu |grad u| / dx
         for (cont, expect_small) in [
-            (Continuation::Linear, true),
-            (Continuation::Quadratic, true),
-            (Continuation::Plain, false),
+            (BodyNoSlip::Extrapolated, true),
+            (BodyNoSlip::Quadratic, true),
+            (BodyNoSlip::Plain, false),
         ] {
             let (lat, dist, rates) = couette(cont);
             let worst = (0..lat.x.len())
@@ -372,7 +361,7 @@ mod tests {
     /// the velocity difference, and the stress comes out half (measured 0.48).
     #[test]
     fn extrapolated_no_slip_gives_the_wall_shear_stress() {
-        for (cont, expect) in [(Continuation::Linear, 1.0), (Continuation::Plain, 0.5)] {
+        for (cont, expect) in [(BodyNoSlip::Extrapolated, 1.0), (BodyNoSlip::Plain, 0.5)] {
             let (lat, dist, rates) = couette(cont);
             // one column of body particles in the middle of the lattice
             let column = 15.0 * lat.dx;
@@ -403,8 +392,8 @@ mod tests {
                 .map(|i| rates.acc[i].length())
                 .fold(0.0, f64::max)
         };
-        let quadratic = worst(Continuation::Quadratic);
-        let linear = worst(Continuation::Linear);
+        let quadratic = worst(BodyNoSlip::Quadratic);
+        let linear = worst(BodyNoSlip::Extrapolated);
         // measured 0.009 and 0.25 of the scale; what is left with the quadratic
         // continuation is the lattice error of the uncorrected pressure gradient
         assert!(
@@ -461,8 +450,8 @@ mod tests {
                 .collect();
             (e.iter().map(|v| v * v).sum::<f64>() / e.len() as f64).sqrt()
         };
-        let quadratic = rms(Continuation::Quadratic);
-        let linear = rms(Continuation::Linear);
+        let quadratic = rms(BodyNoSlip::Quadratic);
+        let linear = rms(BodyNoSlip::Extrapolated);
         // rms over the first rings, measured: quadratic 0.12, linear 0.18 of the scale,
         // and 0.26 with the sign of the curvature term reversed. What is left is the
         // staircase outline of lattice body particles and the pairs that do not lie

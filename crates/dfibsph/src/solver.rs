@@ -4,12 +4,13 @@
 
 use crate::body::forcing::{
     apply_virtual_force, assign_volume_of_solid, capture_inside_fluid, impose_body_velocity,
-    BodyForce, Forcing,
+    move_with_bodies, BodyForce, Forcing, PredictorBody,
 };
 use crate::body::{near_bodies, Body};
 use crate::boundary::damping::{apply_damping, DampingLayer};
 use crate::case::Case;
 use crate::equations::eos::EquationOfState;
+use crate::equations::momentum::BodyNoSlip;
 use crate::equations::{Fields, NearBody};
 use crate::integrate::{advance_history, correct, predict, StepStart, TimeStep, TimeStepRule};
 use crate::kernel::Wendland;
@@ -123,8 +124,8 @@ pub struct Solver {
     /// The time step below which the run stops as unstable (numerics.min_time_step).
     pub min_time_step: f64,
     pub forcing: Forcing,
-    /// Whether the forced particles move with the body in the predicted state too.
-    pub predictor_forcing: bool,
+    /// How the forced particles enter the predicted state (numerics.predictor_body).
+    pub predictor_body: PredictorBody,
     grid: CellGrid,
     cells: CellList,
     nl: NeighbourList,
@@ -149,11 +150,8 @@ impl Solver {
             gravity: DVec2::from(case.derived.gravity),
             correction_min_eigenvalue: case.numerics.correction_min_eigenvalue,
             correction_mode: case.numerics.kernel_correction,
-            no_slip_max_factor: case
-                .numerics
-                .body_no_slip
-                .factor_cap(case.numerics.no_slip_max_factor),
-            no_slip_curvature: case.numerics.body_no_slip.uses_wall_curvature(),
+            body_no_slip: case.numerics.body_no_slip,
+            no_slip_max_factor: case.numerics.no_slip_max_factor,
         };
         let rule = TimeStepRule {
             cfl: case.numerics.cfl,
@@ -182,7 +180,7 @@ impl Solver {
             density_band: case.numerics.density_ratio_band,
             min_time_step: case.numerics.min_time_step,
             forcing: case.numerics.forcing,
-            predictor_forcing: case.numerics.predictor_forcing,
+            predictor_body: case.numerics.predictor_body,
             grid,
             cells,
             nl: NeighbourList::default(),
@@ -193,7 +191,7 @@ impl Solver {
         };
         assign_volume_of_solid(&mut s.state.particles, &s.bodies, 0.0, s.forcing);
         s.sort_by_cell();
-        s.evaluate(false);
+        s.evaluate(false, 0.0);
         s.state.particles.acc.clone_from(&s.rates.acc);
         s.state.particles.drho.clone_from(&s.rates.drho);
         s.state.particles.acc_prev.clone_from(&s.rates.acc);
@@ -225,17 +223,19 @@ impl Solver {
 
     /// Rebuild the cell and neighbour lists for the current positions and evaluate the
     /// rates, into `self.star` (at the predicted state) or `self.rates` (at a new state).
-    fn evaluate(&mut self, predicted: bool) {
+    /// `t_body` is the time of the bodies' positions and motion in this state: the
+    /// state's own time, except in the predicted state, where the body particles are
+    /// still where the bodies were at the start of the step unless the predictor moves
+    /// them (`PredictorBody`).
+    fn evaluate(&mut self, predicted: bool, t_body: f64) {
         self.cells = CellList::build(self.grid, &self.state.particles.x);
         self.nl
             .rebuild(&self.cells, &self.state.particles.x, &self.scheme.kernel);
-        if self.scheme.no_slip_max_factor.is_some() {
-            // the body particles sit where the bodies were at state.time, in the
-            // predicted state too (Eq. 16 does not move them)
+        if self.scheme.body_no_slip != BodyNoSlip::Plain {
             near_bodies(
                 &self.state.particles,
                 &self.bodies,
-                self.state.time,
+                t_body,
                 self.period,
                 &mut self.near_body,
             );
@@ -269,29 +269,33 @@ impl Solver {
         // 1-2: predictor and the rates at the predicted state
         self.start.save(&self.state.particles);
         predict(&mut self.state.particles, dt, &eos);
-        if self.predictor_forcing {
+        let t_new = self.state.time + dt;
+        if self.predictor_body.imposes_velocity() {
             let u_pred: Vec<DVec2> = self
                 .bodies
                 .iter()
-                .map(|b| b.motion.velocity(self.state.time + dt))
+                .map(|b| b.motion.velocity(t_new))
                 .collect();
             impose_body_velocity(&mut self.state.particles, &u_pred);
         }
-        self.evaluate(true);
+        // where the body particles sit in the predicted state
+        let t_body = if self.predictor_body.moves_rigidly() {
+            let dx_s = self.body_displacements(t_new);
+            move_with_bodies(&mut self.state.particles, &dx_s);
+            t_new
+        } else {
+            self.state.time
+        };
+        self.evaluate(true, t_body);
         // 3: corrector
         correct(&mut self.state.particles, &self.start, &self.star, dt, &eos);
         // 4-5: move the bodies, apply the virtual force
-        let t_new = self.state.time + dt;
         let u_s: Vec<DVec2> = self
             .bodies
             .iter()
             .map(|b| b.motion.velocity(t_new))
             .collect();
-        let dx_s: Vec<DVec2> = self
-            .bodies
-            .iter()
-            .map(|b| b.centre(t_new) - b.centre(self.state.time))
-            .collect();
+        let dx_s = self.body_displacements(t_new);
         let forces = apply_virtual_force(&mut self.state.particles, &u_s, &dx_s, dt);
         self.state.time = t_new;
         self.state.step += 1;
@@ -311,10 +315,18 @@ impl Solver {
         }
         // 7: rates at the new state for the next step
         self.sort_by_cell();
-        self.evaluate(false);
+        self.evaluate(false, self.state.time);
         advance_history(&mut self.state.particles, &self.rates);
         self.check_stability()?;
         Ok(ts)
+    }
+
+    /// Each body's displacement dx_s from the current time to `t_new`.
+    fn body_displacements(&self, t_new: f64) -> Vec<DVec2> {
+        self.bodies
+            .iter()
+            .map(|b| b.centre(t_new) - b.centre(self.state.time))
+            .collect()
     }
 
     fn sample_bodies(&self, forces: &[BodyForce]) -> Vec<BodySample> {
@@ -446,7 +458,7 @@ impl Solver {
     pub fn restore(&mut self, s: SolverState) -> Result<(), String> {
         s.check(self.bodies.len())?;
         self.state = s;
-        self.evaluate(false);
+        self.evaluate(false, self.state.time);
         Ok(())
     }
 

@@ -2,7 +2,8 @@
 //! `run.analysis_periods` periods), the reduced quantities per body and gauge.
 
 use crate::analysis::{
-    morison_coefficients, peak_f_over_f0, spectrum, time_mean, time_rms, window, Morison,
+    morison_coefficients, morison_least_squares, peak_f_over_f0, spectrum, time_mean, time_rms,
+    window, Morison,
 };
 use crate::case::Case;
 use crate::runner::Records;
@@ -58,6 +59,9 @@ pub struct BodySummary {
     pub morison: MorisonFit,
     /// The same from F_ib alone (without the inertia of the fluid inside the body).
     pub morison_ib: MorisonFit,
+    /// Morison c_d, c_i of F by least squares in time (`analysis::morison_least_squares`),
+    /// for comparison with studies that fit that way.
+    pub morison_least_squares: MorisonFit,
     pub cd_peak_f_over_f0: Option<f64>,
     pub cl_peak_f_over_f0: Option<f64>,
     pub inside_mass: f64,
@@ -106,6 +110,7 @@ pub fn summarise(
                 cl_mean: time_mean(t, &cl),
                 morison: morison_coefficients(t, &cd, kc).into(),
                 morison_ib: morison_coefficients(t, &cd_ib, kc).into(),
+                morison_least_squares: morison_least_squares(t, &cd, kc).into(),
                 cd_peak_f_over_f0: peak_f_over_f0(&spectrum(t, &cd, f0), MIN_PEAK_F),
                 cl_peak_f_over_f0: peak_f_over_f0(&spectrum(t, &cl, f0), MIN_PEAK_F),
                 inside_mass: solver

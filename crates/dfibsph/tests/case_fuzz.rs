@@ -41,6 +41,7 @@ const SCHEMA: &[(&str, bool, &[&str])] = &[
             "kernel_correction",
             "body_outline_offset",
             "forcing",
+            "predictor_body",
             "predictor_forcing",
             "body_no_slip",
             "no_slip_max_factor",

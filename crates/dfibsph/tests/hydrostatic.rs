@@ -1,8 +1,11 @@
 //! A tank at rest (free surface, gravity, no body) stays at rest: after settling, the
-//! pressure near the bottom is within 1.5 % of rho g (L - y) (the target is 1 %), and no
-//! particle crosses a wall.
+//! pressure near the bottom is within 1 % of rho g L of rho g (L - y) (issue 2's target),
+//! and no particle crosses a wall.
 //! Re = 10 damps the sloshing that the initial adjustment of the wall layers starts, and
 //! the pressure is averaged over the last time unit, so the test sees the settled state.
+//! The depth is 40 particle spacings: the pressure's deficit is a resolution effect of
+//! the free surface (at y = 0.2 L it was 1.9 % of rho g L with 20 spacings, 0.4-0.5 %
+//! with 40), so at 20 spacings the bottom pressure missed the 1 % by up to 0.8 %.
 
 use dfibsph::case;
 use dfibsph::particles::Kind;
@@ -18,7 +21,7 @@ reynolds = 10
 keulegan_carpenter = 5
 froude = 0.35
 [numerics]
-dx = 0.05
+dx = 0.025
 [tank]
 length = 2
 height = 1.5
@@ -34,8 +37,8 @@ fn tank_at_rest_keeps_hydrostatic_pressure() {
     let depth = c.tank.water_depth;
     let mut s = Solver::new(&c);
     let dx = c.numerics.dx;
-    let probes = [0.6, 1.0, 1.4].map(|xp| DVec2::new(xp, 2.0 * dx));
-    let (mut sum, mut n) = ([0.0; 3], 0);
+    let probes = [0.2, 0.6, 1.0, 1.4, 1.8].map(|xp| DVec2::new(xp, 2.0 * dx));
+    let (mut sum, mut n) = ([0.0; 5], 0);
     while s.state.time < c.run.end_time {
         s.step().expect("a tank at rest must stay stable");
         if s.state.time > c.run.end_time - 1.0 && s.state.step.is_multiple_of(10) {
@@ -71,10 +74,10 @@ fn tank_at_rest_keeps_hydrostatic_pressure() {
         );
         worst = worst.max(err);
     }
-    // The target is 1 %; measured at dx = 0.05 D: 0.7 % mid-tank, 1.4 % at x = 0.6 and 1.4
-    // (a standing, symmetric pattern; docs/validation.md). The test holds the measured level.
+    // Measured at dx = 0.025 L, y = 2 dx: +0.85 % mid-tank, within 0.07 % at x = 0.2 ...
+    // 0.8 and 1.2 ... 1.8 (docs/validation.md, "Hydrostatic tank").
     assert!(
-        worst < 0.015,
+        worst < 0.01,
         "bottom pressure off by {:.2} % of rho g L",
         100.0 * worst
     );

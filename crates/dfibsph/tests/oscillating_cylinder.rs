@@ -55,3 +55,59 @@ fn coarse_oscillating_cylinder_morison_coefficients() {
     assert!(b.cl_mean.abs() < 0.05);
     std::fs::remove_dir_all(&out).ok();
 }
+
+/// Every predictor treatment of the body particles (`numerics.predictor_body`) ends a
+/// step with them moved rigidly with the body (Eq. 24) and at its velocity; the rigid
+/// one changes only the predicted state, so the fluid's result differs, by little.
+#[test]
+fn predictor_body_treatments_end_the_step_on_the_body() {
+    use dfibsph::body::forcing::PredictorBody;
+    use dfibsph::particles::Kind;
+    use dfibsph::solver::Solver;
+    let path = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../cases/dutsch-kc5-quick.toml"
+    );
+    let base = case::load(std::path::Path::new(path)).unwrap();
+    let after_steps = |pb: PredictorBody| {
+        let mut c = base.clone();
+        c.numerics.predictor_body = pb;
+        let mut s = Solver::new(&c);
+        let by_id = |p: &dfibsph::particles::Particles| {
+            let mut x = vec![glam::DVec2::ZERO; p.len()];
+            for i in 0..p.len() {
+                x[p.id[i] as usize] = p.x[i];
+            }
+            x
+        };
+        let x0 = by_id(&s.state.particles);
+        for _ in 0..20 {
+            s.step().unwrap();
+        }
+        let b = &s.bodies[0];
+        let (shift, u_s) = (
+            b.centre(s.state.time) - b.centre(0.0),
+            b.motion.velocity(s.state.time),
+        );
+        let p = &s.state.particles;
+        for i in 0..p.len() {
+            if p.kind[i] == Kind::Body {
+                let want = x0[p.id[i] as usize] + shift;
+                assert!(
+                    (p.x[i] - want).length() < 1e-12,
+                    "{pb:?}: body particle {i}"
+                );
+                assert!((p.v[i] - u_s).length() < 1e-12, "{pb:?}: body particle {i}");
+            }
+        }
+        by_id(p)
+    };
+    let paper = after_steps(PredictorBody::Paper);
+    let rigid = after_steps(PredictorBody::Rigid);
+    let moved = paper
+        .iter()
+        .zip(&rigid)
+        .map(|(a, b)| (*a - *b).length())
+        .fold(0.0, f64::max);
+    assert!(moved > 0.0 && moved < 1e-3, "largest difference {moved}");
+}

@@ -177,6 +177,50 @@ pub fn morison_coefficients(t: &[f64], c_inline: &[f64], kc: f64) -> Morison {
     Morison::from_first_harmonic(a1, b1, kc)
 }
 
+/// Morison coefficients by least squares in time: the `cd`, `ci` that minimise
+/// `∫ (C − cd cos φ |cos φ| + ci (π²/KC) sin φ)² dt` over the samples' span (same
+/// units and model as [`morison_coefficients`]; the integrals by the trapezoidal rule
+/// on the samples). Unlike the first-harmonic projection, this fit also weighs the
+/// odd harmonics that `cos φ |cos φ|` carries, so the two give different `cd` for a
+/// force that is not exactly of Morison's form (for `C = cos φ`: `32/(9π)` against
+/// `3π/8`). Some studies report one, some the other. Fewer than two samples, zero span
+/// or a singular fit give NaN.
+pub fn morison_least_squares(t: &[f64], c_inline: &[f64], kc: f64) -> Morison {
+    check_len(t, c_inline);
+    let omega = 2.0 * PI / kc;
+    let basis = |t: f64| {
+        let (s, c) = (omega * t).sin_cos();
+        (c * c.abs(), -(PI * PI / kc) * s)
+    };
+    // normal equations [s11 s12; s12 s22] (cd, ci) = (r1, r2), trapezoidal weights
+    let (mut s11, mut s12, mut s22, mut r1, mut r2) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    let n = t.len();
+    for k in 0..n {
+        let left = if k > 0 { t[k] - t[k - 1] } else { 0.0 };
+        let right = if k + 1 < n { t[k + 1] - t[k] } else { 0.0 };
+        let w = 0.5 * (left + right);
+        let (f1, f2) = basis(t[k]);
+        s11 += w * f1 * f1;
+        s12 += w * f1 * f2;
+        s22 += w * f2 * f2;
+        r1 += w * f1 * c_inline[k];
+        r2 += w * f2 * c_inline[k];
+    }
+    let det = s11 * s22 - s12 * s12;
+    // a NaN determinant (NaN samples) counts as singular
+    let regular = det.abs() > 1e-12 * (s11 * s22).abs();
+    if n < 2 || !regular {
+        return Morison {
+            cd: f64::NAN,
+            ci: f64::NAN,
+        };
+    }
+    Morison {
+        cd: (r1 * s22 - r2 * s12) / det,
+        ci: (s11 * r2 - s12 * r1) / det,
+    }
+}
+
 impl Morison {
     /// The coefficients from the first harmonic `C ≈ a1 cos φ + b1 sin φ` of the in-line
     /// force coefficient: `cd = 3π a1 / 8`, `ci = −b1 KC / π²` (see
@@ -465,7 +509,26 @@ mod tests {
             let m = morison_coefficients(&t, &c, kc);
             assert_relative_eq!(m.cd, cd, max_relative = 1e-3);
             assert_relative_eq!(m.ci, ci, max_relative = 1e-3);
+            let l = morison_least_squares(&t, &c, kc);
+            assert_relative_eq!(l.cd, cd, max_relative = 1e-3);
+            assert_relative_eq!(l.ci, ci, max_relative = 1e-3);
         }
+    }
+
+    /// For a force that is not of Morison's form the two fits differ by known factors:
+    /// C = cos(phi) gives cd = 3 pi/8 by the first harmonic and, by least squares,
+    /// cd = <cos * cos|cos|> / <cos^4> = (4/(3 pi)) / (3/8) = 32/(9 pi); both give ci = 0.
+    #[test]
+    fn least_squares_and_first_harmonic_differ_as_expected() {
+        let kc = 5.0;
+        let t = uneven_times(kc, 4.0 * kc, kc / 400.0, 5);
+        let c: Vec<f64> = t.iter().map(|&ti| (2.0 * PI * ti / kc).cos()).collect();
+        let h = morison_coefficients(&t, &c, kc);
+        let l = morison_least_squares(&t, &c, kc);
+        assert_relative_eq!(h.cd, 3.0 * PI / 8.0, max_relative = 1e-3);
+        assert_relative_eq!(l.cd, 32.0 / (9.0 * PI), max_relative = 1e-3);
+        assert!(h.ci.abs() < 1e-3 && l.ci.abs() < 1e-3, "{h:?} {l:?}");
+        assert!(morison_least_squares(&[1.0], &[2.0], kc).cd.is_nan());
     }
 
     fn two_tone(a1: f64, a2: f64) -> (Vec<f64>, Vec<f64>, f64) {

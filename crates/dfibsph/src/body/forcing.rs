@@ -91,6 +91,49 @@ pub fn impose_body_velocity(particles: &mut Particles, body_velocity: &[DVec2]) 
     });
 }
 
+/// How the forced particles enter the Beeman predicted state (the first force
+/// evaluation of a step), `numerics.predictor_body`.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum PredictorBody {
+    /// As the paper writes Eqs. 14-16: the forced particles keep their start-of-step
+    /// positions (Eq. 16 moves only where 1 - eta > 0) and take their own unforced
+    /// accelerations.
+    #[default]
+    Paper,
+    /// As the paper for positions, but with the body velocity u_s(t + dt).
+    Velocity,
+    /// Moved rigidly with the body to x_s(t + dt) and given u_s(t + dt): the predicted
+    /// state is then the body's at t + dt, as the fluid's is. The corrector (Eq. 20)
+    /// starts again from the start-of-step positions, so the step's result is still
+    /// x** + dx_s eta (Eq. 24).
+    Rigid,
+}
+
+impl PredictorBody {
+    /// Whether the forced particles take the body velocity in the predicted state.
+    pub fn imposes_velocity(self) -> bool {
+        self != PredictorBody::Paper
+    }
+
+    /// Whether the forced particles move with the body in the predicted state.
+    pub fn moves_rigidly(self) -> bool {
+        self == PredictorBody::Rigid
+    }
+}
+
+/// Move the forced particles with their bodies: x_i <- x_i + eta_i dx_s of the owning
+/// body (the rigid part of Eq. 24).
+pub fn move_with_bodies(particles: &mut Particles, body_displacement: &[DVec2]) {
+    let (eta, owner) = (&particles.eta, &particles.owner);
+    particles.x.par_iter_mut().enumerate().for_each(|(i, x)| {
+        let b = owner[i];
+        if b != NO_BODY {
+            *x += body_displacement[b as usize] * eta[i];
+        }
+    });
+}
+
 /// The force on one body at one instant.
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct BodyForce {
@@ -214,6 +257,20 @@ mod tests {
         assert!((p.x[3].x - (0.12 + 1e-4)).abs() < 1e-15);
         assert_eq!(p.v[10], DVec2::new(0.1, 0.0));
         assert_eq!(p.x[10], DVec2::new(2.0, 0.0));
+    }
+
+    /// The rigid predictor move shifts the forced particles by eta dx_s of their own body
+    /// and leaves every other particle where it was.
+    #[test]
+    fn move_with_bodies_moves_only_forced_particles() {
+        let mut p = Particles::default();
+        p.push(Kind::Body, DVec2::new(0.1, 0.0), DVec2::ZERO, 1e-3, 1.0);
+        p.push(Kind::Fluid, DVec2::new(2.0, 0.0), DVec2::ZERO, 1e-3, 1.0);
+        assign_volume_of_solid(&mut p, &one_body(), 0.0, Forcing::Volume);
+        let dx_s = DVec2::new(3e-3, -1e-3);
+        move_with_bodies(&mut p, &[dx_s]);
+        assert_eq!(p.x[0], DVec2::new(0.1, 0.0) + dx_s);
+        assert_eq!(p.x[1], DVec2::new(2.0, 0.0));
     }
 
     #[test]

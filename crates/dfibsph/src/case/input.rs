@@ -46,6 +46,8 @@ pub struct NumericsSection {
     pub body_outline_offset: Option<f64>,
     pub forcing: Option<crate::body::forcing::Forcing>,
     pub body_layout: Option<crate::body::BodyLayout>,
+    pub predictor_body: Option<crate::body::forcing::PredictorBody>,
+    /// Older spelling: true is predictor_body = "velocity", false "paper".
     pub predictor_forcing: Option<bool>,
     pub body_no_slip: Option<crate::equations::momentum::BodyNoSlip>,
     pub no_slip_max_factor: Option<f64>,

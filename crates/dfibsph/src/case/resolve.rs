@@ -49,7 +49,8 @@ pub struct ResolvedNumerics {
     pub forcing: crate::body::forcing::Forcing,
     /// How the body is filled with particles (body-fitted rings or the fluid lattice).
     pub body_layout: crate::body::BodyLayout,
-    pub predictor_forcing: bool,
+    /// How the forced particles enter the Beeman predicted state.
+    pub predictor_body: crate::body::forcing::PredictorBody,
     /// How the body's particles enter the viscous term next to fluid particles.
     pub body_no_slip: crate::equations::momentum::BodyNoSlip,
     /// Cap of the no-slip factor 1 + depth/distance (used unless body_no_slip = plain).
@@ -232,6 +233,20 @@ impl CaseInput {
             1.0,
             100.0,
         )?;
+        let predictor_body = {
+            use crate::body::forcing::PredictorBody;
+            match (num.predictor_body, num.predictor_forcing) {
+                (Some(_), Some(_)) => {
+                    return err(
+                        "numerics.predictor_forcing",
+                        "is the older spelling of numerics.predictor_body; give only one",
+                    )
+                }
+                (Some(b), None) => b,
+                (None, Some(true)) => PredictorBody::Velocity,
+                (None, Some(false) | None) => PredictorBody::Paper,
+            }
+        };
         let h = h_over_dx * dx;
         let min_layers = (2.0 * h / dx - 1e-9).ceil() as usize;
         let wall_layers = match num.wall_layers {
@@ -642,7 +657,7 @@ impl CaseInput {
                 body_outline_offset: outline_offset,
                 forcing: num.forcing.unwrap_or(crate::body::forcing::Forcing::Volume),
                 body_layout: num.body_layout.unwrap_or_default(),
-                predictor_forcing: num.predictor_forcing.unwrap_or(false),
+                predictor_body,
                 body_no_slip: num.body_no_slip.unwrap_or_default(),
                 no_slip_max_factor: no_slip_max,
                 wall_layers,

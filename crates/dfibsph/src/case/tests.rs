@@ -324,3 +324,27 @@ fn body_no_slip_defaults_and_refusals() {
         assert!(msg.contains(why), "{line}: {msg}");
     }
 }
+
+#[test]
+fn predictor_body_and_its_older_spelling() {
+    use crate::body::forcing::PredictorBody;
+    let get = |line: &str| {
+        let t = with(&[("dx = 0.1", &format!("dx = 0.1\n{line}"))]);
+        parse(&t, "t.toml").unwrap().numerics.predictor_body
+    };
+    assert_eq!(
+        parse(BASE, "t.toml").unwrap().numerics.predictor_body,
+        PredictorBody::Paper
+    );
+    assert_eq!(get("predictor_body = \"rigid\""), PredictorBody::Rigid);
+    assert_eq!(get("predictor_forcing = true"), PredictorBody::Velocity);
+    assert_eq!(get("predictor_forcing = false"), PredictorBody::Paper);
+    let both = with(&[(
+        "dx = 0.1",
+        "dx = 0.1\npredictor_body = \"rigid\"\npredictor_forcing = true",
+    )]);
+    let msg = refusal(&both);
+    assert!(msg.contains("numerics.predictor_forcing"), "{msg}");
+    let bad = with(&[("dx = 0.1", "dx = 0.1\npredictor_body = \"ahead\"")]);
+    assert!(refusal(&bad).contains("unknown variant"));
+}
