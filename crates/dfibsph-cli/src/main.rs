@@ -117,7 +117,18 @@ enum PlotCommand {
 
 const BENCH_CASE: &str = include_str!("../../../cases/paper-kc10-h0.5.toml");
 
+/// Let a closed output pipe (`dfibsph check CASE | head`) end the program quietly, as it
+/// does any Unix filter, instead of the panic (with backtrace) that Rust's print macros
+/// raise on a broken pipe. Rust starts programs with SIGPIPE ignored.
+fn default_sigpipe() {
+    // SAFETY: resets one signal's disposition to the default before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
+}
+
 fn main() -> ExitCode {
+    default_sigpipe();
     let cli = Cli::parse();
     match cli.command {
         Command::Run {

@@ -213,3 +213,29 @@ fn bench_prints_particle_steps_per_second_last() {
     let v: f64 = last["particle-steps/s: ".len()..].parse().unwrap();
     assert!(v > 0.0);
 }
+
+/// A closed output pipe (`dfibsph check CASE | head -1`) ends the program quietly, with
+/// SIGPIPE as any Unix filter, not with a panic and its backtrace.
+#[test]
+fn closed_stdout_pipe_is_not_a_panic() {
+    use std::os::unix::process::ExitStatusExt;
+    use std::process::Stdio;
+    let case = concat!(env!("CARGO_MANIFEST_DIR"), "/../../cases/dutsch-kc5.toml");
+    let mut child = dfibsph()
+        .arg("check")
+        .arg(case)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // close the read end before the program has printed (it needs milliseconds to start)
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert!(
+        out.status.success() || out.status.signal() == Some(libc::SIGPIPE),
+        "{:?}: {err}",
+        out.status
+    );
+}
