@@ -328,9 +328,10 @@ fn run(
             );
             for b in &s.bodies {
                 eprintln!(
-                    "{}: c_d = {:.4}, c_i = {:.4} (F_ib alone: c_d = {:.4}, c_i = {:.4}; least squares: c_d = {:.4}, c_i = {:.4}), C_l rms = {:.4}, C_l mean = {:.4}",
+                    "{}: c_d = {:.4}, c_i = {:.4} (F_ib alone: c_d = {:.4}, c_i = {:.4}; least squares: c_d = {:.4}, c_i = {:.4}; at the instants: c_d = {:.4}, c_i = {:.4}), C_l rms = {:.4}, C_l mean = {:.4}",
                     b.name, b.morison.c_d, b.morison.c_i, b.morison_ib.c_d, b.morison_ib.c_i,
-                    b.morison_least_squares.c_d, b.morison_least_squares.c_i, b.cl_rms, b.cl_mean
+                    b.morison_least_squares.c_d, b.morison_least_squares.c_i,
+                    b.morison_at_instants.c_d, b.morison_at_instants.c_i, b.cl_rms, b.cl_mean
                 );
             }
             for g in &s.gauges {
@@ -473,6 +474,11 @@ fn plot_cycle(
         let forces = postprocess::read_forces(&run.join("forces.csv"), None)?;
         let curve = reference.map(postprocess::read_curve).transpose()?;
         let out = out.unwrap_or_else(|| run.join("cd-cycle.png"));
+        let [h, l, i] = postprocess::morison_fits(&forces, period, cycles);
+        println!(
+            "Morison fits of the run over its last {cycles} periods: first harmonics c_d {:.3}, c_i {:.3}; least squares c_d {:.3}, c_i {:.3}; at the instants c_d {:.3}, c_i {:.3}",
+            h.cd, h.ci, l.cd, l.ci, i.cd, i.ci
+        );
         if let Some((x, y)) = &curve {
             match postprocess::compare_cycle(&forces, period, cycles, x, y) {
                 Ok(c) => println!(

@@ -285,6 +285,28 @@ fn morison_of_cycle(phase: &[f64], c: &[f64], kc: f64) -> crate::analysis::Moris
     crate::analysis::Morison::from_first_harmonic(a1, b1, kc)
 }
 
+/// The three Morison fits of the in-line force over the last `cycles` periods of the
+/// series (KC = the period, U = D = 1): first harmonics, least squares and Morison's
+/// own method at the instants (`analysis`), as `summary.json` gives them at the end
+/// of a run.
+pub fn morison_fits(
+    forces: &ForceSeries,
+    period: f64,
+    cycles: f64,
+) -> [crate::analysis::Morison; 3] {
+    use crate::analysis::{
+        morison_at_instants, morison_coefficients, morison_least_squares, window,
+    };
+    let t1 = forces.t.last().copied().unwrap_or(0.0);
+    let w = window(&forces.t, t1 - cycles * period, t1);
+    let (t, c) = (&forces.t[w.clone()], &forces.cd[w]);
+    [
+        morison_coefficients(t, c, period),
+        morison_least_squares(t, c, period),
+        morison_at_instants(t, c, period),
+    ]
+}
+
 /// The oscillation period, case name and analysis periods of a finished run, from its
 /// `case.resolved.toml`.
 pub fn run_info(run_dir: &Path) -> Result<(f64, String, f64), PostError> {

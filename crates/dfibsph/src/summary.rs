@@ -2,8 +2,8 @@
 //! `run.analysis_periods` periods), the reduced quantities per body and gauge.
 
 use crate::analysis::{
-    morison_coefficients, morison_least_squares, peak_f_over_f0, spectrum, time_mean, time_rms,
-    window, Morison,
+    morison_at_instants, morison_coefficients, morison_least_squares, peak_f_over_f0, spectrum,
+    time_mean, time_rms, window, Morison,
 };
 use crate::case::Case;
 use crate::runner::Records;
@@ -62,6 +62,9 @@ pub struct BodySummary {
     /// Morison c_d, c_i of F by least squares in time (`analysis::morison_least_squares`),
     /// for comparison with studies that fit that way.
     pub morison_least_squares: MorisonFit,
+    /// Morison c_d, c_i of F by Morison's own method, from the force at the instants of
+    /// peak velocity and of peak acceleration (`analysis::morison_at_instants`).
+    pub morison_at_instants: MorisonFit,
     pub cd_peak_f_over_f0: Option<f64>,
     pub cl_peak_f_over_f0: Option<f64>,
     pub inside_mass: f64,
@@ -111,6 +114,7 @@ pub fn summarise(
                 morison: morison_coefficients(t, &cd, kc).into(),
                 morison_ib: morison_coefficients(t, &cd_ib, kc).into(),
                 morison_least_squares: morison_least_squares(t, &cd, kc).into(),
+                morison_at_instants: morison_at_instants(t, &cd, kc).into(),
                 cd_peak_f_over_f0: peak_f_over_f0(&spectrum(t, &cd, f0), MIN_PEAK_F),
                 cl_peak_f_over_f0: peak_f_over_f0(&spectrum(t, &cl, f0), MIN_PEAK_F),
                 inside_mass: solver

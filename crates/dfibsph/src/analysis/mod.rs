@@ -221,6 +221,89 @@ pub fn morison_least_squares(t: &[f64], c_inline: &[f64], kc: f64) -> Morison {
     }
 }
 
+/// Half-width of the local fit around each instant of [`morison_at_instants`], as a
+/// fraction of the period (9 degrees).
+const INSTANT_HALF_WIDTH: f64 = 1.0 / 40.0;
+
+/// Morison coefficients by Morison's own method: `cd` from the force at the instants of
+/// peak velocity, where the acceleration is zero (`φ = 0, π`: `C = ±cd`), and `ci`
+/// from the instants of peak acceleration, where the velocity is zero (`φ = π/2, 3π/2`:
+/// `C = ∓ci π²/KC`); same units and model as [`morison_coefficients`]. The samples are
+/// folded onto one period by phase (the record should span whole periods), and the
+/// force at each of the four instants is the value there of a least-squares quadratic
+/// in phase over the samples within `±T/40` of it, from every period: a phase average
+/// that does not bias a curved force as a plain window mean would. Then
+/// `cd = (C(0) - C(π))/2` and `ci = (C(3π/2) - C(π/2)) KC/(2π²)`. For a force of
+/// exactly Morison's form all three fits agree; for `C = cos φ` this one gives
+/// `cd = 1`. Fewer than three samples near an instant give NaN.
+pub fn morison_at_instants(t: &[f64], c_inline: &[f64], kc: f64) -> Morison {
+    check_len(t, c_inline);
+    let half = INSTANT_HALF_WIDTH * kc;
+    let mut value = [f64::NAN; 4];
+    for (j, v) in value.iter_mut().enumerate() {
+        let at = j as f64 * kc / 4.0;
+        // offsets from the instant, folded into [-T/2, T/2)
+        let near: Vec<(f64, f64)> = t
+            .iter()
+            .zip(c_inline)
+            .map(|(&ti, &ci)| ((ti - at + 0.5 * kc).rem_euclid(kc) - 0.5 * kc, ci))
+            .filter(|(s, _)| s.abs() <= half)
+            .collect();
+        if let Some(x) = quadratic_intercept(&near, half) {
+            *v = x;
+        }
+    }
+    Morison {
+        cd: 0.5 * (value[0] - value[2]),
+        ci: 0.5 * (value[3] - value[1]) * kc / (PI * PI),
+    }
+}
+
+/// The value at offset 0 of the least-squares quadratic through the points (offset,
+/// value), offsets scaled by `half`; None with fewer than three points or a singular
+/// fit.
+fn quadratic_intercept(points: &[(f64, f64)], half: f64) -> Option<f64> {
+    if points.len() < 3 {
+        return None;
+    }
+    let mut m = [[0.0; 3]; 3];
+    let mut r = [0.0; 3];
+    for &(s, y) in points {
+        let s = s / half;
+        let p = [1.0, s, s * s];
+        for i in 0..3 {
+            for j in 0..3 {
+                m[i][j] += p[i] * p[j];
+            }
+            r[i] += p[i] * y;
+        }
+    }
+    solve3(m, r).map(|x| x[0])
+}
+
+/// Solve a 3 x 3 linear system by Cramer's rule; None if it is singular.
+fn solve3(m: [[f64; 3]; 3], r: [f64; 3]) -> Option<[f64; 3]> {
+    let det = |a: &[[f64; 3]; 3]| {
+        a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1])
+            - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
+            + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0])
+    };
+    let d = det(&m);
+    let scale = m.iter().flatten().fold(0.0_f64, |a, v| a.max(v.abs()));
+    if d.abs() <= 1e-12 * scale * scale * scale {
+        return None;
+    }
+    let mut x = [0.0; 3];
+    for (col, xc) in x.iter_mut().enumerate() {
+        let mut a = m;
+        for row in 0..3 {
+            a[row][col] = r[row];
+        }
+        *xc = det(&a) / d;
+    }
+    Some(x)
+}
+
 impl Morison {
     /// The coefficients from the first harmonic `C ≈ a1 cos φ + b1 sin φ` of the in-line
     /// force coefficient: `cd = 3π a1 / 8`, `ci = −b1 KC / π²` (see
@@ -529,6 +612,41 @@ mod tests {
         assert_relative_eq!(l.cd, 32.0 / (9.0 * PI), max_relative = 1e-3);
         assert!(h.ci.abs() < 1e-3 && l.ci.abs() < 1e-3, "{h:?} {l:?}");
         assert!(morison_least_squares(&[1.0], &[2.0], kc).cd.is_nan());
+        // Morison's own method reads C at the instants: C(0) = 1, C(pi/2) = 0
+        let m = morison_at_instants(&t, &c, kc);
+        // (the local quadratic leaves the quartic term of cos: 2e-6)
+        assert_relative_eq!(m.cd, 1.0, max_relative = 1e-5);
+        assert!(m.ci.abs() < 1e-5, "{m:?}");
+    }
+
+    /// Morison's own method recovers the coefficients of an exact Morison force, also
+    /// through sample noise (deterministic, +-0.2, about 6 % of the peak), which the
+    /// local fit averages; an empty record gives NaN.
+    #[test]
+    fn morison_at_instants_recovers_cd_ci_through_noise() {
+        let (cd, ci, kc) = (2.1, 1.45, 5.0);
+        let t = uneven_times(kc, 4.0 * kc, kc / 500.0, 7);
+        let mut rng = Lcg(99);
+        let exact: Vec<f64> = t
+            .iter()
+            .map(|&ti| {
+                let phi = 2.0 * PI * ti / kc;
+                cd * phi.cos() * phi.cos().abs() - ci * (PI * PI / kc) * phi.sin()
+            })
+            .collect();
+        let m = morison_at_instants(&t, &exact, kc);
+        assert_relative_eq!(m.cd, cd, max_relative = 1e-3);
+        assert_relative_eq!(m.ci, ci, max_relative = 1e-3);
+        // one period is enough: the instants at its two ends fold together
+        let one = window(&t, 2.0 * kc, 3.0 * kc);
+        let m1 = morison_at_instants(&t[one.clone()], &exact[one], kc);
+        assert_relative_eq!(m1.cd, cd, max_relative = 1e-3);
+        assert_relative_eq!(m1.ci, ci, max_relative = 1e-3);
+        let noisy: Vec<f64> = exact.iter().map(|c| c + 0.4 * (rng.next() - 0.5)).collect();
+        let n = morison_at_instants(&t, &noisy, kc);
+        assert!((n.cd - cd).abs() < 0.03 * cd, "{n:?}");
+        assert!((n.ci - ci).abs() < 0.03 * ci, "{n:?}");
+        assert!(morison_at_instants(&[], &[], kc).cd.is_nan());
     }
 
     fn two_tone(a1: f64, a2: f64) -> (Vec<f64>, Vec<f64>, f64) {
