@@ -577,18 +577,22 @@ mod tests {
         assert_relative_eq!(is, es, epsilon = 1e-12);
     }
 
+    /// C(t) of Morison's model, C = cd cos|cos| - ci (pi^2/KC) sin, phi = 2 pi t/KC.
+    fn morison_force(t: &[f64], cd: f64, ci: f64, kc: f64) -> Vec<f64> {
+        t.iter()
+            .map(|&ti| {
+                let phi = 2.0 * PI * ti / kc;
+                cd * phi.cos() * phi.cos().abs() - ci * (PI * PI / kc) * phi.sin()
+            })
+            .collect()
+    }
+
     #[test]
     fn morison_recovers_cd_ci() {
         let (cd, ci) = (2.1, 1.45);
         for kc in [5.0, 12.0] {
             let t = uneven_times(kc, 4.0 * kc, kc / 300.0, 3);
-            let c: Vec<f64> = t
-                .iter()
-                .map(|&ti| {
-                    let phi = 2.0 * PI * ti / kc;
-                    cd * phi.cos() * phi.cos().abs() - ci * (PI * PI / kc) * phi.sin()
-                })
-                .collect();
+            let c = morison_force(&t, cd, ci, kc);
             let m = morison_coefficients(&t, &c, kc);
             assert_relative_eq!(m.cd, cd, max_relative = 1e-3);
             assert_relative_eq!(m.ci, ci, max_relative = 1e-3);
@@ -627,13 +631,7 @@ mod tests {
         let (cd, ci, kc) = (2.1, 1.45, 5.0);
         let t = uneven_times(kc, 4.0 * kc, kc / 500.0, 7);
         let mut rng = Lcg(99);
-        let exact: Vec<f64> = t
-            .iter()
-            .map(|&ti| {
-                let phi = 2.0 * PI * ti / kc;
-                cd * phi.cos() * phi.cos().abs() - ci * (PI * PI / kc) * phi.sin()
-            })
-            .collect();
+        let exact = morison_force(&t, cd, ci, kc);
         let m = morison_at_instants(&t, &exact, kc);
         assert_relative_eq!(m.cd, cd, max_relative = 1e-3);
         assert_relative_eq!(m.ci, ci, max_relative = 1e-3);
