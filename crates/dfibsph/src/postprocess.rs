@@ -294,17 +294,9 @@ pub fn morison_fits(
     period: f64,
     cycles: f64,
 ) -> [crate::analysis::Morison; 3] {
-    use crate::analysis::{
-        morison_at_instants, morison_coefficients, morison_least_squares, window,
-    };
     let t1 = forces.t.last().copied().unwrap_or(0.0);
-    let w = window(&forces.t, t1 - cycles * period, t1);
-    let (t, c) = (&forces.t[w.clone()], &forces.cd[w]);
-    [
-        morison_coefficients(t, c, period),
-        morison_least_squares(t, c, period),
-        morison_at_instants(t, c, period),
-    ]
+    let w = crate::analysis::window(&forces.t, t1 - cycles * period, t1);
+    crate::analysis::morison_fits(&forces.t[w.clone()], &forces.cd[w], period)
 }
 
 /// The oscillation period, case name and analysis periods of a finished run, from its

@@ -2,8 +2,8 @@
 //! `run.analysis_periods` periods), the reduced quantities per body and gauge.
 
 use crate::analysis::{
-    morison_at_instants, morison_coefficients, morison_least_squares, peak_f_over_f0, spectrum,
-    time_mean, time_rms, window, Morison,
+    morison_coefficients, morison_fits, peak_f_over_f0, spectrum, time_mean, time_rms, window,
+    Morison,
 };
 use crate::case::Case;
 use crate::runner::Records;
@@ -106,15 +106,16 @@ pub fn summarise(
             let cd: Vec<f64> = rows.iter().map(|r| r.cd).collect();
             let cl: Vec<f64> = rows.iter().map(|r| r.cl).collect();
             let cd_ib: Vec<f64> = rows.iter().map(|r| r.fx_ib / q).collect();
+            let [harmonic, least_squares, at_instants] = morison_fits(t, &cd, kc);
             BodySummary {
                 name: spec.name.clone(),
                 cd_rms: time_rms(t, &cd),
                 cl_rms: time_rms(t, &cl),
                 cl_mean: time_mean(t, &cl),
-                morison: morison_coefficients(t, &cd, kc).into(),
+                morison: harmonic.into(),
                 morison_ib: morison_coefficients(t, &cd_ib, kc).into(),
-                morison_least_squares: morison_least_squares(t, &cd, kc).into(),
-                morison_at_instants: morison_at_instants(t, &cd, kc).into(),
+                morison_least_squares: least_squares.into(),
+                morison_at_instants: at_instants.into(),
                 cd_peak_f_over_f0: peak_f_over_f0(&spectrum(t, &cd, f0), MIN_PEAK_F),
                 cl_peak_f_over_f0: peak_f_over_f0(&spectrum(t, &cl, f0), MIN_PEAK_F),
                 inside_mass: solver

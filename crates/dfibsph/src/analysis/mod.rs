@@ -187,38 +187,78 @@ pub fn morison_coefficients(t: &[f64], c_inline: &[f64], kc: f64) -> Morison {
 /// or a singular fit give NaN.
 pub fn morison_least_squares(t: &[f64], c_inline: &[f64], kc: f64) -> Morison {
     check_len(t, c_inline);
-    let omega = 2.0 * PI / kc;
-    let basis = |t: f64| {
-        let (s, c) = (omega * t).sin_cos();
-        (c * c.abs(), -(PI * PI / kc) * s)
-    };
-    // normal equations [s11 s12; s12 s22] (cd, ci) = (r1, r2), trapezoidal weights
-    let (mut s11, mut s12, mut s22, mut r1, mut r2) = (0.0, 0.0, 0.0, 0.0, 0.0);
     let n = t.len();
-    for k in 0..n {
+    // trapezoidal weights: half the spans on either side of each sample
+    let rows = (0..n).map(|k| {
         let left = if k > 0 { t[k] - t[k - 1] } else { 0.0 };
         let right = if k + 1 < n { t[k + 1] - t[k] } else { 0.0 };
-        let w = 0.5 * (left + right);
-        let (f1, f2) = basis(t[k]);
-        s11 += w * f1 * f1;
-        s12 += w * f1 * f2;
-        s22 += w * f2 * f2;
-        r1 += w * f1 * c_inline[k];
-        r2 += w * f2 * c_inline[k];
-    }
-    let det = s11 * s22 - s12 * s12;
-    // a NaN determinant (NaN samples) counts as singular
-    let regular = det.abs() > 1e-12 * (s11 * s22).abs();
-    if n < 2 || !regular {
-        return Morison {
+        (0.5 * (left + right), morison_basis(t[k], kc), c_inline[k])
+    });
+    match least_squares(rows) {
+        Some([cd, ci]) if n >= 2 => Morison { cd, ci },
+        _ => Morison {
             cd: f64::NAN,
             ci: f64::NAN,
-        };
+        },
     }
-    Morison {
-        cd: (r1 * s22 - r2 * s12) / det,
-        ci: (s11 * r2 - s12 * r1) / det,
+}
+
+/// The two basis functions of Morison's model at time t, (cos φ |cos φ|, −(π²/KC) sin φ)
+/// with φ = 2π t/KC, so that C = cd b0 + ci b1.
+fn morison_basis(t: f64, kc: f64) -> [f64; 2] {
+    let (s, c) = (2.0 * PI * t / kc).sin_cos();
+    [c * c.abs(), -(PI * PI / kc) * s]
+}
+
+/// Weighted linear least squares: the coefficients x minimising sum w (x . p - y)^2
+/// over the rows (w, p, y), by Gaussian elimination with partial pivoting on the normal
+/// equations; None if they are singular (or not finite).
+fn least_squares<const N: usize>(
+    rows: impl IntoIterator<Item = (f64, [f64; N], f64)>,
+) -> Option<[f64; N]> {
+    let mut m = [[0.0; N]; N];
+    let mut r = [0.0; N];
+    for (w, p, y) in rows {
+        for i in 0..N {
+            for j in 0..N {
+                m[i][j] += w * p[i] * p[j];
+            }
+            r[i] += w * p[i] * y;
+        }
     }
+    let scale = m.iter().flatten().fold(0.0_f64, |a, v| a.max(v.abs()));
+    for col in 0..N {
+        let pivot = (col..N).max_by(|&a, &b| m[a][col].abs().total_cmp(&m[b][col].abs()))?;
+        // a NaN pivot (NaN samples) counts as singular
+        let regular = m[pivot][col].abs() > 1e-12 * scale;
+        if !regular {
+            return None;
+        }
+        m.swap(col, pivot);
+        r.swap(col, pivot);
+        let (pivot_row, pivot_r) = (m[col], r[col]);
+        for (row, (mr, rr)) in m.iter_mut().zip(r.iter_mut()).enumerate() {
+            if row != col {
+                let f = mr[col] / pivot_row[col];
+                for (a, b) in mr.iter_mut().zip(&pivot_row).skip(col) {
+                    *a -= f * b;
+                }
+                *rr -= f * pivot_r;
+            }
+        }
+    }
+    Some(std::array::from_fn(|i| r[i] / m[i][i]))
+}
+
+/// The three Morison fits of one in-line force record: first harmonics
+/// ([`morison_coefficients`]), least squares ([`morison_least_squares`]) and
+/// Morison's own method ([`morison_at_instants`]).
+pub fn morison_fits(t: &[f64], c_inline: &[f64], kc: f64) -> [Morison; 3] {
+    [
+        morison_coefficients(t, c_inline, kc),
+        morison_least_squares(t, c_inline, kc),
+        morison_at_instants(t, c_inline, kc),
+    ]
 }
 
 /// Half-width of the local fit around each instant of [`morison_at_instants`], as a
@@ -266,42 +306,11 @@ fn quadratic_intercept(points: &[(f64, f64)], half: f64) -> Option<f64> {
     if points.len() < 3 {
         return None;
     }
-    let mut m = [[0.0; 3]; 3];
-    let mut r = [0.0; 3];
-    for &(s, y) in points {
+    let rows = points.iter().map(|&(s, y)| {
         let s = s / half;
-        let p = [1.0, s, s * s];
-        for i in 0..3 {
-            for j in 0..3 {
-                m[i][j] += p[i] * p[j];
-            }
-            r[i] += p[i] * y;
-        }
-    }
-    solve3(m, r).map(|x| x[0])
-}
-
-/// Solve a 3 x 3 linear system by Cramer's rule; None if it is singular.
-fn solve3(m: [[f64; 3]; 3], r: [f64; 3]) -> Option<[f64; 3]> {
-    let det = |a: &[[f64; 3]; 3]| {
-        a[0][0] * (a[1][1] * a[2][2] - a[1][2] * a[2][1])
-            - a[0][1] * (a[1][0] * a[2][2] - a[1][2] * a[2][0])
-            + a[0][2] * (a[1][0] * a[2][1] - a[1][1] * a[2][0])
-    };
-    let d = det(&m);
-    let scale = m.iter().flatten().fold(0.0_f64, |a, v| a.max(v.abs()));
-    if d.abs() <= 1e-12 * scale * scale * scale {
-        return None;
-    }
-    let mut x = [0.0; 3];
-    for (col, xc) in x.iter_mut().enumerate() {
-        let mut a = m;
-        for row in 0..3 {
-            a[row][col] = r[row];
-        }
-        *xc = det(&a) / d;
-    }
-    Some(x)
+        (1.0, [1.0, s, s * s], y)
+    });
+    least_squares(rows).map(|x| x[0])
 }
 
 impl Morison {
@@ -581,8 +590,8 @@ mod tests {
     fn morison_force(t: &[f64], cd: f64, ci: f64, kc: f64) -> Vec<f64> {
         t.iter()
             .map(|&ti| {
-                let phi = 2.0 * PI * ti / kc;
-                cd * phi.cos() * phi.cos().abs() - ci * (PI * PI / kc) * phi.sin()
+                let [b0, b1] = morison_basis(ti, kc);
+                cd * b0 + ci * b1
             })
             .collect()
     }
