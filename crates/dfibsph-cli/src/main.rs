@@ -333,6 +333,13 @@ fn run(
                     b.morison_least_squares.c_d, b.morison_least_squares.c_i,
                     b.morison_at_instants.c_d, b.morison_at_instants.c_i, b.cl_rms, b.cl_mean
                 );
+                let e = &b.morison_standard_error;
+                eprintln!(
+                    "{}: standard error over the {} analysed periods: first harmonics c_d {:.4}, c_i {:.4}; least squares c_d {:.4}, c_i {:.4}; at the instants c_d {:.4}, c_i {:.4}",
+                    b.name, b.morison_per_period.len(),
+                    e.first_harmonics.c_d, e.first_harmonics.c_i, e.least_squares.c_d,
+                    e.least_squares.c_i, e.at_instants.c_d, e.at_instants.c_i
+                );
             }
             for g in &s.gauges {
                 eprintln!("{}: elevation rms = {:.5}", g.name, g.eta_rms);
@@ -462,6 +469,25 @@ fn bench(dx: f64, steps: u64) -> ExitCode {
     ExitCode::SUCCESS
 }
 
+/// The three Morison fits of each analysed period, and their standard errors.
+fn print_period_fits(periods: &[dfibsph::analysis::PeriodFits]) {
+    println!(
+        "period start | first harmonics c_d c_i | least squares c_d c_i | at the instants c_d c_i"
+    );
+    for p in periods {
+        let [h, l, i] = p.fits;
+        println!(
+            "{:12.3} | {:.3} {:.3} | {:.3} {:.3} | {:.3} {:.3}",
+            p.start, h.cd, h.ci, l.cd, l.ci, i.cd, i.ci
+        );
+    }
+    let [h, l, i] = dfibsph::analysis::standard_error_over_periods(periods);
+    println!(
+        "standard error |   {:.3} {:.3} |   {:.3} {:.3} |   {:.3} {:.3}",
+        h.cd, h.ci, l.cd, l.ci, i.cd, i.ci
+    );
+}
+
 fn plot_cycle(
     run: &std::path::Path,
     reference: Option<&std::path::Path>,
@@ -479,6 +505,9 @@ fn plot_cycle(
             "Morison fits of the run over its last {cycles} periods: first harmonics c_d {:.3}, c_i {:.3}; least squares c_d {:.3}, c_i {:.3}; at the instants c_d {:.3}, c_i {:.3}",
             h.cd, h.ci, l.cd, l.ci, i.cd, i.ci
         );
+        print_period_fits(&postprocess::morison_fits_per_period(
+            &forces, period, cycles,
+        ));
         if let Some((x, y)) = &curve {
             match postprocess::compare_cycle(&forces, period, cycles, x, y) {
                 Ok(c) => println!(

@@ -294,9 +294,25 @@ pub fn morison_fits(
     period: f64,
     cycles: f64,
 ) -> [crate::analysis::Morison; 3] {
-    let t1 = forces.t.last().copied().unwrap_or(0.0);
-    let w = crate::analysis::window(&forces.t, t1 - cycles * period, t1);
+    let w = last_cycles(forces, period, cycles);
     crate::analysis::morison_fits(&forces.t[w.clone()], &forces.cd[w], period)
+}
+
+/// The samples of the last `cycles` periods of the series.
+fn last_cycles(forces: &ForceSeries, period: f64, cycles: f64) -> std::ops::Range<usize> {
+    let t1 = forces.t.last().copied().unwrap_or(0.0);
+    crate::analysis::window(&forces.t, t1 - cycles * period, t1)
+}
+
+/// The three Morison fits of each of the last `cycles` whole periods of the series
+/// (`analysis::morison_fits_per_period`), for the period-to-period scatter.
+pub fn morison_fits_per_period(
+    forces: &ForceSeries,
+    period: f64,
+    cycles: f64,
+) -> Vec<crate::analysis::PeriodFits> {
+    let w = last_cycles(forces, period, cycles);
+    crate::analysis::morison_fits_per_period(&forces.t[w.clone()], &forces.cd[w], period)
 }
 
 /// The oscillation period, case name and analysis periods of a finished run, from its

@@ -2,8 +2,8 @@
 //! `run.analysis_periods` periods), the reduced quantities per body and gauge.
 
 use crate::analysis::{
-    morison_coefficients, morison_fits, peak_f_over_f0, spectrum, time_mean, time_rms, window,
-    Morison,
+    morison_coefficients, morison_fits, morison_fits_per_period, peak_f_over_f0, spectrum,
+    standard_error_over_periods, time_mean, time_rms, window, Morison,
 };
 use crate::case::Case;
 use crate::runner::Records;
@@ -49,6 +49,34 @@ impl From<Morison> for MorisonFit {
     }
 }
 
+/// The three Morison fits of one record: first harmonics, least squares, at the
+/// instants (`analysis::morison_fits`).
+#[derive(Debug, Clone, Serialize)]
+pub struct MorisonFits {
+    pub first_harmonics: MorisonFit,
+    pub least_squares: MorisonFit,
+    pub at_instants: MorisonFit,
+}
+
+impl From<[Morison; 3]> for MorisonFits {
+    fn from([h, l, i]: [Morison; 3]) -> Self {
+        MorisonFits {
+            first_harmonics: h.into(),
+            least_squares: l.into(),
+            at_instants: i.into(),
+        }
+    }
+}
+
+/// The three fits over one whole period of the analysis window.
+#[derive(Debug, Clone, Serialize)]
+pub struct PeriodSummary {
+    /// Start time of the period.
+    pub start: f64,
+    #[serde(flatten)]
+    pub fits: MorisonFits,
+}
+
 #[derive(Debug, Clone, Serialize)]
 pub struct BodySummary {
     pub name: String,
@@ -65,6 +93,12 @@ pub struct BodySummary {
     /// Morison c_d, c_i of F by Morison's own method, from the force at the instants of
     /// peak velocity and of peak acceleration (`analysis::morison_at_instants`).
     pub morison_at_instants: MorisonFit,
+    /// The three fits of F over each whole period of the analysis window
+    /// (`analysis::morison_fits_per_period`).
+    pub morison_per_period: Vec<PeriodSummary>,
+    /// Standard error of the mean of the per-period values: how far the coefficients
+    /// above may move from period to period noise alone (NaN for one period).
+    pub morison_standard_error: MorisonFits,
     pub cd_peak_f_over_f0: Option<f64>,
     pub cl_peak_f_over_f0: Option<f64>,
     pub inside_mass: f64,
@@ -107,6 +141,7 @@ pub fn summarise(
             let cl: Vec<f64> = rows.iter().map(|r| r.cl).collect();
             let cd_ib: Vec<f64> = rows.iter().map(|r| r.fx_ib / q).collect();
             let [harmonic, least_squares, at_instants] = morison_fits(t, &cd, kc);
+            let per_period = morison_fits_per_period(t, &cd, kc);
             BodySummary {
                 name: spec.name.clone(),
                 cd_rms: time_rms(t, &cd),
@@ -116,6 +151,14 @@ pub fn summarise(
                 morison_ib: morison_coefficients(t, &cd_ib, kc).into(),
                 morison_least_squares: least_squares.into(),
                 morison_at_instants: at_instants.into(),
+                morison_standard_error: standard_error_over_periods(&per_period).into(),
+                morison_per_period: per_period
+                    .iter()
+                    .map(|p| PeriodSummary {
+                        start: p.start,
+                        fits: p.fits.into(),
+                    })
+                    .collect(),
                 cd_peak_f_over_f0: peak_f_over_f0(&spectrum(t, &cd, f0), MIN_PEAK_F),
                 cl_peak_f_over_f0: peak_f_over_f0(&spectrum(t, &cl, f0), MIN_PEAK_F),
                 inside_mass: solver

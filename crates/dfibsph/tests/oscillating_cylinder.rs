@@ -53,6 +53,13 @@ fn coarse_oscillating_cylinder_morison_coefficients() {
     );
     // symmetric attached vortices at KC = 5: no mean transverse force
     assert!(b.cl_mean.abs() < 0.05);
+    // the run's sampling leaves the analysis window a sample short of whole periods;
+    // the per-period fits still count each period, here the one analysed, whose fit
+    // is the whole window's
+    assert_eq!(b.morison_per_period.len() as f64, c.run.analysis_periods);
+    let p = &b.morison_per_period[0];
+    assert!((p.fits.first_harmonics.c_d - b.morison.c_d).abs() < 1e-9, "{p:?}");
+    assert!((p.fits.at_instants.c_i - b.morison_at_instants.c_i).abs() < 1e-9);
     std::fs::remove_dir_all(&out).ok();
 }
 

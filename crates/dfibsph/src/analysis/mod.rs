@@ -261,6 +261,77 @@ pub fn morison_fits(t: &[f64], c_inline: &[f64], kc: f64) -> [Morison; 3] {
     ]
 }
 
+/// The three Morison fits ([`morison_fits`]) of one whole period of a record.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PeriodFits {
+    /// Start time of the period.
+    pub start: f64,
+    /// First harmonics, least squares, at the instants.
+    pub fits: [Morison; 3],
+}
+
+/// How much of a period (as a fraction) the last one of a record may fall short and
+/// still count as whole in [`morison_fits_per_period`].
+const PERIOD_SHORTFALL: f64 = 0.01;
+
+/// The three Morison fits of each whole period `[t0 + k KC, t0 + (k+1) KC]` of the
+/// record (`t0` its first sample; a part period left at the end is dropped), so that
+/// the period-to-period scatter of a coefficient can be told from a difference between
+/// runs. Same units and model as [`morison_coefficients`]. A period runs from its
+/// first sample at or after its start to the next period's first sample, which both
+/// share, so the periods tile the record with no interval counted twice.
+pub fn morison_fits_per_period(t: &[f64], c_inline: &[f64], kc: f64) -> Vec<PeriodFits> {
+    check_len(t, c_inline);
+    let (Some(&t0), Some(&t1)) = (t.first(), t.last()) else {
+        return Vec::new();
+    };
+    // a record of n periods cut at sample times falls short of n KC by up to a sample
+    // interval: up to 1 % of a period short still counts as a whole period
+    let periods = ((t1 - t0) / kc + PERIOD_SHORTFALL).floor() as usize;
+    // index of the first sample at or after the start of period k (the last sample
+    // for the end of a record that ends within PERIOD_SHORTFALL before it)
+    let first_at = |k: usize| {
+        t.partition_point(|&ti| ti < t0 + k as f64 * kc)
+            .min(t.len() - 1)
+    };
+    (0..periods)
+        .map(|k| {
+            let w = first_at(k)..first_at(k + 1) + 1;
+            PeriodFits {
+                start: t0 + k as f64 * kc,
+                fits: morison_fits(&t[w.clone()], &c_inline[w], kc),
+            }
+        })
+        .collect()
+}
+
+/// Standard error of the mean over the periods of each fit's `cd` and `ci`
+/// ([`mean_and_standard_error`]), in the order of [`PeriodFits::fits`].
+pub fn standard_error_over_periods(periods: &[PeriodFits]) -> [Morison; 3] {
+    std::array::from_fn(|f| {
+        let of = |get: fn(&Morison) -> f64| {
+            let v: Vec<f64> = periods.iter().map(|p| get(&p.fits[f])).collect();
+            mean_and_standard_error(&v).1
+        };
+        Morison {
+            cd: of(|m| m.cd),
+            ci: of(|m| m.ci),
+        }
+    })
+}
+
+/// Mean and standard error of the mean, `s/sqrt(n)` with the sample standard deviation
+/// `s` (divisor `n - 1`); the error is NaN for fewer than two values.
+pub fn mean_and_standard_error(v: &[f64]) -> (f64, f64) {
+    let n = v.len() as f64;
+    let mean = v.iter().sum::<f64>() / n;
+    if v.len() < 2 {
+        return (mean, f64::NAN);
+    }
+    let var = v.iter().map(|x| (x - mean) * (x - mean)).sum::<f64>() / (n - 1.0);
+    (mean, (var / n).sqrt())
+}
+
 /// Half-width of the local fit around each instant of [`morison_at_instants`], as a
 /// fraction of the period (9 degrees).
 const INSTANT_HALF_WIDTH: f64 = 1.0 / 40.0;
@@ -654,6 +725,55 @@ mod tests {
         assert!((n.cd - cd).abs() < 0.03 * cd, "{n:?}");
         assert!((n.ci - ci).abs() < 0.03 * ci, "{n:?}");
         assert!(morison_at_instants(&[], &[], kc).cd.is_nan());
+    }
+
+    /// Each whole period is fitted on its own: a force whose drag changes from period to
+    /// period (c_d 2.0, 2.1, 2.2) gives those values by every fit, and their mean and
+    /// standard error (0.1/sqrt 3); a part period at the end is dropped. The record
+    /// starts at phase pi/2, where the drag term is zero, so the force stays continuous
+    /// where c_d changes.
+    #[test]
+    fn morison_fits_of_each_period() {
+        let (ci, kc) = (1.45, 5.0);
+        let cds = [2.0, 2.1, 2.2];
+        let t0 = 1.25 * kc;
+        // the period boundaries are samples, as a run's sampling nearly gives them
+        let mut t = uneven_times(t0, t0 + 3.3 * kc, kc / 400.0, 11);
+        t.extend([t0 + kc, t0 + 2.0 * kc, t0 + 3.0 * kc]);
+        t.sort_by(f64::total_cmp);
+        t.dedup();
+        let c: Vec<f64> = t
+            .iter()
+            .map(|&ti| {
+                let cd = cds[(((ti - t0) / kc) as usize).min(2)];
+                morison_force(&[ti], cd, ci, kc)[0]
+            })
+            .collect();
+        let per = morison_fits_per_period(&t, &c, kc);
+        assert_eq!(per.len(), 3);
+        for (p, cd) in per.iter().zip(cds) {
+            for m in p.fits {
+                assert_relative_eq!(m.cd, cd, max_relative = 1e-3);
+                assert_relative_eq!(m.ci, ci, max_relative = 1e-3);
+            }
+        }
+        assert_relative_eq!(per[1].start, t0 + kc, epsilon = 1e-12);
+        let fh: Vec<f64> = per.iter().map(|p| p.fits[0].cd).collect();
+        let (mean, se) = mean_and_standard_error(&fh);
+        assert_relative_eq!(mean, 2.1, max_relative = 1e-3);
+        assert_relative_eq!(se, 0.1 / 3f64.sqrt(), max_relative = 1e-2);
+        for m in standard_error_over_periods(&per) {
+            assert_relative_eq!(m.cd, 0.1 / 3f64.sqrt(), max_relative = 1e-2);
+            assert!(m.ci < 1e-3, "{m:?}");
+        }
+        // a record that starts a sample interval late (0.4 % short) still has 3 periods
+        let late = window(&t, t0 + 0.02, t0 + 3.0 * kc);
+        assert_eq!(
+            morison_fits_per_period(&t[late.clone()], &c[late], kc).len(),
+            3
+        );
+        assert!(mean_and_standard_error(&[1.0]).1.is_nan());
+        assert!(morison_fits_per_period(&[], &[], kc).is_empty());
     }
 
     fn two_tone(a1: f64, a2: f64) -> (Vec<f64>, Vec<f64>, f64) {
