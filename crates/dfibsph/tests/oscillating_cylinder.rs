@@ -58,7 +58,10 @@ fn coarse_oscillating_cylinder_morison_coefficients() {
     // is the whole window's
     assert_eq!(b.morison_per_period.len() as f64, c.run.analysis_periods);
     let p = &b.morison_per_period[0];
-    assert!((p.fits.first_harmonics.c_d - b.morison.c_d).abs() < 1e-9, "{p:?}");
+    assert!(
+        (p.fits.first_harmonics.c_d - b.morison.c_d).abs() < 1e-9,
+        "{p:?}"
+    );
     assert!((p.fits.at_instants.c_i - b.morison_at_instants.c_i).abs() < 1e-9);
     std::fs::remove_dir_all(&out).ok();
 }
