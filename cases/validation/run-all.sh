@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Reproduces the numbers of docs/validation.md. Runs two cases at a time with one thread
-# each (results do not depend on the thread count). The longest, dutsch-kc5-dx0.025,
-# is about 3e9 particle-steps (some 100 minutes on one core).
+# each (results do not depend on the thread count). The longest, dutsch-kc5-dx0.025-cell9,
+# is about 7e9 particle-steps (under 2 hours with 2 threads on an idle machine, some 3.5
+# hours on the one thread it gets here).
 # Usage: bash cases/validation/run-all.sh [OUTDIR]   (default runs/validation)
 set -uo pipefail
 cd "$(dirname "$0")/../.."
@@ -26,7 +27,7 @@ cell_case() {
       cases/dutsch-kc5-quick.toml > "$out/cell-size-dx0.1-L$l.toml"
 }
 for l in 6 9 12; do cell_case $l; done
-( run dutsch-kc5-dx0.025; run dutsch-kc5-dx0.05; run dutsch-kc5-large-dx0.05 ) &
+( run dutsch-kc5-dx0.025-cell9; run dutsch-kc5-dx0.025; run dutsch-kc5-dx0.05; run dutsch-kc5-large-dx0.05 ) &
 ( run dutsch-kc5; run dutsch-kc5-cell6; run dutsch-kc5-cell12; run wang-kc1-beta20; run wang-kc1-beta20-dx0.025
   for l in 6 9 12; do run cell-size-dx0.1-L$l "$out/cell-size-dx0.1-L$l.toml"; done ) &
 wait
