@@ -97,7 +97,8 @@ pub struct BodySummary {
     /// (`analysis::morison_fits_per_period`).
     pub morison_per_period: Vec<PeriodSummary>,
     /// Standard error of the mean of the per-period values: how far the coefficients
-    /// above may move from period to period noise alone (NaN for one period).
+    /// above may move by the noise from period to period alone (NaN, written as null,
+    /// for one period).
     pub morison_standard_error: MorisonFits,
     pub cd_peak_f_over_f0: Option<f64>,
     pub cl_peak_f_over_f0: Option<f64>,
