@@ -17,13 +17,18 @@
 use dfibsph::case;
 use dfibsph::runner::{run, RunOptions};
 
-#[test]
-fn coarse_oscillating_cylinder_morison_coefficients() {
+/// The coarse variant of the validation case, `cases/dutsch-kc5-quick.toml`.
+fn quick_case() -> case::Case {
     let path = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../../cases/dutsch-kc5-quick.toml"
     );
-    let mut c = case::load(std::path::Path::new(path)).unwrap();
+    case::load(std::path::Path::new(path)).unwrap()
+}
+
+#[test]
+fn coarse_oscillating_cylinder_morison_coefficients() {
+    let mut c = quick_case();
     c.run.snapshot_every = 0.0;
     let out = std::env::temp_dir().join(format!("dfibsph-cyl-{}", std::process::id()));
     let s = run(&c, &RunOptions::new(&out), |_| {}).unwrap();
@@ -74,11 +79,7 @@ fn predictor_body_treatments_end_the_step_on_the_body() {
     use dfibsph::body::forcing::PredictorBody;
     use dfibsph::particles::Kind;
     use dfibsph::solver::Solver;
-    let path = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../cases/dutsch-kc5-quick.toml"
-    );
-    let base = case::load(std::path::Path::new(path)).unwrap();
+    let base = quick_case();
     let after_steps = |pb: PredictorBody| {
         let mut c = base.clone();
         c.numerics.predictor_body = pb;
