@@ -5,6 +5,7 @@
 //! 3 the run went unstable, 130 / 143 interrupted by SIGINT / SIGTERM (with a checkpoint).
 
 use clap::{Parser, Subcommand};
+use dfibsph::backend::BackendKind;
 use dfibsph::case::{self, Case};
 use dfibsph::checkpoint;
 use dfibsph::runner::{self, Progress, RunError, RunOptions};
@@ -43,6 +44,9 @@ enum Command {
         /// Continue from the newest valid checkpoint in DIR (from the start if it has none).
         #[arg(long)]
         resume: bool,
+        /// The backend that runs the particle loops: fast or reference.
+        #[arg(long, default_value_t = BackendKind::Fast)]
+        backend: BackendKind,
     },
     /// Validate a case and print derived quantities, without running it.
     Check { case: PathBuf },
@@ -69,6 +73,9 @@ enum Command {
         /// Rerun cases that failed in an earlier invocation.
         #[arg(long)]
         retry_failed: bool,
+        /// The backend that runs the particle loops: fast or reference.
+        #[arg(long, default_value_t = BackendKind::Fast)]
+        backend: BackendKind,
     },
     /// Time a fixed number of steps of the paper's free-surface case (KC = 10, H/D = 0.5).
     Bench {
@@ -80,6 +87,12 @@ enum Command {
         /// Time steps to time (after one untimed warm-up step).
         #[arg(long, default_value_t = 20)]
         steps: u64,
+        /// Time this case file instead of the paper's case (`--dx` is then ignored).
+        #[arg(long)]
+        case: Option<PathBuf>,
+        /// The backend that runs the particle loops: fast or reference.
+        #[arg(long, default_value_t = BackendKind::Fast)]
+        backend: BackendKind,
     },
 }
 
@@ -136,6 +149,7 @@ fn main() -> ExitCode {
             out,
             threads,
             resume,
+            backend,
         } => {
             if let Err(code) = set_threads(threads) {
                 return code;
@@ -151,7 +165,7 @@ fn main() -> ExitCode {
                     return ExitCode::from(1);
                 }
             };
-            run(&case, &case_path, out, resume, stop)
+            run(&case, &case_path, out, resume, stop, backend)
         }
         Command::Check { case } => match case::load(&case) {
             Ok(c) => {
@@ -182,12 +196,19 @@ fn main() -> ExitCode {
             dx,
             threads,
             retry_failed,
-        } => study_cli::study(&study, out, jobs, dx, threads, retry_failed),
-        Command::Bench { dx, threads, steps } => {
+            backend,
+        } => study_cli::study(&study, out, jobs, dx, threads, retry_failed, backend),
+        Command::Bench {
+            dx,
+            threads,
+            steps,
+            case,
+            backend,
+        } => {
             if let Err(code) = set_threads(threads) {
                 return code;
             }
-            bench(dx, steps)
+            bench(dx, steps, case.as_deref(), backend)
         }
     }
 }
@@ -255,6 +276,7 @@ fn run(
     out: PathBuf,
     resume: bool,
     stop: Arc<AtomicUsize>,
+    backend: BackendKind,
 ) -> ExitCode {
     let start = match resume {
         true => match resume_point(case, &out) {
@@ -291,6 +313,7 @@ fn run(
     };
     let mut opts = RunOptions::new(&out);
     opts.stop = Some(Arc::clone(&stop));
+    opts.backend = backend;
     let mut left_reported = 0;
     let result = runner::run_from(case, &opts, start, |p| {
         if p.left_domain > left_reported {
@@ -438,16 +461,25 @@ fn print_check(c: &Case) {
     );
 }
 
-fn bench(dx: f64, steps: u64) -> ExitCode {
-    let text = BENCH_CASE.replace("dx = 0.04", &format!("dx = {dx}"));
-    let case = match case::parse(&text, "bench case") {
+fn bench(dx: f64, steps: u64, file: Option<&std::path::Path>, backend: BackendKind) -> ExitCode {
+    let (case, what) = match file {
+        Some(f) => (case::load(f), format!("case {}", f.display())),
+        None => {
+            let text = BENCH_CASE.replace("dx = 0.04", &format!("dx = {dx}"));
+            (
+                case::parse(&text, "bench case"),
+                format!("paper case KC = 10, H/D = 0.5, dx = {dx}"),
+            )
+        }
+    };
+    let case = match case {
         Ok(c) => c,
         Err(e) => return bad_input(&e),
     };
-    let mut solver = Solver::new(&case);
-    let n = solver.state.particles.len();
+    let mut solver = Solver::with_backend(&case, backend);
+    let n = solver.len();
     println!(
-        "bench: paper case KC = 10, H/D = 0.5, dx = {dx}: {n} particles, {} threads, {steps} steps",
+        "bench: {what}: {n} particles, backend {backend}, {} threads, {steps} steps",
         rayon::current_num_threads()
     );
     if let Err(e) = solver.step() {
@@ -457,13 +489,14 @@ fn bench(dx: f64, steps: u64) -> ExitCode {
     let t = Instant::now();
     let mut particle_steps = 0.0;
     for _ in 0..steps {
-        particle_steps += solver.state.particles.len() as f64;
+        particle_steps += solver.len() as f64;
         if let Err(e) = solver.step() {
             eprintln!("error: {e}");
             return ExitCode::from(3);
         }
     }
     let wall = t.elapsed().as_secs_f64();
+    println!("bytes per particle: {:.0}", solver.bytes_per_particle());
     println!("wall seconds: {wall:.3}");
     println!("particle-steps/s: {:.0}", particle_steps / wall);
     ExitCode::SUCCESS

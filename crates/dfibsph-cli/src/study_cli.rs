@@ -15,6 +15,7 @@ pub fn study(
     dx: Option<f64>,
     threads: Option<usize>,
     retry_failed: bool,
+    backend: dfibsph::backend::BackendKind,
 ) -> ExitCode {
     if jobs == 0 {
         return bad_input(&"--jobs: must be at least 1");
@@ -43,6 +44,7 @@ pub fn study(
         jobs,
         threads,
         retry_failed,
+        backend,
     };
     let failed = match study::run_study(&s, &opts, &report_event) {
         Ok(f) => f,

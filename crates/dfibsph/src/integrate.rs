@@ -97,15 +97,8 @@ pub struct TimeStep {
 impl TimeStepRule {
     /// dt = min(C min(dt_f, dt_cv), 0.125 h^2/nu), with dt_f = min_i sqrt(h/|a_i|) over
     /// freely moving particles and dt_cv = h / (c0 + max_ij |mu_ij|).
-    pub fn choose(&self, p: &Particles, mu_max: f64) -> TimeStep {
-        let a_max = p
-            .acc
-            .par_iter()
-            .zip(p.eta.par_iter())
-            .zip(p.kind.par_iter())
-            .filter(|((_, &e), k)| e < 1.0 && k.moves())
-            .map(|((a, _), _)| a.length())
-            .reduce(|| 0.0, f64::max);
+    /// `a_max` is the largest |a_i| over freely moving particles.
+    pub fn choose(&self, a_max: f64, mu_max: f64) -> TimeStep {
         let dt_force = if a_max > 0.0 {
             (self.h / a_max).sqrt()
         } else {
@@ -186,16 +179,13 @@ mod tests {
 
     #[test]
     fn time_step_takes_the_tightest_limit() {
-        let mut p = Particles::default();
-        p.push(Kind::Fluid, DVec2::ZERO, DVec2::ZERO, 1.0, 1.0);
-        p.acc[0] = DVec2::new(0.0, 100.0);
         let rule = TimeStepRule {
             cfl: 0.2,
             h: 0.048,
             c0: 10.0,
             dt_viscous: 1.0,
         };
-        let ts = rule.choose(&p, 2.0);
+        let ts = rule.choose(100.0, 2.0);
         assert!((ts.dt_force - (0.048f64 / 100.0).sqrt()).abs() < 1e-15);
         assert!((ts.dt_cv - 0.048 / 12.0).abs() < 1e-15);
         assert!((ts.dt - 0.2 * 0.004).abs() < 1e-15);
@@ -203,6 +193,6 @@ mod tests {
             dt_viscous: 1e-4,
             ..rule
         };
-        assert_eq!(tight.choose(&p, 2.0).dt, 1e-4);
+        assert_eq!(tight.choose(100.0, 2.0).dt, 1e-4);
     }
 }

@@ -4,6 +4,7 @@
 //!   W(q)  = a_d (1 - q/2)^4 (1 + 2q),        a_d = 7 / (4 pi h^2),  q = r/h <= 2
 //!   dW/dr = a_d / h * (-5 q) (1 - q/2)^3
 
+use crate::lanes::Real;
 use std::f64::consts::PI;
 
 /// The Wendland C2 kernel for one smoothing length `h`.
@@ -53,8 +54,15 @@ impl Wendland {
         if q >= 2.0 {
             return 0.0;
         }
-        let s = 1.0 - 0.5 * q;
-        -5.0 * self.norm * self.inv_h * self.inv_h * s * s * s
+        self.dwdr_over_r_within(r)
+    }
+
+    /// `dwdr_over_r` for a distance known to lie within the support (no test of q).
+    #[inline]
+    pub fn dwdr_over_r_within<S: Real>(&self, r: S) -> S {
+        let q = r * S::splat(self.inv_h);
+        let s = S::splat(1.0) - S::splat(0.5) * q;
+        S::splat(-5.0 * self.norm * self.inv_h * self.inv_h) * s * s * s
     }
 
     /// dW/dr.

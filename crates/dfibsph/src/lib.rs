@@ -7,6 +7,7 @@
 //! `output` -> `analysis`.
 
 pub mod analysis;
+pub mod backend;
 pub mod body;
 pub mod boundary;
 pub mod case;
@@ -15,6 +16,7 @@ pub mod equations;
 pub mod figures;
 pub mod integrate;
 pub mod kernel;
+pub mod lanes;
 pub mod neighbours;
 pub mod output;
 pub mod particles;

@@ -6,6 +6,7 @@
 //!   vtk/particles.pvd + vtk/snapshot_NNNNN.vtu, checkpoint.bin + checkpoint.prev.bin
 //!   (see `checkpoint`); after an instability vtk/unstable.vtu and vtk/last_good.vtu.
 
+use crate::backend::BackendKind;
 use crate::case::Case;
 use crate::checkpoint::{self, Checkpoint, CheckpointError, RunnerState};
 use crate::output::atomic::{remove_stale_temporaries, write_bytes_atomic};
@@ -89,11 +90,14 @@ pub struct RunOptions {
     /// Raised (non-zero) by the caller, e.g. from a signal handler, to stop the run after
     /// its current step with a checkpoint (`RunError::Interrupted`).
     pub stop: Option<Arc<AtomicUsize>>,
+    /// The backend that runs the loops over particles.
+    pub backend: BackendKind,
 }
 
 impl RunOptions {
     pub fn new(out_dir: impl Into<PathBuf>) -> Self {
         RunOptions {
+            backend: BackendKind::default(),
             out_dir: out_dir.into(),
             flush_seconds: 30.0,
             progress_seconds: 0.5,
@@ -151,9 +155,9 @@ pub fn run_from(
         Some(ck) => {
             let path = out.join(checkpoint::FILE).display().to_string();
             checkpoint::check_belongs(&ck, case, &path).map_err(RunError::Checkpoint)?;
-            RunState::resume(case, out, ck)?
+            RunState::resume(case, out, ck, opts.backend)?
         }
-        None => RunState::fresh(case, out)?,
+        None => RunState::fresh(case, out, opts.backend)?,
     };
     st.advance(opts, &mut progress)?;
     st.finish()
@@ -192,9 +196,9 @@ struct RunState<'a> {
 
 impl<'a> RunState<'a> {
     /// The state at t = 0, with its first sample (and snapshot, if one is due).
-    fn fresh(case: &'a Case, out: &'a Path) -> Result<Self, RunError> {
+    fn fresh(case: &'a Case, out: &'a Path, backend: BackendKind) -> Result<Self, RunError> {
         let started = Instant::now();
-        let solver = Solver::new(case);
+        let solver = Solver::with_backend(case, backend);
         let mut st = RunState {
             case,
             out,
@@ -221,7 +225,12 @@ impl<'a> RunState<'a> {
     }
 
     /// The state held by a checkpoint (already checked to belong to `case`).
-    fn resume(case: &'a Case, out: &'a Path, ck: Checkpoint) -> Result<Self, RunError> {
+    fn resume(
+        case: &'a Case,
+        out: &'a Path,
+        ck: Checkpoint,
+        backend: BackendKind,
+    ) -> Result<Self, RunError> {
         let started = Instant::now();
         let path = out.join(checkpoint::FILE).display().to_string();
         let inconsistent = |reason: String| {
@@ -236,7 +245,7 @@ impl<'a> RunState<'a> {
         {
             return Err(inconsistent("probe records do not match the case".into()));
         }
-        let mut solver = Solver::new(case);
+        let mut solver = Solver::with_backend(case, backend);
         solver.restore(ck.solver).map_err(inconsistent)?;
         let pvd = PvdSeries::with_entries(out.join("vtk").join("particles.pvd"), r.pvd_entries);
         if !pvd.entries().is_empty() {
@@ -264,7 +273,7 @@ impl<'a> RunState<'a> {
 
     /// Copy the whole state into `ck`, reusing its allocations.
     fn fill_checkpoint(&self, ck: &mut Checkpoint) {
-        self.solver.save_state_into(&mut ck.solver);
+        ck.solver = self.solver.state();
         let r = &mut ck.runner;
         r.next_sample = self.next_sample;
         r.next_snapshot = self.next_snapshot;
@@ -308,7 +317,7 @@ impl<'a> RunState<'a> {
 
     fn done(&self) -> bool {
         let end = self.case.run.end_time;
-        self.solver.state.time >= end - 1e-12 * end.max(1.0)
+        self.solver.progress.time >= end - 1e-12 * end.max(1.0)
     }
 
     /// Step to the end time, or until stopped or unstable.
@@ -323,22 +332,22 @@ impl<'a> RunState<'a> {
             if opts.stop_requested() {
                 let checkpoint = self.write_checkpoint()?;
                 return Err(RunError::Interrupted {
-                    step: self.solver.state.step,
-                    time: self.solver.state.time,
+                    step: self.solver.progress.step,
+                    time: self.solver.progress.time,
                     checkpoint,
                 });
             }
-            if self.solver.state.step >= recent.solver.step + RECENT_EVERY {
+            if self.solver.progress.step >= recent.solver.step + RECENT_EVERY {
                 self.fill_checkpoint(&mut recent);
             }
-            let before = self.solver.state.step;
+            let before = self.solver.progress.step;
             self.step_and_observe()
                 .map_err(|e| self.failed(e, before, recent.clone()))?;
             if self.case.run.checkpoint_every > 0.0
-                && self.solver.state.time >= self.next_checkpoint
+                && self.solver.progress.time >= self.next_checkpoint
             {
                 self.write_checkpoint()?;
-                while self.next_checkpoint <= self.solver.state.time {
+                while self.next_checkpoint <= self.solver.progress.time {
                     self.next_checkpoint += self.case.run.checkpoint_every;
                 }
             }
@@ -356,7 +365,7 @@ impl<'a> RunState<'a> {
 
     /// One step and the samples and snapshots due after it.
     fn step_and_observe(&mut self) -> Result<(), RunError> {
-        let n = self.solver.state.particles.len() as f64;
+        let n = self.solver.len() as f64;
         self.solver.step().map_err(RunError::Unstable)?;
         self.particle_steps += n;
         self.observe()
@@ -365,7 +374,7 @@ impl<'a> RunState<'a> {
     /// Replay from `recent` (a state held in memory) to step `target`, without writing
     /// checkpoints: the same steps as before, so the same bits.
     fn replay(&mut self, target: u64) -> Result<(), RunError> {
-        while self.solver.state.step < target {
+        while self.solver.progress.step < target {
             self.step_and_observe()?;
         }
         Ok(())
@@ -374,14 +383,14 @@ impl<'a> RunState<'a> {
     /// Samples, line probes and snapshots due after a step.
     fn observe(&mut self) -> Result<(), RunError> {
         let (case, solver) = (self.case, &self.solver);
-        if solver.state.time >= self.next_sample - 1e-12 {
+        if solver.progress.time >= self.next_sample - 1e-12 {
             sample(case, solver, &mut self.rec, &mut self.next_sample);
         }
         let period = case.derived.period;
         sample_line_probes(case, solver, &mut self.rec, &mut self.probe_cycle, period);
-        if case.run.snapshot_every > 0.0 && solver.state.time >= self.next_snapshot - 1e-12 {
+        if case.run.snapshot_every > 0.0 && solver.progress.time >= self.next_snapshot - 1e-12 {
             snapshot(solver, self.out, &mut self.pvd)?;
-            while self.next_snapshot <= solver.state.time + 1e-12 {
+            while self.next_snapshot <= solver.progress.time + 1e-12 {
                 self.next_snapshot += case.run.snapshot_every;
             }
         }
@@ -391,14 +400,14 @@ impl<'a> RunState<'a> {
     fn progress(&self) -> Progress {
         let wall = self.wall_seconds();
         Progress {
-            time: self.solver.state.time,
+            time: self.solver.progress.time,
             end_time: self.case.run.end_time,
-            step: self.solver.state.step,
-            dt: self.solver.state.last_dt.map(|d| d.dt).unwrap_or(0.0),
-            particles: self.solver.state.particles.len(),
+            step: self.solver.progress.step,
+            dt: self.solver.progress.last_dt.map(|d| d.dt).unwrap_or(0.0),
+            particles: self.solver.len(),
             particle_steps_per_second: self.particle_steps / wall,
             wall_seconds: wall,
-            left_domain: self.solver.state.left_domain,
+            left_domain: self.solver.progress.left_domain,
         }
     }
 
@@ -415,8 +424,9 @@ impl<'a> RunState<'a> {
         let result = (|| {
             write_series(self.case, self.out, &self.rec)?;
             write_particles(&self.solver, &self.out.join("vtk").join("unstable.vtu"))?;
-            if self.solver.state.step != before {
-                let mut good = RunState::resume(self.case, self.out, recent)?;
+            if self.solver.progress.step != before {
+                let mut good =
+                    RunState::resume(self.case, self.out, recent, self.solver.backend_kind())?;
                 good.wall_before = self.wall_before;
                 good.started = self.started;
                 good.replay(before)?;
@@ -435,7 +445,7 @@ impl<'a> RunState<'a> {
     /// only rewrites its outputs) and summary.json.
     fn finish(mut self) -> Result<Summary, RunError> {
         let (case, out) = (self.case, self.out);
-        let t = self.solver.state.time;
+        let t = self.solver.progress.time;
         if case.run.snapshot_every > 0.0 && self.pvd.entries().last().map(|e| e.0) != Some(t) {
             snapshot(&self.solver, out, &mut self.pvd)?;
         }
@@ -470,20 +480,16 @@ fn sample(case: &Case, solver: &Solver, rec: &mut Records, next: &mut f64) {
     rec.forces
         .extend(probes::force_rows(solver, case.derived.reference_length));
     if !case.gauges.is_empty() {
-        rec.gauge_t.push(solver.state.time);
-        let fields = solver.fields();
+        rec.gauge_t.push(solver.progress.time);
+        let seen = solver.observe();
+        let fields = seen.fields();
         for (g, series) in case.gauges.iter().zip(rec.gauge_eta.iter_mut()) {
-            let y = gauge::surface_height(
-                &fields,
-                solver.cells(),
-                &solver.scheme.kernel,
-                g.x,
-                case.numerics.dx,
-            );
+            let y =
+                gauge::surface_height(&fields, &seen.cells, &seen.kernel, g.x, case.numerics.dx);
             series.push(y.map(|y| y - case.tank.water_depth).unwrap_or(f64::NAN));
         }
     }
-    while *next <= solver.state.time + 1e-12 {
+    while *next <= solver.progress.time + 1e-12 {
         *next += case.run.sample_every;
     }
 }
@@ -502,12 +508,13 @@ fn sample_line_probes(
         loop {
             let (c, ph) = (cycle[k] / per_cycle, lp.phases[cycle[k] % per_cycle]);
             let t_at = (c as f64 + ph / 360.0) * period;
-            if solver.state.time < t_at - 1e-12 {
+            if solver.progress.time < t_at - 1e-12 {
                 break;
             }
-            let fields = solver.fields();
+            let seen = solver.observe();
+            let fields = seen.fields();
             for at in line::points(lp.x, lp.y, lp.points) {
-                let (u, p) = line::interpolate(&fields, solver.cells(), &solver.scheme.kernel, at)
+                let (u, p) = line::interpolate(&fields, &seen.cells, &seen.kernel, at)
                     .unwrap_or((DVec2::splat(f64::NAN), f64::NAN));
                 rec.probe_lines.push(format!(
                     "{},{},{:?},{:?},{:?},{:?},{:?},{:?}",
@@ -562,16 +569,17 @@ fn snapshot(solver: &Solver, out: &Path, pvd: &mut PvdSeries) -> Result<(), RunE
     let path = out.join("vtk").join(&name);
     write_particles(solver, &path)?;
     let pvd_path = pvd.path().to_path_buf();
-    pvd.push(solver.state.time, &name)
+    pvd.push(solver.progress.time, &name)
         .map_err(io_err(&pvd_path))
 }
 
 /// Particles in their original (id) order with the fields ParaView shows.
 pub fn write_particles(solver: &Solver, path: &Path) -> Result<(), RunError> {
-    let p = &solver.state.particles;
+    let seen = solver.observe();
+    let p = &seen.particles;
     let mut order: Vec<usize> = (0..p.len()).collect();
     order.sort_by_key(|&i| p.id[i]);
-    let vort = solver.vorticity();
+    let vort = seen.vorticity();
     let pick = |v: &[f64]| -> Vec<f64> { order.iter().map(|&i| v[i]).collect() };
     let x: Vec<DVec2> = order.iter().map(|&i| p.x[i]).collect();
     let vel: Vec<DVec2> = order.iter().map(|&i| p.v[i]).collect();

@@ -177,7 +177,13 @@ impl Scheme {
     /// (i, j) and (j, i) up to sign, so the pair forces stay equal and opposite).
     /// Otherwise (1, 0).
     #[inline]
-    fn viscous_continuation(&self, f: &Fields, curv: &[DVec2], i: usize, j: usize) -> (f64, DVec2) {
+    pub(crate) fn viscous_continuation(
+        &self,
+        f: &Fields,
+        curv: &[DVec2],
+        i: usize,
+        j: usize,
+    ) -> (f64, DVec2) {
         let Some(max) = self.body_no_slip.factor_cap(self.no_slip_max_factor) else {
             return (1.0, DVec2::ZERO);
         };
@@ -237,8 +243,9 @@ impl Scheme {
             let v_j = f.mass[j] / rho_j;
             let u_ji = f.v[j] - ui;
             drho += divergence_term(rho_i, u_ji, gw, v_j);
+            let x_over_r2 = x_ij / (r2 + eps2);
             if f.kind[j] != Kind::Wall {
-                let ps = psi(rho_j - rho_i, x_ij, r2 + eps2, grad_rho_i, grad_rho[j]);
+                let ps = psi(rho_j - rho_i, x_over_r2, grad_rho_i, grad_rho[j]);
                 drho += diffusion_term(delta_h_c0, ps, gw, v_j);
             }
             acc += pressure_term(f.mass[j], p_rho2[i], p_rho2[j], gw);
@@ -246,9 +253,9 @@ impl Scheme {
             // the same value either way; the linear continuation keeps the order of
             // operations it was validated with (docs/validation.md), bit for bit
             acc += if curv.is_empty() {
-                viscous_term(two_nu, u_ji, x_ij, r2 + eps2, g_i, gw, v_j) * beta
+                viscous_term(two_nu, u_ji, x_over_r2, g_i, gw, v_j) * beta
             } else {
-                viscous_term(two_nu, u_ji * beta + extra, x_ij, r2 + eps2, g_i, gw, v_j)
+                viscous_term(two_nu, u_ji * beta + extra, x_over_r2, g_i, gw, v_j)
             };
             mu_max = mu_max.max((h * u_ji.dot(x_ij) / (r2 + mk_eps2)).abs());
         }

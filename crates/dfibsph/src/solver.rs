@@ -2,24 +2,22 @@
 //! (METHOD.md, "Time integration", steps 1-7). Observers (probes, output) read its state
 //! between steps.
 
-use crate::body::forcing::{
-    apply_virtual_force, assign_volume_of_solid, capture_inside_fluid, impose_body_velocity,
-    move_with_bodies, BodyForce, Forcing, PredictorBody,
-};
-use crate::body::{near_bodies, Body};
-use crate::boundary::damping::{apply_damping, DampingLayer};
+use crate::backend::{Backend, BackendKind, Setting, Stage};
+use crate::body::forcing::{assign_volume_of_solid, BodyForce, Forcing, PredictorBody};
+use crate::body::{kinematics, Body};
+use crate::boundary::damping::DampingLayer;
 use crate::case::Case;
+use crate::equations::correction::{correction_pass, CorrectionMode};
 use crate::equations::eos::EquationOfState;
-use crate::equations::momentum::BodyNoSlip;
-use crate::equations::{Fields, NearBody};
-use crate::integrate::{advance_history, correct, predict, StepStart, TimeStep, TimeStepRule};
+use crate::equations::Fields;
+use crate::integrate::{TimeStep, TimeStepRule};
 use crate::kernel::Wendland;
 use crate::neighbours::{CellGrid, CellList, NeighbourList};
-use crate::particles::{Kind, Particles};
-use crate::scheme::{Rates, Scheme};
+use crate::particles::Particles;
+use crate::scheme::Scheme;
 use crate::setup;
 use glam::DVec2;
-use rayon::prelude::*;
+use std::sync::OnceLock;
 
 /// Why a run stopped as unstable.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -96,29 +94,70 @@ pub struct BodySample {
     pub f: DVec2,
 }
 
-/// The equations' view of a particle set.
-fn fields_of<'a>(p: &'a Particles, near_body: &'a [NearBody], period: DVec2) -> Fields<'a> {
-    Fields {
-        x: &p.x,
-        v: &p.v,
-        rho: &p.rho,
-        p: &p.p,
-        mass: &p.mass,
-        kind: &p.kind,
-        near_body,
-        period,
+/// Where a run stands, apart from the particles (which the backend holds).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct Progress {
+    pub time: f64,
+    pub step: u64,
+    pub last_dt: Option<TimeStep>,
+    pub body_samples: Vec<BodySample>,
+    pub left_domain: usize,
+    pub captured: usize,
+}
+
+/// The state as observers see it: a copy of the particles in the backend's canonical
+/// order, with a cell list of its own for interpolation at points. Observers (probes,
+/// gauges, snapshots) never touch a backend's neighbour structures.
+pub struct Observed {
+    pub particles: Particles,
+    pub cells: CellList,
+    pub kernel: Wendland,
+    pub period: DVec2,
+    correction_min_eigenvalue: f64,
+    correction_mode: CorrectionMode,
+}
+
+impl Observed {
+    fn new(particles: Particles, grid: CellGrid, scheme: &Scheme, period: DVec2) -> Self {
+        let cells = CellList::build(grid, &particles.x);
+        Observed {
+            particles,
+            cells,
+            kernel: scheme.kernel,
+            period,
+            correction_min_eigenvalue: scheme.correction_min_eigenvalue,
+            correction_mode: scheme.correction_mode,
+        }
+    }
+
+    pub fn fields(&self) -> Fields<'_> {
+        Fields::of(&self.particles, &[], self.period)
+    }
+
+    /// Vorticity of every particle (with the scheme's kernel gradient correction).
+    pub fn vorticity(&self) -> Vec<f64> {
+        let fields = self.fields();
+        let mut nl = NeighbourList::default();
+        nl.rebuild(&self.cells, &self.particles.x, &self.kernel);
+        let mut corr = Vec::new();
+        correction_pass(
+            &fields,
+            &nl,
+            self.correction_min_eigenvalue,
+            self.correction_mode,
+            &mut corr,
+        );
+        crate::equations::vorticity::vorticity(&fields, &nl, &corr)
     }
 }
 
 pub struct Solver {
-    /// Everything later steps depend on that the case does not give (see `SolverState`).
-    pub state: SolverState,
+    /// Where the run stands (time, step, body samples, counters).
+    pub progress: Progress,
     pub bodies: Vec<Body>,
     pub scheme: Scheme,
-    pub eos: EquationOfState,
     pub rule: TimeStepRule,
     pub damping: Vec<DampingLayer>,
-    pub domain: (DVec2, DVec2),
     pub period: DVec2,
     pub density_band: [f64; 2],
     /// The time step below which the run stops as unstable (numerics.min_time_step).
@@ -126,20 +165,23 @@ pub struct Solver {
     pub forcing: Forcing,
     /// How the forced particles enter the predicted state (numerics.predictor_body).
     pub predictor_body: PredictorBody,
+    /// The particle state and the loops over it.
+    backend: Box<dyn Backend>,
+    backend_kind: BackendKind,
+    /// The grid of the observers' cell lists.
     grid: CellGrid,
-    cells: CellList,
-    nl: NeighbourList,
-    /// Each particle's place relative to the nearest body outline at the evaluated state
-    /// (`body::near_bodies`; empty with plain body velocities in the viscous term).
-    near_body: Vec<NearBody>,
-    rates: Rates,
-    star: Rates,
-    start: StepStart,
+    observed: OnceLock<Observed>,
 }
 
 impl Solver {
-    /// Set up the case's initial state and evaluate its rates (so a^(n-1) = a^n).
+    /// Set up the case's initial state on the default backend.
     pub fn new(case: &Case) -> Self {
+        Self::with_backend(case, BackendKind::default())
+    }
+
+    /// Set up the case's initial state on a backend and evaluate its rates (so
+    /// a^(n-1) = a^n).
+    pub fn with_backend(case: &Case, kind: BackendKind) -> Self {
         let init = setup::initial_state(case);
         let kernel = Wendland::new(case.derived.h);
         let scheme = Scheme {
@@ -159,99 +201,81 @@ impl Solver {
             c0: case.derived.c0,
             dt_viscous: case.derived.dt_viscous,
         };
-        let grid =
-            CellGrid::with_period(init.domain.0, init.domain.1, kernel.support(), init.period);
-        let cells = CellList::build(grid, &init.particles.x);
-        let mut s = Solver {
-            state: SolverState {
-                particles: init.particles,
-                ..SolverState::default()
-            },
-            bodies: init.bodies,
+        let setting = Setting {
             scheme,
             eos: EquationOfState {
                 c0: case.derived.c0,
                 background: case.numerics.background_pressure,
             },
+            domain: init.domain,
+            period: init.period,
+        };
+        let grid =
+            CellGrid::with_period(init.domain.0, init.domain.1, kernel.support(), init.period);
+        let mut s = Solver {
+            progress: Progress::default(),
+            bodies: init.bodies,
+            scheme,
             rule,
             damping: init.damping,
-            domain: init.domain,
             period: init.period,
             density_band: case.numerics.density_ratio_band,
             min_time_step: case.numerics.min_time_step,
             forcing: case.numerics.forcing,
             predictor_body: case.numerics.predictor_body,
+            backend: kind.make(setting),
+            backend_kind: kind,
             grid,
-            cells,
-            nl: NeighbourList::default(),
-            near_body: Vec::new(),
-            rates: Rates::default(),
-            star: Rates::default(),
-            start: StepStart::default(),
+            observed: OnceLock::new(),
         };
-        assign_volume_of_solid(&mut s.state.particles, &s.bodies, 0.0, s.forcing);
-        s.sort_by_cell();
-        s.evaluate(false, 0.0);
-        s.state.particles.acc.clone_from(&s.rates.acc);
-        s.state.particles.drho.clone_from(&s.rates.drho);
-        s.state.particles.acc_prev.clone_from(&s.rates.acc);
-        s.state.particles.drho_prev.clone_from(&s.rates.drho);
-        s.state.body_samples = s.sample_bodies(&vec![BodyForce::default(); s.bodies.len()]);
+        let mut particles = init.particles;
+        let bodies = kinematics(&s.bodies, 0.0);
+        assign_volume_of_solid(&mut particles, &bodies, s.forcing);
+        s.backend.upload(particles, &bodies, true);
+        s.progress.body_samples = s.sample_bodies(&vec![BodyForce::default(); s.bodies.len()]);
         s
     }
 
-    pub fn fields(&self) -> Fields<'_> {
-        fields_of(&self.state.particles, &self.near_body, self.period)
+    /// The backend's name.
+    pub fn backend_name(&self) -> &'static str {
+        self.backend.name()
     }
 
-    /// The neighbour list and corrections of the last evaluation (the current state).
-    pub fn neighbours(&self) -> &NeighbourList {
-        &self.nl
-    }
-    pub fn rates(&self) -> &Rates {
-        &self.rates
-    }
-    pub fn cells(&self) -> &CellList {
-        &self.cells
+    /// The kind of backend this solver runs on.
+    pub fn backend_kind(&self) -> BackendKind {
+        self.backend_kind
     }
 
-    /// Reorder the particle arrays by cell for memory locality.
-    fn sort_by_cell(&mut self) {
-        let cells = CellList::build(self.grid, &self.state.particles.x);
-        self.state.particles.permute(cells.order());
+    /// Bytes held per particle by the backend.
+    pub fn bytes_per_particle(&self) -> f64 {
+        self.backend.bytes_per_particle()
     }
 
-    /// Rebuild the cell and neighbour lists for the current positions and evaluate the
-    /// rates, into `self.star` (at the predicted state) or `self.rates` (at a new state).
-    /// `t_body` is the time of the bodies' positions and motion in this state: the
-    /// state's own time, except in the predicted state, where the body particles are
-    /// still where the bodies were at the start of the step unless the predictor moves
-    /// them (`PredictorBody`).
-    fn evaluate(&mut self, predicted: bool, t_body: f64) {
-        self.cells = CellList::build(self.grid, &self.state.particles.x);
-        self.nl
-            .rebuild(&self.cells, &self.state.particles.x, &self.scheme.kernel);
-        if self.scheme.body_no_slip != BodyNoSlip::Plain {
-            near_bodies(
-                &self.state.particles,
-                &self.bodies,
-                t_body,
+    /// Number of particles.
+    pub fn len(&self) -> usize {
+        self.backend.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.backend.is_empty()
+    }
+
+    /// The current state as observers see it (built on first use after each step).
+    pub fn observe(&self) -> &Observed {
+        self.observed.get_or_init(|| {
+            Observed::new(
+                self.backend.download(),
+                self.grid,
+                &self.scheme,
                 self.period,
-                &mut self.near_body,
-            );
-        }
-        let fields = fields_of(&self.state.particles, &self.near_body, self.period);
-        let out = if predicted {
-            &mut self.star
-        } else {
-            &mut self.rates
-        };
-        self.scheme.evaluate(&fields, &self.nl, out);
+            )
+        })
     }
 
     /// Choose the next time step from the current state.
     pub fn next_time_step(&self) -> TimeStep {
-        self.rule.choose(&self.state.particles, self.rates.mu_max)
+        let r = self.backend.reductions();
+        self.rule.choose(r.a_max, r.mu_max)
     }
 
     /// Advance one Beeman step (two force evaluations). A time step below the floor
@@ -264,80 +288,64 @@ impl Solver {
 
     /// Advance one step with a given time step.
     pub fn step_with(&mut self, ts: TimeStep) -> Result<TimeStep, Instability> {
+        self.observed = OnceLock::new();
         let dt = ts.dt;
-        let eos = self.eos;
-        // 1-2: predictor and the rates at the predicted state
-        self.start.save(&self.state.particles);
-        predict(&mut self.state.particles, dt, &eos);
-        let t_new = self.state.time + dt;
-        if self.predictor_body.imposes_velocity() {
-            let u_pred: Vec<DVec2> = self
-                .bodies
-                .iter()
-                .map(|b| b.motion.velocity(t_new))
-                .collect();
-            impose_body_velocity(&mut self.state.particles, &u_pred);
-        }
-        // where the body particles sit in the predicted state
-        let t_body = if self.predictor_body.moves_rigidly() {
-            let dx_s = self.body_displacements(t_new);
-            move_with_bodies(&mut self.state.particles, &dx_s);
-            t_new
-        } else {
-            self.state.time
-        };
-        self.evaluate(true, t_body);
-        // 3: corrector
-        correct(&mut self.state.particles, &self.start, &self.star, dt, &eos);
-        // 4-5: move the bodies, apply the virtual force
+        let t0 = self.progress.time;
+        let t_new = t0 + dt;
         let u_s: Vec<DVec2> = self
             .bodies
             .iter()
             .map(|b| b.motion.velocity(t_new))
             .collect();
-        let dx_s = self.body_displacements(t_new);
-        let forces = apply_virtual_force(&mut self.state.particles, &u_s, &dx_s, dt);
-        self.state.time = t_new;
-        self.state.step += 1;
-        self.state.last_dt = Some(ts);
-        self.state.body_samples = self.sample_bodies(&forces);
-        // 6: damping layers; volume of solid at the new body positions
-        apply_damping(&mut self.state.particles, &self.damping);
-        self.remove_escaped();
-        assign_volume_of_solid(
-            &mut self.state.particles,
-            &self.bodies,
-            self.state.time,
-            self.forcing,
-        );
-        if self.forcing == Forcing::Volume {
-            self.state.captured += capture_inside_fluid(&mut self.state.particles);
-        }
+        let dx_s: Vec<DVec2> = self
+            .bodies
+            .iter()
+            .map(|b| b.centre(t_new) - b.centre(t0))
+            .collect();
+        // 1-2: predictor and the rates at the predicted state, where the body particles
+        // sit at t0 unless the predictor moves them with the bodies (`PredictorBody`)
+        self.backend.predict(dt);
+        self.backend
+            .predict_bodies(self.predictor_body, &u_s, &dx_s);
+        let t_body = if self.predictor_body.moves_rigidly() {
+            t_new
+        } else {
+            t0
+        };
+        self.backend
+            .evaluate(Stage::Predicted, &kinematics(&self.bodies, t_body));
+        // 3: corrector
+        self.backend.correct(dt);
+        // 4-5: move the bodies, apply the virtual force
+        let forces = self.backend.force_bodies(&u_s, &dx_s, dt);
+        self.progress.time = t_new;
+        self.progress.step += 1;
+        self.progress.last_dt = Some(ts);
+        self.progress.body_samples = self.sample_bodies(&forces);
+        // 6: damping layers, escaped particles; volume of solid at the new body positions
+        let bodies = kinematics(&self.bodies, t_new);
+        let (left, captured) = self
+            .backend
+            .after_step(&self.damping, &bodies, self.forcing);
+        self.progress.left_domain += left;
+        self.progress.captured += captured;
         // 7: rates at the new state for the next step
-        self.sort_by_cell();
-        self.evaluate(false, self.state.time);
-        advance_history(&mut self.state.particles, &self.rates);
+        self.backend.evaluate(Stage::New, &bodies);
+        self.backend.advance_history();
         self.check_stability()?;
         Ok(ts)
     }
 
-    /// Each body's displacement dx_s from the current time to `t_new`.
-    fn body_displacements(&self, t_new: f64) -> Vec<DVec2> {
-        self.bodies
-            .iter()
-            .map(|b| b.centre(t_new) - b.centre(self.state.time))
-            .collect()
-    }
-
     fn sample_bodies(&self, forces: &[BodyForce]) -> Vec<BodySample> {
+        let t = self.progress.time;
         self.bodies
             .iter()
             .zip(forces)
             .map(|(b, f)| {
-                let a = b.motion.acceleration(self.state.time);
+                let a = b.motion.acceleration(t);
                 BodySample {
-                    centre: b.centre(self.state.time),
-                    velocity: b.motion.velocity(self.state.time),
+                    centre: b.centre(t),
+                    velocity: b.motion.velocity(t),
                     acceleration: a,
                     force: *f,
                     f: f.force(a),
@@ -346,70 +354,19 @@ impl Solver {
             .collect()
     }
 
-    /// Remove particles that left the domain (splashes over the walls); counted.
-    fn remove_escaped(&mut self) {
-        let (lo, hi) = self.domain;
-        let per = self.period;
-        if per != DVec2::ZERO {
-            // wrap positions back into [0, period) along periodic axes
-            self.state.particles.x.par_iter_mut().for_each(|x| {
-                if per.x > 0.0 {
-                    x.x = x.x.rem_euclid(per.x);
-                }
-                if per.y > 0.0 {
-                    x.y = x.y.rem_euclid(per.y);
-                }
-            });
-        }
-        // a non-finite position is not an escape: it is kept for `check_stability`
-        let inside = |x: DVec2| {
-            !x.is_finite()
-                || ((per.x > 0.0 || (x.x >= lo.x && x.x <= hi.x))
-                    && (per.y > 0.0 || (x.y >= lo.y && x.y <= hi.y)))
-        };
-        if self.state.particles.x.par_iter().all(|&x| inside(x)) {
-            return;
-        }
-        let keep: Vec<u32> = (0..self.state.particles.len() as u32)
-            .filter(|&i| inside(self.state.particles.x[i as usize]))
-            .collect();
-        self.state.left_domain += self.state.particles.len() - keep.len();
-        self.state.particles.select(&keep);
-    }
-
-    /// NaN, infinite or out-of-band values stop the run, naming the first particle.
+    /// NaN, infinite or out-of-band values stop the run, naming the particle with the
+    /// lowest id among them.
     fn check_stability(&self) -> Result<(), Instability> {
-        let p = &self.state.particles;
-        let [lo, hi] = self.density_band;
-        let bad = (0..p.len()).into_par_iter().find_first(|&i| {
-            !(p.x[i].is_finite() && p.v[i].is_finite() && p.rho[i].is_finite())
-                || p.rho[i] < lo
-                || p.rho[i] > hi
-        });
-        match bad {
+        match self.backend.check(self.density_band) {
             None => Ok(()),
-            Some(i) => {
-                let quantity = if !p.x[i].is_finite() {
-                    "position is not finite".to_string()
-                } else if !p.v[i].is_finite() {
-                    "velocity is not finite".to_string()
-                } else if !p.rho[i].is_finite() {
-                    "density is not finite".to_string()
-                } else {
-                    format!(
-                        "density ratio {:.4} outside numerics.density_ratio_band [{lo}, {hi}] ({:?})",
-                        p.rho[i], p.kind[i]
-                    )
-                };
-                Err(Instability {
-                    step: self.state.step,
-                    time: self.state.time,
-                    id: p.id[i],
-                    x: p.x[i].x,
-                    y: p.x[i].y,
-                    quantity,
-                })
-            }
+            Some(bad) => Err(Instability {
+                step: self.progress.step,
+                time: self.progress.time,
+                id: bad.id,
+                x: bad.x.x,
+                y: bad.x.y,
+                quantity: bad.quantity,
+            }),
         }
     }
 
@@ -420,18 +377,13 @@ impl Solver {
         if ts.dt.is_finite() && ts.dt >= self.min_time_step {
             return Ok(());
         }
-        let p = &self.state.particles;
-        let i = (0..p.len())
-            .filter(|&i| p.kind[i].moves() && p.eta[i] < 1.0)
-            .max_by(|&a, &b| p.acc[a].length().total_cmp(&p.acc[b].length()))
-            .unwrap_or(0);
-        let (id, at, a) = match p.len() {
-            0 => (0, DVec2::NAN, f64::NAN),
-            _ => (p.id[i], p.x[i], p.acc[i].length()),
+        let (id, at, a) = match self.backend.fastest() {
+            Some(f) => (f.id, f.x, f.acceleration),
+            None => (0, DVec2::NAN, f64::NAN),
         };
         Err(Instability {
-            step: self.state.step,
-            time: self.state.time,
+            step: self.progress.step,
+            time: self.progress.time,
             id,
             x: at.x,
             y: at.y,
@@ -444,35 +396,39 @@ impl Solver {
 
     /// A copy of everything that later steps depend on (see `SolverState`).
     pub fn state(&self) -> SolverState {
-        self.state.clone()
+        let p = &self.progress;
+        SolverState {
+            particles: self.backend.download(),
+            time: p.time,
+            step: p.step,
+            last_dt: p.last_dt,
+            body_samples: p.body_samples.clone(),
+            left_domain: p.left_domain,
+            captured: p.captured,
+        }
     }
 
-    /// Copy the state into `s` (a checkpoint being filled in place).
-    pub fn save_state_into(&self, s: &mut SolverState) {
-        s.clone_from(&self.state);
-    }
-
-    /// Put a saved state back and re-evaluate its rates (without re-sorting, so the
-    /// particle order and so every later sum is what it was). Refuses a state whose
-    /// arrays disagree in length or whose bodies do not match this case.
+    /// Put a saved state back and re-evaluate its rates (the backend keeps the saved
+    /// particle order where its sums depend on it). Refuses a state whose arrays
+    /// disagree in length or whose bodies do not match this case.
     pub fn restore(&mut self, s: SolverState) -> Result<(), String> {
         s.check(self.bodies.len())?;
-        self.state = s;
-        self.evaluate(false, self.state.time);
+        self.observed = OnceLock::new();
+        self.progress = Progress {
+            time: s.time,
+            step: s.step,
+            last_dt: s.last_dt,
+            body_samples: s.body_samples,
+            left_domain: s.left_domain,
+            captured: s.captured,
+        };
+        let bodies = kinematics(&self.bodies, s.time);
+        self.backend.upload(s.particles, &bodies, false);
         Ok(())
     }
 
     /// Number of particles of each kind (fluid, wall, body).
     pub fn counts(&self) -> [usize; 3] {
-        [
-            self.state.particles.count(Kind::Fluid),
-            self.state.particles.count(Kind::Wall),
-            self.state.particles.count(Kind::Body),
-        ]
-    }
-
-    /// Vorticity of every particle at the current state.
-    pub fn vorticity(&self) -> Vec<f64> {
-        crate::equations::vorticity::vorticity(&self.fields(), &self.nl, &self.rates.corrections)
+        self.backend.counts()
     }
 }

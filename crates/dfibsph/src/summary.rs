@@ -123,7 +123,7 @@ pub fn summarise(
     wall_seconds: f64,
     particle_steps: f64,
 ) -> Summary {
-    let end = solver.state.time;
+    let end = solver.progress.time;
     let t0 = (end - case.run.analysis_periods * case.derived.period).max(0.0);
     let f0 = 1.0 / case.derived.period;
     let kc = case.flow.keulegan_carpenter;
@@ -163,7 +163,7 @@ pub fn summarise(
                 cd_peak_f_over_f0: peak_f_over_f0(&spectrum(t, &cd, f0), MIN_PEAK_F),
                 cl_peak_f_over_f0: peak_f_over_f0(&spectrum(t, &cl, f0), MIN_PEAK_F),
                 inside_mass: solver
-                    .state
+                    .progress
                     .body_samples
                     .get(b)
                     .map(|s| s.force.inside_mass)
@@ -202,16 +202,16 @@ pub fn summarise(
             body,
             total: fluid + wall + body,
         },
-        steps: solver.state.step,
-        simulated_time: solver.state.time,
+        steps: solver.progress.step,
+        simulated_time: solver.progress.time,
         wall_seconds,
         particle_steps_per_second: if wall_seconds > 0.0 {
             particle_steps / wall_seconds
         } else {
             0.0
         },
-        left_domain: solver.state.left_domain,
-        captured_by_bodies: solver.state.captured,
+        left_domain: solver.progress.left_domain,
+        captured_by_bodies: solver.progress.captured,
         analysis_window: [t0, end],
         bodies,
         gauges,

@@ -6,7 +6,7 @@
 
 use dfibsph::case;
 use dfibsph::checkpoint::{self, Checkpoint, RunnerState};
-use dfibsph::solver::{Solver, SolverState};
+use dfibsph::solver::Solver;
 use std::time::Instant;
 
 #[test]
@@ -25,12 +25,11 @@ fn paper_case_checkpoint_cost() {
         s.step().unwrap();
     }
     let step = t.elapsed().as_secs_f64() / steps as f64;
-    let mut before = SolverState::default();
-    s.save_state_into(&mut before);
+    let mut before = s.state();
     let t = Instant::now();
     let copies = 20;
     for _ in 0..copies {
-        s.save_state_into(&mut before);
+        before = s.state();
     }
     let copy = t.elapsed().as_secs_f64() / copies as f64;
     let ck = Checkpoint {
@@ -56,7 +55,7 @@ fn paper_case_checkpoint_cost() {
     std::fs::remove_dir_all(&dir).unwrap();
     println!(
         "particles {}, threads {}: step {:.3} s; state copy {:.4} s ({:.2} % of a step); checkpoint {} bytes ({:.1} MB), write {:.3} s, read {:.3} s, restore (setup + evaluation) {:.3} s",
-        s.state.particles.len(),
+        s.len(),
         rayon::current_num_threads(),
         step,
         copy,

@@ -19,22 +19,20 @@ fn run(threads: usize, steps: usize) -> (Vec<u64>, Vec<u64>) {
         let mut forces = Vec::new();
         for _ in 0..steps {
             s.step().unwrap();
-            let b = s.state.body_samples[0];
+            let b = s.progress.body_samples[0];
             forces.extend([
-                s.state.time.to_bits(),
+                s.progress.time.to_bits(),
                 b.f.x.to_bits(),
                 b.f.y.to_bits(),
                 b.force.f_ib.x.to_bits(),
             ]);
         }
-        let order = s.state.particles.id_order();
+        let p = s.state().particles;
+        let mut order: Vec<usize> = (0..p.len()).collect();
+        order.sort_by_key(|&i| p.id[i]);
         let state: Vec<u64> = order
             .iter()
-            .flat_map(|&i| {
-                let i = i as usize;
-                let p = &s.state.particles;
-                [p.x[i].x, p.x[i].y, p.v[i].x, p.v[i].y, p.rho[i]].map(f64::to_bits)
-            })
+            .flat_map(|&i| [p.x[i].x, p.x[i].y, p.v[i].x, p.v[i].y, p.rho[i]].map(f64::to_bits))
             .collect();
         (forces, state)
     })

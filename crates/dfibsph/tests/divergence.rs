@@ -3,6 +3,7 @@
 //! particle (not an escape); a time step below the floor stops before the step.
 
 use dfibsph::case;
+use dfibsph::particles::Particles;
 use dfibsph::solver::Solver;
 use glam::DVec2;
 
@@ -34,35 +35,38 @@ fn solver(extra: &str) -> Solver {
     Solver::new(&c)
 }
 
-/// Index of the fluid particle with the given id.
-fn index_of(s: &Solver, id: u32) -> usize {
-    s.state.particles.id.iter().position(|&i| i == id).unwrap()
+/// Change the particle with the given id in the solver's state.
+fn edit_particle(s: &mut Solver, id: u32, edit: impl FnOnce(&mut Particles, usize)) {
+    let mut st = s.state();
+    let i = st.particles.id.iter().position(|&i| i == id).unwrap();
+    edit(&mut st.particles, i);
+    s.restore(st).unwrap();
 }
 
 #[test]
 fn a_particle_leaving_the_tank_is_removed_and_counted() {
     let mut s = solver("");
-    let n = s.state.particles.len();
-    let i = index_of(&s, 10);
-    s.state.particles.x[i] = DVec2::new(-40.0, 80.0);
-    s.state.particles.v[i] = DVec2::new(-50.0, 50.0);
+    let n = s.len();
+    edit_particle(&mut s, 10, |p, i| {
+        p.x[i] = DVec2::new(-40.0, 80.0);
+        p.v[i] = DVec2::new(-50.0, 50.0);
+    });
     for _ in 0..3 {
         s.step().expect("an escaped particle is not an instability");
     }
-    assert_eq!(s.state.left_domain, 1);
-    assert_eq!(s.state.particles.len(), n - 1);
-    assert!(!s.state.particles.id.contains(&10));
+    assert_eq!(s.progress.left_domain, 1);
+    assert_eq!(s.len(), n - 1);
+    assert!(!s.state().particles.id.contains(&10));
 }
 
 #[test]
 fn a_non_finite_position_is_an_instability_naming_the_particle() {
     let mut s = solver("");
-    let i = index_of(&s, 10);
-    s.state.particles.v[i] = DVec2::new(f64::NAN, 0.0);
+    edit_particle(&mut s, 10, |p, i| p.v[i] = DVec2::new(f64::NAN, 0.0));
     let e = s.step().unwrap_err();
     assert_eq!(e.id, 10, "{e}");
     assert!(e.quantity.contains("not finite"), "{e}");
-    assert_eq!(s.state.left_domain, 0, "counted as escaped: {e}");
+    assert_eq!(s.progress.left_domain, 0, "counted as escaped: {e}");
 }
 
 #[test]

@@ -39,12 +39,13 @@ fn tank_at_rest_keeps_hydrostatic_pressure() {
     let dx = c.numerics.dx;
     let probes = [0.2, 0.6, 1.0, 1.4, 1.8].map(|xp| DVec2::new(xp, 2.0 * dx));
     let (mut sum, mut n) = ([0.0; 5], 0);
-    while s.state.time < c.run.end_time {
+    while s.progress.time < c.run.end_time {
         s.step().expect("a tank at rest must stay stable");
-        if s.state.time > c.run.end_time - 1.0 && s.state.step.is_multiple_of(10) {
-            let fields = s.fields();
+        if s.progress.time > c.run.end_time - 1.0 && s.progress.step.is_multiple_of(10) {
+            let seen = s.observe();
+            let fields = seen.fields();
             for (k, at) in probes.iter().enumerate() {
-                sum[k] += line::interpolate(&fields, s.cells(), &s.scheme.kernel, *at)
+                sum[k] += line::interpolate(&fields, &seen.cells, &seen.kernel, *at)
                     .unwrap()
                     .1;
             }
@@ -52,9 +53,10 @@ fn tank_at_rest_keeps_hydrostatic_pressure() {
         }
     }
     // no particle through a wall, none lost
-    assert_eq!(s.state.left_domain, 0);
-    for (i, x) in s.state.particles.x.iter().enumerate() {
-        if s.state.particles.kind[i] == Kind::Fluid {
+    assert_eq!(s.progress.left_domain, 0);
+    let end = s.state();
+    for (i, x) in end.particles.x.iter().enumerate() {
+        if end.particles.kind[i] == Kind::Fluid {
             assert!(
                 x.x > 0.0 && x.x < c.tank.length && x.y > 0.0,
                 "particle {i} at {x}"
@@ -82,12 +84,11 @@ fn tank_at_rest_keeps_hydrostatic_pressure() {
         100.0 * worst
     );
     // and the liquid is (nearly) at rest
-    let vmax = s
-        .state
+    let vmax = end
         .particles
         .v
         .iter()
-        .zip(&s.state.particles.kind)
+        .zip(&end.particles.kind)
         .filter(|(_, k)| **k == Kind::Fluid)
         .map(|(v, _)| v.length())
         .fold(0.0, f64::max);

@@ -91,16 +91,16 @@ fn predictor_body_treatments_end_the_step_on_the_body() {
             }
             x
         };
-        let x0 = by_id(&s.state.particles);
+        let x0 = by_id(&s.state().particles);
         for _ in 0..20 {
             s.step().unwrap();
         }
         let b = &s.bodies[0];
         let (shift, u_s) = (
-            b.centre(s.state.time) - b.centre(0.0),
-            b.motion.velocity(s.state.time),
+            b.centre(s.progress.time) - b.centre(0.0),
+            b.motion.velocity(s.progress.time),
         );
-        let p = &s.state.particles;
+        let p = &s.state().particles;
         for i in 0..p.len() {
             if p.kind[i] == Kind::Body {
                 let want = x0[p.id[i] as usize] + shift;

@@ -39,6 +39,7 @@ fn opts(out: &Path) -> StudyOptions {
         jobs: 2,
         threads: 2,
         retry_failed: false,
+        backend: Default::default(),
     }
 }
 

@@ -1,13 +1,10 @@
 //! The virtual force of the direct-forcing immersed boundary and the force it puts on
 //! each body (paper Eqs. 9-11, 22-24; METHOD.md, "Force on the body").
 
-use super::Body;
+use crate::backend::BodyKinematics;
 use crate::particles::{Kind, Particles, NO_BODY};
 use glam::DVec2;
 use rayon::prelude::*;
-
-/// Fixed chunk size for deterministic parallel sums (independent of the thread count).
-const SUM_CHUNK: usize = 4096;
 
 /// Which particles the virtual force acts on.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
@@ -36,19 +33,14 @@ pub fn capture_inside_fluid(particles: &mut Particles) -> usize {
     n
 }
 
-/// Set eta_i (Eq. 10) and the owning body of every moving particle for the bodies'
-/// positions at time t, for the particles `forcing` selects. Where bodies overlap the
-/// first one listed wins.
+/// Set eta_i (Eq. 10) and the owning body of every moving particle for the bodies at
+/// their present positions, for the particles `forcing` selects. Where bodies overlap
+/// the first one listed wins.
 pub fn assign_volume_of_solid(
     particles: &mut Particles,
-    bodies: &[Body],
-    t: f64,
+    bodies: &[BodyKinematics],
     forcing: Forcing,
 ) {
-    let centres: Vec<(DVec2, f64)> = bodies
-        .iter()
-        .map(|b| (b.centre(t), b.shape.bounding_radius()))
-        .collect();
     let (x, kind) = (&particles.x, &particles.kind);
     particles
         .eta
@@ -61,12 +53,13 @@ pub fn assign_volume_of_solid(
             if !kind[i].moves() || (forcing == Forcing::BodyParticles && kind[i] != Kind::Body) {
                 return;
             }
-            for (bi, (b, (c, r))) in bodies.iter().zip(&centres).enumerate() {
-                let local = x[i] - *c;
+            for (bi, b) in bodies.iter().enumerate() {
+                let local = x[i] - b.centre;
+                let r = b.outline.bounding_radius();
                 if local.length_squared() > r * r * 1.0001 {
                     continue;
                 }
-                let e = b.shape.volume_of_solid(local);
+                let e = b.outline.volume_of_solid(local);
                 if e > 0.0 {
                     *eta = e;
                     *owner = bi as u32;
@@ -155,49 +148,43 @@ impl BodyForce {
 /// Apply the virtual force (Eqs. 22-24) to the corrected state `v` (u**) and `x` (x**):
 ///   f_i = eta_i (u_s - u_i**)/dt,  u_i = u_i** + dt f_i,  x_i = x_i** + dx_s eta_i,
 /// and return the force on each body. `body_velocity[b]` is u_s^(n+1) and
-/// `body_displacement[b]` is dx_s^(n+1) of body b.
+/// `body_displacement[b]` is dx_s^(n+1) of body b. The sums over the forced particles
+/// run in id order, so the force does not depend on the particles' order in memory;
+/// `forced` is scratch (id, index) for that order.
 pub fn apply_virtual_force(
     particles: &mut Particles,
     body_velocity: &[DVec2],
     body_displacement: &[DVec2],
     dt: f64,
+    forced: &mut Vec<(u32, u32)>,
 ) -> Vec<BodyForce> {
     let nb = body_velocity.len();
     if nb == 0 {
         return Vec::new();
     }
-    let (eta, owner, mass) = (&particles.eta, &particles.owner, &particles.mass);
-    let partials: Vec<Vec<BodyForce>> = particles
-        .v
-        .par_chunks_mut(SUM_CHUNK)
-        .zip(particles.x.par_chunks_mut(SUM_CHUNK))
-        .enumerate()
-        .map(|(c, (vs, xs))| {
-            let mut acc = vec![BodyForce::default(); nb];
-            for (k, (v, x)) in vs.iter_mut().zip(xs.iter_mut()).enumerate() {
-                let i = c * SUM_CHUNK + k;
-                let b = owner[i];
-                if b == NO_BODY {
-                    continue;
-                }
-                let b = b as usize;
-                let f = eta[i] * (body_velocity[b] - *v) / dt;
-                *v += dt * f;
-                *x += body_displacement[b] * eta[i];
-                acc[b].f_ib -= mass[i] * f;
-                acc[b].inside_mass += mass[i] * eta[i];
-                acc[b].inside_count += 1;
-            }
-            acc
-        })
-        .collect();
+    let (id, owner) = (&particles.id, &particles.owner);
+    forced.clear();
+    forced.par_extend(
+        (0..owner.len() as u32)
+            .into_par_iter()
+            .filter(|&i| owner[i as usize] != NO_BODY)
+            .map(|i| (id[i as usize], i)),
+    );
+    forced.par_sort_unstable();
     let mut total = vec![BodyForce::default(); nb];
-    for part in partials {
-        for (t, p) in total.iter_mut().zip(part) {
-            t.f_ib += p.f_ib;
-            t.inside_mass += p.inside_mass;
-            t.inside_count += p.inside_count;
-        }
+    for &(_, i) in forced.iter() {
+        let i = i as usize;
+        let (b, eta, m) = (
+            particles.owner[i] as usize,
+            particles.eta[i],
+            particles.mass[i],
+        );
+        let f = eta * (body_velocity[b] - particles.v[i]) / dt;
+        particles.v[i] += dt * f;
+        particles.x[i] += body_displacement[b] * eta;
+        total[b].f_ib -= m * f;
+        total[b].inside_mass += m * eta;
+        total[b].inside_count += 1;
     }
     total
 }
@@ -205,7 +192,7 @@ pub fn apply_virtual_force(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::body::{Circle, Oscillation};
+    use crate::body::{Body, Circle, Oscillation};
 
     fn one_body() -> Vec<Body> {
         vec![Body {
@@ -242,11 +229,21 @@ mod tests {
             1.0,
         );
         let bodies = one_body();
-        assign_volume_of_solid(&mut p, &bodies, 0.0, Forcing::Volume);
+        assign_volume_of_solid(
+            &mut p,
+            &crate::body::kinematics(&bodies, 0.0),
+            Forcing::Volume,
+        );
         assert_eq!(p.owner[10], NO_BODY);
         let a_s = DVec2::new(2.0, 0.0);
         let u_new = u_old + dt * a_s;
-        let forces = apply_virtual_force(&mut p, &[u_new], &[DVec2::new(1e-4, 0.0)], dt);
+        let forces = apply_virtual_force(
+            &mut p,
+            &[u_new],
+            &[DVec2::new(1e-4, 0.0)],
+            dt,
+            &mut Vec::new(),
+        );
         let m_in = 10.0 * 0.0016;
         assert!((forces[0].inside_mass - m_in).abs() < 1e-15);
         assert_eq!(forces[0].inside_count, 10);
@@ -266,7 +263,11 @@ mod tests {
         let mut p = Particles::default();
         p.push(Kind::Body, DVec2::new(0.1, 0.0), DVec2::ZERO, 1e-3, 1.0);
         p.push(Kind::Fluid, DVec2::new(2.0, 0.0), DVec2::ZERO, 1e-3, 1.0);
-        assign_volume_of_solid(&mut p, &one_body(), 0.0, Forcing::Volume);
+        assign_volume_of_solid(
+            &mut p,
+            &crate::body::kinematics(&one_body(), 0.0),
+            Forcing::Volume,
+        );
         let dx_s = DVec2::new(3e-3, -1e-3);
         move_with_bodies(&mut p, &[dx_s]);
         assert_eq!(p.x[0], DVec2::new(0.1, 0.0) + dx_s);
@@ -288,15 +289,27 @@ mod tests {
             );
         }
         let bodies = one_body();
-        assign_volume_of_solid(&mut p, &bodies, 0.0, Forcing::Volume);
+        assign_volume_of_solid(
+            &mut p,
+            &crate::body::kinematics(&bodies, 0.0),
+            Forcing::Volume,
+        );
         let run = |threads: usize| {
             let mut q = p.clone();
             rayon::ThreadPoolBuilder::new()
                 .num_threads(threads)
                 .build()
                 .unwrap()
-                .install(|| apply_virtual_force(&mut q, &[DVec2::X], &[DVec2::ZERO], 1e-3))
+                .install(|| {
+                    apply_virtual_force(&mut q, &[DVec2::X], &[DVec2::ZERO], 1e-3, &mut Vec::new())
+                })
         };
         assert_eq!(run(1), run(3));
+        // nor on the particles' order in memory
+        let mut q = p.clone();
+        let reversed: Vec<u32> = (0..q.len() as u32).rev().collect();
+        q.permute(&reversed);
+        let f = apply_virtual_force(&mut q, &[DVec2::X], &[DVec2::ZERO], 1e-3, &mut Vec::new());
+        assert_eq!(f, run(2));
     }
 }

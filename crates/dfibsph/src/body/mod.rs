@@ -6,6 +6,7 @@ pub mod forcing;
 pub mod motion;
 pub mod shape;
 
+use crate::backend::BodyKinematics;
 use crate::equations::NearBody;
 use glam::DVec2;
 pub use motion::{Motion, Oscillation, Stationary};
@@ -27,30 +28,39 @@ impl Body {
         self.origin + self.motion.displacement(t)
     }
 
+    /// The body at time t as plain data.
+    pub fn kinematics(&self, t: f64) -> BodyKinematics {
+        BodyKinematics {
+            centre: self.centre(t),
+            velocity: self.motion.velocity(t),
+            acceleration: self.motion.acceleration(t),
+            outline: self.shape.plain(),
+        }
+    }
+
     /// Volume of solid eta (Eq. 10) of a point x at time t.
     pub fn volume_of_solid(&self, x: DVec2, t: f64) -> f64 {
         self.shape.volume_of_solid(x - self.centre(t))
     }
 }
 
-/// Where every particle stands relative to the nearest body outline at time t (signed
-/// distance, negative inside; normal, curvature; that body's velocity and acceleration),
-/// in a domain with the given period (0: not periodic on that axis). Wall particles get
+/// Each body at time t as plain data for the loops over particles.
+pub fn kinematics(bodies: &[Body], t: f64) -> Vec<BodyKinematics> {
+    bodies.iter().map(|b| b.kinematics(t)).collect()
+}
+
+/// Where every particle stands relative to the nearest body outline (signed distance,
+/// negative inside; normal, curvature; that body's velocity and acceleration), in a
+/// domain with the given period (0: not periodic on that axis). Wall particles get
 /// `NearBody::FAR`. Used by the no-slip continuation of the viscous term
 /// (`equations::momentum`).
 pub fn near_bodies(
     particles: &crate::particles::Particles,
-    bodies: &[Body],
-    t: f64,
+    bodies: &[BodyKinematics],
     period: DVec2,
     out: &mut Vec<NearBody>,
 ) {
     use rayon::prelude::*;
-    let centres: Vec<DVec2> = bodies.iter().map(|b| b.centre(t)).collect();
-    let motion: Vec<(DVec2, DVec2)> = bodies
-        .iter()
-        .map(|b| (b.motion.velocity(t), b.motion.acceleration(t)))
-        .collect();
     out.resize(particles.len(), NearBody::FAR);
     out.par_iter_mut()
         .zip(particles.x.par_iter().zip(particles.kind.par_iter()))
@@ -59,16 +69,16 @@ pub fn near_bodies(
             if !kind.moves() {
                 return;
             }
-            for ((b, c), (u, a)) in bodies.iter().zip(&centres).zip(&motion) {
-                let local = crate::equations::minimum_image(*x - *c, period);
-                let d = b.shape.signed_distance(local);
+            for b in bodies {
+                let local = crate::equations::minimum_image(*x - b.centre, period);
+                let d = b.outline.signed_distance(local);
                 if d < nb.distance {
                     *nb = NearBody {
                         distance: d,
-                        normal: b.shape.outward_normal(local),
-                        curvature: b.shape.curvature(local),
-                        velocity: *u,
-                        acceleration: *a,
+                        normal: b.outline.outward_normal(local),
+                        curvature: b.outline.curvature(local),
+                        velocity: b.velocity,
+                        acceleration: b.acceleration,
                     };
                 }
             }

@@ -1,6 +1,7 @@
 //! Body shapes. A shape gives the volume-of-solid function (paper Eq. 10) and the
 //! body-fitted particles that fill it; a new shape needs no change to the solver.
 
+use crate::backend::Outline;
 use glam::DVec2;
 use std::f64::consts::PI;
 
@@ -13,16 +14,26 @@ pub struct FillParticle {
 }
 
 pub trait Shape: Send + Sync + std::fmt::Debug {
+    /// The outline as plain data, for the loops over particles.
+    fn plain(&self) -> Outline;
     /// Volume of solid eta in [0, 1] at a point relative to the reference point.
-    fn volume_of_solid(&self, local: DVec2) -> f64;
+    fn volume_of_solid(&self, local: DVec2) -> f64 {
+        self.plain().volume_of_solid(local)
+    }
     /// Signed distance from a point relative to the reference point to the outline:
     /// negative inside, positive outside.
-    fn signed_distance(&self, local: DVec2) -> f64;
+    fn signed_distance(&self, local: DVec2) -> f64 {
+        self.plain().signed_distance(local)
+    }
     /// Unit outward normal of the outline at the point nearest to `local`.
-    fn outward_normal(&self, local: DVec2) -> DVec2;
+    fn outward_normal(&self, local: DVec2) -> DVec2 {
+        self.plain().outward_normal(local)
+    }
     /// Curvature of the outline at the point nearest to `local` (1/R for a circle of
     /// radius R; positive where the body is convex).
-    fn curvature(&self, local: DVec2) -> f64;
+    fn curvature(&self, local: DVec2) -> f64 {
+        self.plain().curvature(local)
+    }
     /// Area of the shape.
     fn area(&self) -> f64;
     /// Radius of a circle about the reference point that contains the shape.
@@ -44,31 +55,11 @@ pub struct Circle {
     pub radius: f64,
 }
 
-/// Relative tolerance on the outline, so particles placed on it count as inside.
-const OUTLINE_TOL: f64 = 1e-9;
-
 impl Shape for Circle {
-    /// Paper Eq. 10: 1 within the radius, 0 outside.
-    fn volume_of_solid(&self, local: DVec2) -> f64 {
-        let r = self.radius * (1.0 + OUTLINE_TOL);
-        if local.length_squared() <= r * r {
-            1.0
-        } else {
-            0.0
+    fn plain(&self) -> Outline {
+        Outline::Circle {
+            radius: self.radius,
         }
-    }
-
-    fn signed_distance(&self, local: DVec2) -> f64 {
-        local.length() - self.radius
-    }
-
-    fn outward_normal(&self, local: DVec2) -> DVec2 {
-        // the centre has no nearest outline point; any direction will do there
-        local.try_normalize().unwrap_or(DVec2::X)
-    }
-
-    fn curvature(&self, _local: DVec2) -> f64 {
-        1.0 / self.radius
     }
 
     fn area(&self) -> f64 {

@@ -3,25 +3,25 @@
 //!               + delta h c0 sum_j psi_ij . grad~_i W_ij V_j,
 //!   psi_ij = 2 (rho_j - rho_i) x_ij / |x_ij|^2 - (<grad rho>_i + <grad rho>_j).
 
-use glam::DVec2;
+use crate::lanes::{Real, Vector};
 
 /// The velocity-divergence term of Eq. 5 for one pair: -rho_i (u_j - u_i) . grad~W V_j.
 #[inline]
-pub fn divergence_term(rho_i: f64, u_ji: DVec2, grad_w: DVec2, v_j: f64) -> f64 {
+pub fn divergence_term<V: Vector>(rho_i: V::S, u_ji: V, grad_w: V, v_j: V::S) -> V::S {
     -rho_i * u_ji.dot(grad_w) * v_j
 }
 
-/// psi_ij of Eq. 6. `r2_eps` is |x_ij|^2 plus a tiny regularisation against
-/// coincident particles.
+/// psi_ij of Eq. 6. `x_over_r2` is x_ij / |x_ij|^2, with a tiny regularisation of
+/// |x_ij|^2 against coincident particles.
 #[inline]
-pub fn psi(rho_ji: f64, x_ij: DVec2, r2_eps: f64, grad_rho_i: DVec2, grad_rho_j: DVec2) -> DVec2 {
-    2.0 * rho_ji * x_ij / r2_eps - (grad_rho_i + grad_rho_j)
+pub fn psi<V: Vector>(rho_ji: V::S, x_over_r2: V, grad_rho_i: V, grad_rho_j: V) -> V {
+    x_over_r2 * (V::S::splat(2.0) * rho_ji) - (grad_rho_i + grad_rho_j)
 }
 
 /// The diffusion term of Eq. 5 for one pair: delta h c0 psi_ij . grad~W V_j, with
 /// `delta_h_c0` = delta h c0.
 #[inline]
-pub fn diffusion_term(delta_h_c0: f64, psi_ij: DVec2, grad_w: DVec2, v_j: f64) -> f64 {
+pub fn diffusion_term<V: Vector>(delta_h_c0: V::S, psi_ij: V, grad_w: V, v_j: V::S) -> V::S {
     delta_h_c0 * psi_ij.dot(grad_w) * v_j
 }
 
@@ -33,6 +33,7 @@ mod tests {
     use crate::equations::density_gradient::density_gradient_pass;
     use crate::equations::kernel_gradient;
     use crate::equations::testing::Lattice;
+    use glam::DVec2;
 
     /// -rho sum (u_j - u_i).grad~W V_j = -rho div u, exact for a linear velocity field.
     #[test]
@@ -80,8 +81,7 @@ mod tests {
                 let gw = corr[i].l * kernel_gradient(nb.f, x_ij);
                 let ps = psi(
                     f.rho[nb.j] - f.rho[i],
-                    x_ij,
-                    x_ij.length_squared(),
+                    x_ij / x_ij.length_squared(),
                     g[i],
                     g[nb.j],
                 );
@@ -108,8 +108,7 @@ mod tests {
             let gw = corr[centre].l * kernel_gradient(nb.f, x_ij);
             let ps = psi(
                 f.rho[nb.j] - f.rho[centre],
-                x_ij,
-                x_ij.length_squared(),
+                x_ij / x_ij.length_squared(),
                 g[centre],
                 g[nb.j],
             );

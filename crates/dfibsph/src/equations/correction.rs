@@ -16,6 +16,7 @@
 //! used by the Schwaiger-type Laplacian of Eq. 7 (zero in a full, uniform neighbourhood).
 
 use super::{kernel_gradient, Fields};
+use crate::lanes::Vector;
 use crate::neighbours::NeighbourList;
 use crate::particles::Kind;
 use glam::{DMat2, DVec2};
@@ -60,11 +61,24 @@ pub fn moment_matrix(fields: &Fields, nl: &NeighbourList, i: usize) -> (DMat2, D
     for nb in nl.of(i) {
         let x_ij = fields.x_ij(xi, nb.j);
         let gw = kernel_gradient(nb.f, x_ij) * fields.volume(nb.j);
-        // outer product gw (x) x_ij: column k holds gw * x_ij[k]
-        a += DMat2::from_cols(gw * x_ij.x, gw * x_ij.y);
+        a += moment_term(gw, x_ij);
         g += gw;
     }
     (a, g)
+}
+
+/// One pair's part of A_i (Eq. 8): the outer product grad_i W_ij V_j (x) x_ij, whose
+/// column k holds `gw_v` * x_ij[k].
+#[inline]
+pub fn moment_term(gw_v: DVec2, x_ij: DVec2) -> DMat2 {
+    let (c0, c1) = moment_columns(gw_v, x_ij);
+    DMat2::from_cols(c0, c1)
+}
+
+/// The two columns of `moment_term`.
+#[inline(always)]
+pub fn moment_columns<V: Vector>(gw_v: V, x_ij: V) -> (V, V) {
+    (gw_v * x_ij.x(), gw_v * x_ij.y())
 }
 
 /// L_i from A_i with the fallback described in the module documentation.
@@ -110,28 +124,42 @@ pub fn correction_pass(
     );
     out.par_iter_mut().enumerate().for_each(|(i, c)| {
         let (a, g) = moment_matrix(fields, nl, i);
-        let applies = match mode {
-            CorrectionMode::All => true,
-            CorrectionMode::OutsideBodies => fields.kind[i] != Kind::Body,
-            CorrectionMode::None => false,
-        };
-        let (l, corrected) = if applies {
-            correction_from_moment(a, min_eigenvalue)
-        } else {
-            (DMat2::IDENTITY, false)
-        };
-        let l_rho = if corrected {
-            l
-        } else {
-            correction_from_moment(a, RENORMALISATION_MIN_EIGENVALUE).0
-        };
-        *c = Correction {
-            l,
-            g,
-            corrected,
-            l_rho,
-        };
+        *c = correction_of(a, g, fields.kind[i], mode, min_eigenvalue);
     });
+}
+
+/// The correction of a particle of kind `kind` from its moment matrix A_i and Schwaiger
+/// sum G_i: L_i where `mode` applies it and A_i is safely invertible, and the
+/// renormalisation of the density gradient.
+#[inline]
+pub fn correction_of(
+    a: DMat2,
+    g: DVec2,
+    kind: Kind,
+    mode: CorrectionMode,
+    min_eigenvalue: f64,
+) -> Correction {
+    let applies = match mode {
+        CorrectionMode::All => true,
+        CorrectionMode::OutsideBodies => kind != Kind::Body,
+        CorrectionMode::None => false,
+    };
+    let (l, corrected) = if applies {
+        correction_from_moment(a, min_eigenvalue)
+    } else {
+        (DMat2::IDENTITY, false)
+    };
+    let l_rho = if corrected {
+        l
+    } else {
+        correction_from_moment(a, RENORMALISATION_MIN_EIGENVALUE).0
+    };
+    Correction {
+        l,
+        g,
+        corrected,
+        l_rho,
+    }
 }
 
 #[cfg(test)]

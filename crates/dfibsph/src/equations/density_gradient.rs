@@ -5,9 +5,17 @@
 
 use super::correction::Correction;
 use super::{kernel_gradient, Fields};
+use crate::lanes::Vector;
 use crate::neighbours::NeighbourList;
 use glam::DVec2;
 use rayon::prelude::*;
+
+/// One pair's part of the raw sum of <grad rho>_i: (rho_j - rho_i) V_j grad_i W_ij
+/// (renormalised by L_i after the sum).
+#[inline]
+pub fn density_gradient_term<V: Vector>(rho_ji: V::S, v_j: V::S, grad_w: V) -> V {
+    grad_w * (rho_ji * v_j)
+}
 
 /// <grad rho>_i for one particle.
 #[inline]
@@ -21,7 +29,11 @@ pub fn density_gradient_at(
     let mut s = DVec2::ZERO;
     for nb in nl.of(i) {
         let x_ij = fields.x_ij(xi, nb.j);
-        s += (fields.rho[nb.j] - rho_i) * fields.volume(nb.j) * kernel_gradient(nb.f, x_ij);
+        s += density_gradient_term(
+            fields.rho[nb.j] - rho_i,
+            fields.volume(nb.j),
+            kernel_gradient(nb.f, x_ij),
+        );
     }
     corr[i].l_rho * s
 }

@@ -12,6 +12,7 @@ pub mod eos;
 pub mod momentum;
 pub mod vorticity;
 
+use crate::lanes::Vector;
 use crate::particles::Kind;
 use glam::DVec2;
 
@@ -61,23 +62,43 @@ impl NearBody {
 /// (0 on an axis that is not periodic).
 #[inline]
 pub fn minimum_image(d: DVec2, period: DVec2) -> DVec2 {
-    // positions are kept in [0, period), so one shift suffices (and is cheaper than round)
-    #[inline]
-    fn wrap(v: f64, l: f64) -> f64 {
-        if l > 0.0 {
-            if v > 0.5 * l {
-                return v - l;
-            }
-            if v < -0.5 * l {
-                return v + l;
-            }
-        }
-        v
-    }
-    DVec2::new(wrap(d.x, period.x), wrap(d.y, period.y))
+    DVec2::new(wrap_axis(d.x, period.x), wrap_axis(d.y, period.y))
 }
 
-impl Fields<'_> {
+/// One component of `minimum_image` along an axis of period `l` (0: not periodic).
+#[inline(always)]
+pub fn wrap_axis(v: f64, l: f64) -> f64 {
+    // positions are kept in [0, period), so one shift suffices (and is cheaper than round)
+    if l > 0.0 {
+        if v > 0.5 * l {
+            return v - l;
+        }
+        if v < -0.5 * l {
+            return v + l;
+        }
+    }
+    v
+}
+
+impl<'a> Fields<'a> {
+    /// The equations' view of a particle set.
+    pub fn of(
+        p: &'a crate::particles::Particles,
+        near_body: &'a [NearBody],
+        period: DVec2,
+    ) -> Self {
+        Fields {
+            x: &p.x,
+            v: &p.v,
+            rho: &p.rho,
+            p: &p.p,
+            mass: &p.mass,
+            kind: &p.kind,
+            near_body,
+            period,
+        }
+    }
+
     /// x_ij = x_j - x_i (minimum image in a periodic domain).
     #[inline]
     pub fn x_ij(&self, xi: DVec2, j: usize) -> DVec2 {
@@ -102,8 +123,8 @@ impl Fields<'_> {
 /// The uncorrected kernel gradient grad_i W_ij from the stored factor
 /// f = (dW/dr)/r and x_ij = x_j - x_i: grad_i W_ij = f (x_i - x_j).
 #[inline]
-pub fn kernel_gradient(f: f64, x_ij: DVec2) -> DVec2 {
-    -f * x_ij
+pub fn kernel_gradient<V: Vector>(f: V::S, x_ij: V) -> V {
+    x_ij * -f
 }
 
 #[cfg(test)]

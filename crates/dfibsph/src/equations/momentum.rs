@@ -6,28 +6,33 @@
 //! The viscous term is the Schwaiger (2008)-type corrected Laplacian; in a full uniform
 //! neighbourhood G_i = 0 and it reduces to the Morris et al. (1997) form.
 
+use crate::lanes::Vector;
 use glam::DVec2;
 
 /// Symmetric pressure-gradient term for one pair: -m_j (p_i/rho_i^2 + p_j/rho_j^2) grad~W.
 #[inline]
-pub fn pressure_term(m_j: f64, p_over_rho2_i: f64, p_over_rho2_j: f64, grad_w: DVec2) -> DVec2 {
-    -m_j * (p_over_rho2_i + p_over_rho2_j) * grad_w
+pub fn pressure_term<V: Vector>(
+    m_j: V::S,
+    p_over_rho2_i: V::S,
+    p_over_rho2_j: V::S,
+    grad_w: V,
+) -> V {
+    grad_w * (-m_j * (p_over_rho2_i + p_over_rho2_j))
 }
 
 /// Viscous term for one pair with `two_nu` = 2/Re:
-/// 2 nu (u_j - u_i) [(x_ij/|x_ij|^2 - G_i) . grad~W] V_j. `r2_eps` is |x_ij|^2 plus a
-/// tiny regularisation against coincident particles.
+/// 2 nu (u_j - u_i) [(x_ij/|x_ij|^2 - G_i) . grad~W] V_j. `x_over_r2` is
+/// x_ij / |x_ij|^2, with a tiny regularisation of |x_ij|^2 against coincident particles.
 #[inline]
-pub fn viscous_term(
-    two_nu: f64,
-    u_ji: DVec2,
-    x_ij: DVec2,
-    r2_eps: f64,
-    g_i: DVec2,
-    grad_w: DVec2,
-    v_j: f64,
-) -> DVec2 {
-    two_nu * (x_ij / r2_eps - g_i).dot(grad_w) * v_j * u_ji
+pub fn viscous_term<V: Vector>(
+    two_nu: V::S,
+    u_ji: V,
+    x_over_r2: V,
+    g_i: V,
+    grad_w: V,
+    v_j: V::S,
+) -> V {
+    u_ji * (two_nu * (x_over_r2 - g_i).dot(grad_w) * v_j)
 }
 
 /// How body particles enter the viscous term of their fluid neighbours
@@ -141,8 +146,7 @@ mod tests {
             s += viscous_term(
                 1.0,
                 f.v[nb.j] - f.v[i],
-                x_ij,
-                x_ij.length_squared(),
+                x_ij / x_ij.length_squared(),
                 corr[i].g,
                 gw,
                 f.volume(nb.j),

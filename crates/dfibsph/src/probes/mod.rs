@@ -32,13 +32,13 @@ pub const FORCE_HEADER: &str = "body,t,x,y,u,v,ax,ay,fx_ib,fy_ib,fx,fy,cd,cl";
 pub fn force_rows(solver: &Solver, reference_length: f64) -> Vec<ForceRow> {
     let q = 0.5 * reference_length;
     solver
-        .state
+        .progress
         .body_samples
         .iter()
         .enumerate()
         .map(|(b, s)| ForceRow {
             body: b,
-            t: solver.state.time,
+            t: solver.progress.time,
             x: s.centre.x,
             y: s.centre.y,
             u: s.velocity.x,

@@ -31,6 +31,8 @@ pub struct StudyOptions {
     pub threads: usize,
     /// Rerun cases that failed before.
     pub retry_failed: bool,
+    /// The backend that runs each case.
+    pub backend: crate::backend::BackendKind,
 }
 
 /// What happens to a case, as it happens.
@@ -188,7 +190,7 @@ pub fn run_study(
                         threads,
                     });
                     let result = match &pool {
-                        Ok(p) => p.install(|| run_case(&opts.out, c)),
+                        Ok(p) => p.install(|| run_case(&opts.out, c, opts.backend)),
                         Err(e) => Err(format!("cannot start {threads} threads: {e}")),
                     };
                     match result {
@@ -238,8 +240,15 @@ fn prepare(study: &Study, out: &Path) -> Result<(), StudyError> {
 }
 
 /// Run one case into its directory; the wall seconds, or why it failed (one line).
-fn run_case(out: &Path, c: &StudyCase) -> Result<f64, String> {
-    let opts = RunOptions::new(run_dir(out, &c.name));
+fn run_case(
+    out: &Path,
+    c: &StudyCase,
+    backend: crate::backend::BackendKind,
+) -> Result<f64, String> {
+    let opts = RunOptions {
+        backend,
+        ..RunOptions::new(run_dir(out, &c.name))
+    };
     let result = catch_unwind(AssertUnwindSafe(|| runner::run(&c.case, &opts, |_| {})));
     match result {
         Ok(Ok(summary)) => Ok(summary.wall_seconds),

@@ -1,0 +1,994 @@
+//! The fast evaluator: the same terms as `scheme` (the functions of `equations`), with
+//! the neighbour work arranged for speed.
+//!
+//! - Candidate lists with a skin: each particle's neighbours within support + skin,
+//!   built from a cell list and reused over steps until some particle has moved more
+//!   than half the skin since the build (checked before every evaluation, so a list is
+//!   never used past its validity). Particles are sorted by cell when a list is built
+//!   at the end of a step.
+//! - Each evaluation first filters the candidates down to the pairs within the support;
+//!   then two sweeps: (1) the moment matrix A_i and Schwaiger sum G_i (Eq. 8), the raw
+//!   density-gradient sum (Eq. 6) and, next to a body with the quadratic no-slip, the
+//!   raw pressure sum of the wall curvature, each corrected by L_i after its sum;
+//!   (2) the rates (Eqs. 5-7) and the Monaghan-Kos factor.
+//! - Canonical sums: every particle's candidates are kept in particle-id order (non-wall
+//!   neighbours first, then wall neighbours), the filter keeps that order, and the
+//!   non-wall pairs are summed in `LANES` interleaved partial sums added in a fixed
+//!   order. A sum is then a function of the state alone: not of the thread count, of
+//!   the particles' order in memory or of when the lists were built. `download` gives
+//!   the particles in id order, so observers and checkpoints see the same arrays
+//!   whatever the memory order, and a resumed run is bit-identical.
+//! - The lanes hold no branch: padding entries point at the particle itself, whose
+//!   kernel gradient is zero, and add exactly zero to every sum. Fluid-body pairs with
+//!   the no-slip continuation, and wall pairs, go through scalar loops of their own.
+//! - Scheme options that change the pair arithmetic (periodic axes, the kernel
+//!   correction) are type parameters of the sweeps, fixed before the loops.
+
+use super::host::{Evaluator, Reorder};
+use super::Setting;
+use crate::equations::continuity::{diffusion_term, divergence_term, psi};
+use crate::equations::correction::{
+    correction_of, moment_columns, moment_term, Correction, CorrectionMode,
+};
+use crate::equations::density_gradient::density_gradient_term;
+use crate::equations::momentum::{pressure_term, viscous_term, wall_curvature};
+use crate::equations::{kernel_gradient, minimum_image, wrap_axis, Fields, NearBody};
+use crate::lanes::{Real, Vector, F4, V4};
+use crate::neighbours::{CellGrid, CellList};
+use crate::particles::{Kind, Particles};
+use crate::scheme::{Rates, Scheme};
+use glam::{DMat2, DVec2};
+use rayon::prelude::*;
+
+/// Number of interleaved partial sums over a particle's non-wall neighbours.
+const LANES: usize = F4::LANES;
+
+/// Skin of the candidate lists, in units of h.
+pub const SKIN_OVER_H: f64 = 0.3;
+
+/// Regularisation of 1/|x_ij|^2 against coincident particles, as a fraction of h^2
+/// (as in `scheme`).
+const R2_EPS: f64 = 1e-4;
+
+/// Particles per rayon task in the sweeps.
+const MIN_LEN: usize = 256;
+
+/// What a particle's neighbours read of it in the sweeps, in one cache line.
+#[derive(Clone, Copy, Debug, Default)]
+#[repr(C, align(64))]
+struct Payload {
+    x: DVec2,
+    v: DVec2,
+    rho: f64,
+    volume: f64,
+    mass: f64,
+    p_rho2: f64,
+}
+
+/// Neighbour lists of fixed stride per particle: entries `i*stride ..`, non-wall
+/// neighbours first (`nonwall[i]` of them), then wall neighbours (`wall[i]`).
+#[derive(Clone, Debug, Default)]
+struct Lists {
+    stride: usize,
+    j: Vec<u32>,
+    nonwall: Vec<u32>,
+    wall: Vec<u32>,
+}
+
+impl Lists {
+    fn resize(&mut self, n: usize) {
+        self.j.resize(n * self.stride, 0);
+        self.nonwall.resize(n, 0);
+        self.wall.resize(n, 0);
+    }
+
+    #[inline]
+    fn nonwall_of(&self, i: usize) -> &[u32] {
+        let s = i * self.stride;
+        &self.j[s..s + self.nonwall[i] as usize]
+    }
+
+    #[inline]
+    fn wall_of(&self, i: usize) -> &[u32] {
+        let s = i * self.stride + self.nonwall[i] as usize;
+        &self.j[s..s + self.wall[i] as usize]
+    }
+
+    fn bytes(&self) -> usize {
+        (self.j.capacity() + self.nonwall.capacity() + self.wall.capacity()) * 4
+    }
+}
+
+pub struct FastEvaluator {
+    scheme: Scheme,
+    period: DVec2,
+    /// Cells of at least support + skin.
+    grid: CellGrid,
+    skin: f64,
+    /// Positions at the last build of the candidate lists.
+    x_built: Vec<DVec2>,
+    candidates: Lists,
+    /// The pairs within the support at this evaluation, non-wall part padded to LANES.
+    pairs: Lists,
+    /// Whether a particle has a fluid-body pair that the no-slip continuation changes.
+    continued: Vec<bool>,
+    payload: Vec<Payload>,
+    builds: u64,
+}
+
+impl FastEvaluator {
+    pub fn new(setting: &Setting) -> Self {
+        let support = setting.scheme.kernel.support();
+        // a periodic axis holds at least 3 cells of at least support + skin
+        let per = setting.period;
+        let room = |l: f64| {
+            if l > 0.0 {
+                l / 3.0 - support
+            } else {
+                f64::INFINITY
+            }
+        };
+        let skin = (SKIN_OVER_H * setting.scheme.kernel.h())
+            .min(room(per.x))
+            .min(room(per.y))
+            .max(0.0);
+        let (lo, hi) = setting.domain;
+        FastEvaluator {
+            scheme: setting.scheme,
+            period: per,
+            grid: CellGrid::with_period(lo, hi, support + skin, per),
+            skin,
+            x_built: Vec::new(),
+            candidates: Lists {
+                stride: 32,
+                ..Lists::default()
+            },
+            pairs: Lists::default(),
+            continued: Vec::new(),
+            payload: Vec::new(),
+            builds: 0,
+        }
+    }
+
+    /// How many times the candidate lists were built.
+    pub fn builds(&self) -> u64 {
+        self.builds
+    }
+
+    #[inline(always)]
+    fn separation<const PERIODIC: bool>(&self, xi: DVec2, xj: DVec2) -> DVec2 {
+        separation::<PERIODIC>(xi, xj, self.period)
+    }
+
+    /// `separation` in lanes.
+    #[inline(always)]
+    fn separation4<const PERIODIC: bool>(&self, xi: V4, xj: V4) -> V4 {
+        let d = xj - xi;
+        if PERIODIC {
+            let per = self.period;
+            V4::new(
+                d.x.map(|v| wrap_axis(v, per.x)),
+                d.y.map(|v| wrap_axis(v, per.y)),
+            )
+        } else {
+            d
+        }
+    }
+
+    /// Whether some particle moved more than half the skin since the last build.
+    fn lists_expired(&self, x: &[DVec2]) -> bool {
+        if x.len() != self.x_built.len() {
+            return true;
+        }
+        let per = self.period;
+        let max2 = x
+            .par_iter()
+            .zip(self.x_built.par_iter())
+            .map(|(&a, &b)| minimum_image(a - b, per).length_squared())
+            .reduce(|| 0.0, f64::max);
+        4.0 * max2 > self.skin * self.skin || !max2.is_finite()
+    }
+
+    /// Build the candidate lists: every j within support + skin of i, non-wall then
+    /// wall, each in id order.
+    fn build(&mut self, p: &Particles) {
+        self.builds += 1;
+        let radius = self.scheme.kernel.support() + self.skin;
+        let cells = CellList::build(self.grid, &p.x);
+        let n = p.len();
+        loop {
+            let lists = &mut self.candidates;
+            lists.resize(n);
+            let stride = lists.stride;
+            let most = lists
+                .j
+                .par_chunks_mut(stride)
+                .zip(lists.nonwall.par_iter_mut().zip(lists.wall.par_iter_mut()))
+                .enumerate()
+                .map_init(
+                    || (Vec::new(), Vec::new()),
+                    |(nonwall, wall), (i, (slot, (n_nonwall, n_wall)))| {
+                        nonwall.clear();
+                        wall.clear();
+                        cells.for_each_near(&p.x, p.x[i], radius, |j, _, _| {
+                            if j != i {
+                                let e = (p.id[j], j as u32);
+                                match p.kind[j] {
+                                    Kind::Wall => wall.push(e),
+                                    _ => nonwall.push(e),
+                                }
+                            }
+                        });
+                        nonwall.sort_unstable();
+                        wall.sort_unstable();
+                        let total = nonwall.len() + wall.len();
+                        if total <= stride {
+                            let js = nonwall.iter().chain(wall.iter()).map(|e| e.1);
+                            for (s, j) in slot.iter_mut().zip(js) {
+                                *s = j;
+                            }
+                            *n_nonwall = nonwall.len() as u32;
+                            *n_wall = wall.len() as u32;
+                        }
+                        total
+                    },
+                )
+                .max()
+                .unwrap_or(0);
+            if most <= stride {
+                break;
+            }
+            lists.stride = most + most / 4 + 1;
+        }
+        self.x_built.clone_from(&p.x);
+        self.pairs.stride = self.candidates.stride + LANES;
+    }
+
+    /// The per-particle values the sweeps read of neighbours.
+    fn fill_payload(&mut self, p: &Particles) {
+        self.payload.resize(p.len(), Payload::default());
+        self.payload
+            .par_iter_mut()
+            .enumerate()
+            .with_min_len(MIN_LEN)
+            .for_each(|(i, q)| {
+                let rho = p.rho[i];
+                *q = Payload {
+                    x: p.x[i],
+                    v: p.v[i],
+                    rho,
+                    volume: p.mass[i] / rho,
+                    mass: p.mass[i],
+                    p_rho2: p.p[i] / (rho * rho),
+                };
+            });
+    }
+
+    /// Keep the candidates within the support, in order; pad the non-wall part to a
+    /// multiple of LANES with the particle itself; flag the particles with a pair the
+    /// no-slip continuation changes.
+    fn filter<const PERIODIC: bool>(&mut self, kind: &[Kind], continuation: bool) {
+        let n = self.payload.len();
+        self.pairs.resize(n);
+        self.continued.resize(n, false);
+        let support2 = self.scheme.kernel.support().powi(2);
+        let (cand, payload, period) = (&self.candidates, &self.payload, self.period);
+        let stride = self.pairs.stride;
+        let pairs = &mut self.pairs;
+        pairs
+            .j
+            .par_chunks_mut(stride)
+            .zip(pairs.nonwall.par_iter_mut().zip(pairs.wall.par_iter_mut()))
+            .zip(self.continued.par_iter_mut())
+            .enumerate()
+            .with_min_len(MIN_LEN)
+            .for_each(|(i, ((slot, (n_nonwall, n_wall)), cont))| {
+                let xi = payload[i].x;
+                let within = |j: u32| {
+                    separation::<PERIODIC>(xi, payload[j as usize].x, period).length_squared()
+                        < support2
+                };
+                let mut k = 0;
+                let mut other_kind = false;
+                for &j in cand.nonwall_of(i) {
+                    if within(j) {
+                        slot[k] = j;
+                        k += 1;
+                        other_kind |= continuation && crosses_outline(kind[i], kind[j as usize]);
+                    }
+                }
+                while k % LANES != 0 {
+                    slot[k] = i as u32;
+                    k += 1;
+                }
+                *n_nonwall = k as u32;
+                for &j in cand.wall_of(i) {
+                    if within(j) {
+                        slot[k] = j;
+                        k += 1;
+                    }
+                }
+                *n_wall = k as u32 - *n_nonwall;
+                *cont = other_kind;
+            });
+    }
+
+    /// Sweep 1: corrections L_i (Eq. 8), density gradients (Eq. 6) and, for fluid
+    /// particles within a support of a body outline, the wall curvature.
+    fn sweep_moments<const PERIODIC: bool>(
+        &self,
+        kind: &[Kind],
+        v: &[DVec2],
+        near_body: &[NearBody],
+        out: &mut Rates,
+    ) {
+        let s = &self.scheme;
+        let n = self.payload.len();
+        let mode = s.correction_mode;
+        let with_curvature = s.body_no_slip.uses_wall_curvature() && !near_body.is_empty();
+        out.corrections.resize(n, IDENTITY_CORRECTION);
+        out.grad_rho.resize(n, DVec2::ZERO);
+        out.corrections
+            .par_iter_mut()
+            .zip(out.grad_rho.par_iter_mut())
+            .enumerate()
+            .with_min_len(MIN_LEN)
+            .for_each(|(i, (c, grad))| {
+                let (a, g, raw) = self.moment_sums::<PERIODIC>(i);
+                *c = correction_of(a, g, kind[i], mode, s.correction_min_eigenvalue);
+                *grad = c.l_rho * raw;
+            });
+        // the curvature's pressure sum visits only fluid particles within a support of
+        // an outline (a few hundred), so it runs apart from the sweep above
+        out.wall_curvature
+            .resize(if with_curvature { n } else { 0 }, DVec2::ZERO);
+        let corr = &out.corrections;
+        out.wall_curvature
+            .par_iter_mut()
+            .enumerate()
+            .with_min_len(MIN_LEN)
+            .for_each(|(i, b)| {
+                *b = self.wall_curvature_at::<PERIODIC>(i, kind[i], v[i], corr[i].l, &near_body[i]);
+            });
+    }
+
+    /// A_i, G_i and the raw density-gradient sum of particle i.
+    #[inline(always)]
+    fn moment_sums<const PERIODIC: bool>(&self, i: usize) -> (DMat2, DVec2, DVec2) {
+        let k = &self.scheme.kernel;
+        let pl = &self.payload;
+        let me = &pl[i];
+        let (xi, rho_i) = (me.x, me.rho);
+        let (xi4, rho_i4) = (V4::splat(xi), F4::splat(rho_i));
+        let (mut c0, mut c1, mut g, mut raw) =
+            (V4::default(), V4::default(), V4::default(), V4::default());
+        for chunk in self.pairs.nonwall_of(i).chunks_exact(LANES) {
+            let q = gather(pl, chunk);
+            let x_ij = self.separation4::<PERIODIC>(xi4, lanes(&q, |p| p.x));
+            let gw = kernel_gradient(k.dwdr_over_r_within(x_ij.dot(x_ij).sqrt()), x_ij);
+            let vol = lane(&q, |p| p.volume);
+            let gw_v = gw * vol;
+            let (m0, m1) = moment_columns(gw_v, x_ij);
+            c0 += m0;
+            c1 += m1;
+            g += gw_v;
+            raw += density_gradient_term(lane(&q, |p| p.rho) - rho_i4, vol, gw);
+        }
+        let mut a = DMat2::from_cols(c0.sum(), c1.sum());
+        let (mut g, mut raw) = (g.sum(), raw.sum());
+        for &j in self.pairs.wall_of(i) {
+            let q = &pl[j as usize];
+            let x_ij = self.separation::<PERIODIC>(xi, q.x);
+            let gw = kernel_gradient(k.dwdr_over_r_within(x_ij.length()), x_ij);
+            let gw_v = gw * q.volume;
+            a += moment_term(gw_v, x_ij);
+            g += gw_v;
+            raw += density_gradient_term(q.rho - rho_i, q.volume, gw);
+        }
+        (a, g, raw)
+    }
+
+    /// Wall curvature b_i (`momentum::wall_curvature`) of a fluid particle within a
+    /// kernel support of a body outline, from its non-viscous acceleration (pressure
+    /// term, corrected by L_i after the sum, plus gravity); zero elsewhere.
+    #[inline]
+    fn wall_curvature_at<const PERIODIC: bool>(
+        &self,
+        i: usize,
+        kind: Kind,
+        v: DVec2,
+        l: DMat2,
+        nb: &NearBody,
+    ) -> DVec2 {
+        let s = &self.scheme;
+        let (support, h) = (s.kernel.support(), s.kernel.h());
+        if kind != Kind::Fluid || nb.distance >= support {
+            return DVec2::ZERO;
+        }
+        let me = &self.payload[i];
+        let mut raw = DVec2::ZERO;
+        for &j in self.pairs.nonwall_of(i).iter().chain(self.pairs.wall_of(i)) {
+            let q = &self.payload[j as usize];
+            let x_ij = self.separation::<PERIODIC>(me.x, q.x);
+            let gw = kernel_gradient(s.kernel.dwdr_over_r_within(x_ij.length()), x_ij);
+            raw += pressure_term(q.mass, me.p_rho2, q.p_rho2, gw);
+        }
+        let a_np = s.gravity + l * raw;
+        // a particle almost on the outline would make the shear estimate unbounded
+        let d = nb.distance.max(0.25 * h);
+        wall_curvature(
+            s.nu,
+            nb.acceleration,
+            a_np,
+            v - nb.velocity,
+            d,
+            nb.normal,
+            nb.curvature,
+        )
+    }
+
+    /// Sweep 2: a_i and drho_i/dt of every particle; returns the largest Monaghan-Kos
+    /// factor.
+    fn sweep_rates<const PERIODIC: bool, const CORRECTED: bool>(
+        &self,
+        fields: &Fields,
+        out: &mut Rates,
+    ) -> f64 {
+        let n = self.payload.len();
+        out.acc.resize(n, DVec2::ZERO);
+        out.drho.resize(n, 0.0);
+        let (corr, grad, curv) = (&out.corrections, &out.grad_rho, &out.wall_curvature);
+        out.acc
+            .par_iter_mut()
+            .zip(out.drho.par_iter_mut())
+            .enumerate()
+            .with_min_len(MIN_LEN)
+            .map(|(i, (acc, drho))| {
+                let (a, d, mu) = if fields.kind[i] == Kind::Wall {
+                    (
+                        DVec2::ZERO,
+                        self.wall_rates::<PERIODIC, CORRECTED>(i, &corr[i]),
+                        0.0,
+                    )
+                } else if self.continued[i] {
+                    self.continued_rates::<PERIODIC, CORRECTED>(fields, i, corr, grad, curv)
+                } else {
+                    self.rates_at::<PERIODIC, CORRECTED>(i, corr, grad)
+                };
+                *acc = a;
+                *drho = d;
+                mu
+            })
+            .reduce(|| 0.0, f64::max)
+    }
+
+    /// The pair geometry: x_ij, the (corrected) kernel gradient, x_ij/(|x_ij|^2 + eps)
+    /// and the Monaghan-Kos denominator's reciprocal.
+    #[inline(always)]
+    fn pair<const PERIODIC: bool, const CORRECTED: bool>(
+        &self,
+        xi: DVec2,
+        l: &DMat2,
+        q: &Payload,
+    ) -> (DVec2, DVec2, DVec2, f64) {
+        let h = self.scheme.kernel.h();
+        let x_ij = self.separation::<PERIODIC>(xi, q.x);
+        let r2 = x_ij.length_squared();
+        let raw = kernel_gradient(self.scheme.kernel.dwdr_over_r_within(r2.sqrt()), x_ij);
+        let gw = if CORRECTED { *l * raw } else { raw };
+        let x_over_r2 = x_ij * (1.0 / (r2 + R2_EPS * h * h));
+        (x_ij, gw, x_over_r2, r2 + 0.01 * h * h)
+    }
+
+    /// Rates of a fluid or body particle without a continued pair: the non-wall pairs
+    /// in lanes, then the wall pairs (no delta-SPH diffusion across the wall).
+    #[inline(always)]
+    fn rates_at<const PERIODIC: bool, const CORRECTED: bool>(
+        &self,
+        i: usize,
+        corr: &[Correction],
+        grad: &[DVec2],
+    ) -> (DVec2, f64, f64) {
+        let s = &self.scheme;
+        let h = s.kernel.h();
+        let pl = &self.payload;
+        let me = &pl[i];
+        let (xi, ui, rho_i, pr_i) = (me.x, me.v, me.rho, me.p_rho2);
+        let (l, g_i, grad_i) = (corr[i].l, corr[i].g, grad[i]);
+        let delta_h_c0 = s.delta * h * s.c0;
+        let two_nu = 2.0 * s.nu;
+        let (eps2, mk_eps2) = (R2_EPS * h * h, 0.01 * h * h);
+        let (xi4, ui4, rho_i4, pr_i4) = (
+            V4::splat(xi),
+            V4::splat(ui),
+            F4::splat(rho_i),
+            F4::splat(pr_i),
+        );
+        let (g_i4, grad_i4) = (V4::splat(g_i), V4::splat(grad_i));
+        let mut acc = V4::default();
+        let mut drho = F4::default();
+        let mut mu = F4::default();
+        for chunk in self.pairs.nonwall_of(i).chunks_exact(LANES) {
+            let q = gather(pl, chunk);
+            let x_ij = self.separation4::<PERIODIC>(xi4, lanes(&q, |p| p.x));
+            let r2 = x_ij.dot(x_ij);
+            let raw = kernel_gradient(s.kernel.dwdr_over_r_within(r2.sqrt()), x_ij);
+            let gw = if CORRECTED { mat_vec4(&l, raw) } else { raw };
+            let x_over_r2 = x_ij * (F4::splat(1.0) / (r2 + F4::splat(eps2)));
+            let u_ji = lanes(&q, |p| p.v) - ui4;
+            let vol = lane(&q, |p| p.volume);
+            let grad_j = V4::new(
+                F4::new(chunk.map_lanes(|j| grad[j].x)),
+                F4::new(chunk.map_lanes(|j| grad[j].y)),
+            );
+            let ps = psi(lane(&q, |p| p.rho) - rho_i4, x_over_r2, grad_i4, grad_j);
+            drho += divergence_term(rho_i4, u_ji, gw, vol)
+                + diffusion_term(F4::splat(delta_h_c0), ps, gw, vol);
+            acc += pressure_term(lane(&q, |p| p.mass), pr_i4, lane(&q, |p| p.p_rho2), gw)
+                + viscous_term(F4::splat(two_nu), u_ji, x_over_r2, g_i4, gw, vol);
+            mu = mu.max((F4::splat(h) * u_ji.dot(x_ij) / (r2 + F4::splat(mk_eps2))).abs());
+        }
+        let mut acc = acc.sum();
+        let mut drho = drho.sum();
+        let mut mu_max = mu.max_lane();
+        for &j in self.pairs.wall_of(i) {
+            let q = &pl[j as usize];
+            let (x_ij, gw, x_over_r2, mk) = self.pair::<PERIODIC, CORRECTED>(xi, &l, q);
+            let u_ji = q.v - ui;
+            drho += divergence_term(rho_i, u_ji, gw, q.volume);
+            acc += pressure_term(q.mass, pr_i, q.p_rho2, gw)
+                + viscous_term(two_nu, u_ji, x_over_r2, g_i, gw, q.volume);
+            mu_max = mu_max.max((h * u_ji.dot(x_ij) / mk).abs());
+        }
+        (acc + s.gravity, drho, mu_max)
+    }
+
+    /// drho_i/dt of a wall particle: the continuity divergence term only.
+    #[inline(never)]
+    fn wall_rates<const PERIODIC: bool, const CORRECTED: bool>(
+        &self,
+        i: usize,
+        c: &Correction,
+    ) -> f64 {
+        let me = &self.payload[i];
+        let mut drho = 0.0;
+        for &j in self.pairs.nonwall_of(i).iter().chain(self.pairs.wall_of(i)) {
+            let q = &self.payload[j as usize];
+            let (_, gw, _, _) = self.pair::<PERIODIC, CORRECTED>(me.x, &c.l, q);
+            drho += divergence_term(me.rho, q.v - me.v, gw, q.volume);
+        }
+        drho
+    }
+
+    /// Rates of a particle with a fluid-body pair under the no-slip continuation
+    /// (`Scheme::viscous_continuation`), one pair at a time.
+    #[inline(never)]
+    fn continued_rates<const PERIODIC: bool, const CORRECTED: bool>(
+        &self,
+        f: &Fields,
+        i: usize,
+        corr: &[Correction],
+        grad: &[DVec2],
+        curv: &[DVec2],
+    ) -> (DVec2, f64, f64) {
+        let s = &self.scheme;
+        let h = s.kernel.h();
+        let me = &self.payload[i];
+        let (xi, ui, rho_i, pr_i) = (me.x, me.v, me.rho, me.p_rho2);
+        let (l, g_i, grad_i) = (corr[i].l, corr[i].g, grad[i]);
+        let delta_h_c0 = s.delta * h * s.c0;
+        let two_nu = 2.0 * s.nu;
+        let mut acc = DVec2::ZERO;
+        let mut drho = 0.0;
+        let mut mu_max: f64 = 0.0;
+        let nonwall = self.pairs.nonwall_of(i).iter().map(|&j| (j, false));
+        let wall = self.pairs.wall_of(i).iter().map(|&j| (j, true));
+        for (j, is_wall) in nonwall.chain(wall) {
+            let j = j as usize;
+            let q = &self.payload[j];
+            let (x_ij, gw, x_over_r2, mk) = self.pair::<PERIODIC, CORRECTED>(xi, &l, q);
+            let u_ji = q.v - ui;
+            drho += divergence_term(rho_i, u_ji, gw, q.volume);
+            if !is_wall {
+                let ps = psi(q.rho - rho_i, x_over_r2, grad_i, grad[j]);
+                drho += diffusion_term(delta_h_c0, ps, gw, q.volume);
+            }
+            let (beta, extra) = s.viscous_continuation(f, curv, i, j);
+            acc += pressure_term(q.mass, pr_i, q.p_rho2, gw)
+                + viscous_term(two_nu, u_ji * beta + extra, x_over_r2, g_i, gw, q.volume);
+            mu_max = mu_max.max((h * u_ji.dot(x_ij) / mk).abs());
+        }
+        (acc + s.gravity, drho, mu_max)
+    }
+
+    fn evaluate_with<const PERIODIC: bool>(
+        &mut self,
+        p: &Particles,
+        near_body: &[NearBody],
+        out: &mut Rates,
+    ) {
+        let continuation =
+            self.scheme.body_no_slip.factor_cap(1.0).is_some() && !near_body.is_empty();
+        self.filter::<PERIODIC>(&p.kind, continuation);
+        self.sweep_moments::<PERIODIC>(&p.kind, &p.v, near_body, out);
+        let fields = Fields::of(p, near_body, self.period);
+        out.mu_max = match self.scheme.correction_mode {
+            CorrectionMode::None => self.sweep_rates::<PERIODIC, false>(&fields, out),
+            _ => self.sweep_rates::<PERIODIC, true>(&fields, out),
+        };
+    }
+
+    /// Pairs within the support that the lists of the last evaluation do not hold,
+    /// and pairs they hold that are not within the support, against a brute-force
+    /// search over all particles (for tests).
+    #[doc(hidden)]
+    pub fn list_errors(&self, p: &Particles) -> usize {
+        let support2 = self.scheme.kernel.support().powi(2);
+        let n = p.len();
+        (0..n)
+            .into_par_iter()
+            .map(|i| {
+                let mut want: Vec<u32> = (0..n as u32)
+                    .filter(|&j| {
+                        j as usize != i
+                            && minimum_image(p.x[j as usize] - p.x[i], self.period).length_squared()
+                                < support2
+                    })
+                    .collect();
+                let mut got: Vec<u32> = self
+                    .pairs
+                    .nonwall_of(i)
+                    .iter()
+                    .chain(self.pairs.wall_of(i))
+                    .copied()
+                    .filter(|&j| j as usize != i)
+                    .collect();
+                want.sort_unstable();
+                got.sort_unstable();
+                let missing = want
+                    .iter()
+                    .filter(|j| got.binary_search(j).is_err())
+                    .count();
+                let extra = got
+                    .iter()
+                    .filter(|j| want.binary_search(j).is_err())
+                    .count();
+                missing + extra
+            })
+            .sum()
+    }
+}
+
+const IDENTITY_CORRECTION: Correction = Correction {
+    l: DMat2::IDENTITY,
+    g: DVec2::ZERO,
+    corrected: false,
+    l_rho: DMat2::IDENTITY,
+};
+
+/// The separation x_j - x_i (minimum image on periodic axes).
+#[inline(always)]
+fn separation<const PERIODIC: bool>(xi: DVec2, xj: DVec2, period: DVec2) -> DVec2 {
+    if PERIODIC {
+        minimum_image(xj - xi, period)
+    } else {
+        xj - xi
+    }
+}
+
+/// Whether a pair of these kinds is a fluid-body pair (the no-slip continuation).
+#[inline]
+fn crosses_outline(a: Kind, b: Kind) -> bool {
+    matches!(
+        (a, b),
+        (Kind::Fluid, Kind::Body) | (Kind::Body, Kind::Fluid)
+    )
+}
+
+/// The payloads of one chunk of LANES neighbours.
+#[inline(always)]
+fn gather<'a>(pl: &'a [Payload], chunk: &[u32]) -> [&'a Payload; LANES] {
+    [
+        &pl[chunk[0] as usize],
+        &pl[chunk[1] as usize],
+        &pl[chunk[2] as usize],
+        &pl[chunk[3] as usize],
+    ]
+}
+
+/// One scalar of the chunk's payloads in lanes.
+#[inline(always)]
+fn lane(q: &[&Payload; LANES], f: impl Fn(&Payload) -> f64) -> F4 {
+    F4::new([f(q[0]), f(q[1]), f(q[2]), f(q[3])])
+}
+
+/// One vector of the chunk's payloads in lanes.
+#[inline(always)]
+fn lanes(q: &[&Payload; LANES], f: impl Fn(&Payload) -> DVec2) -> V4 {
+    V4::new(lane(q, |p| f(p).x), lane(q, |p| f(p).y))
+}
+
+/// A value per neighbour of a chunk, by index.
+trait MapLanes {
+    fn map_lanes(&self, f: impl Fn(usize) -> f64) -> [f64; LANES];
+}
+
+impl MapLanes for [u32] {
+    #[inline(always)]
+    fn map_lanes(&self, f: impl Fn(usize) -> f64) -> [f64; LANES] {
+        [
+            f(self[0] as usize),
+            f(self[1] as usize),
+            f(self[2] as usize),
+            f(self[3] as usize),
+        ]
+    }
+}
+
+/// L v for one matrix and lanes of vectors, as `DMat2 * DVec2` computes it.
+#[inline(always)]
+fn mat_vec4(l: &DMat2, v: V4) -> V4 {
+    V4::new(
+        F4::splat(l.x_axis.x) * v.x + F4::splat(l.y_axis.x) * v.y,
+        F4::splat(l.x_axis.y) * v.x + F4::splat(l.y_axis.y) * v.y,
+    )
+}
+
+impl Evaluator for FastEvaluator {
+    const NAME: &'static str = "fast";
+    const DOWNLOAD_IN_ID_ORDER: bool = true;
+
+    fn evaluate(&mut self, p: &Particles, near_body: &[NearBody], out: &mut Rates) {
+        if self.lists_expired(&p.x) {
+            self.build(p);
+        }
+        self.fill_payload(p);
+        out.p_over_rho2.clear();
+        if self.period == DVec2::ZERO {
+            self.evaluate_with::<false>(p, near_body, out);
+        } else {
+            self.evaluate_with::<true>(p, near_body, out);
+        }
+    }
+
+    /// Sort by cell and rebuild the lists when they have expired (always on upload).
+    fn reorder(&mut self, p: &mut Particles, when: Reorder) {
+        if when == Reorder::Step && !self.lists_expired(&p.x) {
+            return;
+        }
+        let cells = CellList::build(self.grid, &p.x);
+        p.permute(cells.order());
+        self.build(p);
+    }
+
+    fn bytes(&self) -> usize {
+        self.x_built.capacity() * 16
+            + self.candidates.bytes()
+            + self.pairs.bytes()
+            + self.continued.capacity()
+            + self.payload.capacity() * std::mem::size_of::<Payload>()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::backend::{BodyKinematics, Outline};
+    use crate::body::near_bodies;
+    use crate::equations::eos::EquationOfState;
+    use crate::equations::momentum::BodyNoSlip;
+    use crate::kernel::Wendland;
+    use crate::neighbours::NeighbourList;
+
+    /// A jittered lattice of fluid particles with two rows of wall particles along the
+    /// bottom and a disc of body particles; pressure, density and velocity vary.
+    fn particles(n: usize, dx: f64) -> Particles {
+        let mut p = Particles::default();
+        let mut seed: u64 = 7;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 33) as f64 / (1u64 << 31) as f64) - 0.5
+        };
+        let centre = DVec2::splat(0.5 * n as f64 * dx);
+        for iy in 0..n {
+            for ix in 0..n {
+                let at = DVec2::new(ix as f64, iy as f64) * dx;
+                let kind = if iy < 2 {
+                    Kind::Wall
+                } else if (at - centre).length() < 0.2 * n as f64 * dx {
+                    Kind::Body
+                } else {
+                    Kind::Fluid
+                };
+                let jitter = if kind == Kind::Wall {
+                    DVec2::ZERO
+                } else {
+                    DVec2::new(rnd(), rnd()) * 0.3 * dx
+                };
+                let x = at + jitter;
+                let v = DVec2::new((3.0 * x.y).sin(), 0.5 * (2.0 * x.x).cos());
+                let rho = 1.0 + 0.01 * (x.x - 0.7 * x.y) + 0.002 * rnd();
+                p.push(
+                    kind,
+                    x,
+                    if kind == Kind::Wall { DVec2::ZERO } else { v },
+                    dx * dx,
+                    rho,
+                );
+            }
+        }
+        let eos = EquationOfState {
+            c0: 10.0,
+            background: 0.0,
+        };
+        for i in 0..p.len() {
+            p.p[i] = eos.pressure(p.rho[i]);
+        }
+        p
+    }
+
+    fn setting(
+        dx: f64,
+        n: usize,
+        mode: CorrectionMode,
+        no_slip: BodyNoSlip,
+        period: DVec2,
+    ) -> Setting {
+        Setting {
+            scheme: Scheme {
+                kernel: Wendland::new(1.2 * dx),
+                c0: 10.0,
+                delta: 0.1,
+                nu: 0.01,
+                gravity: DVec2::new(0.0, -1.0),
+                correction_min_eigenvalue: 0.3,
+                correction_mode: mode,
+                body_no_slip: no_slip,
+                no_slip_max_factor: 3.0,
+            },
+            eos: EquationOfState {
+                c0: 10.0,
+                background: 0.0,
+            },
+            domain: (DVec2::splat(-dx), DVec2::splat(n as f64 * dx)),
+            period,
+        }
+    }
+
+    fn body(n: usize, dx: f64) -> Vec<BodyKinematics> {
+        vec![BodyKinematics {
+            centre: DVec2::splat(0.5 * n as f64 * dx),
+            velocity: DVec2::new(0.3, 0.0),
+            acceleration: DVec2::new(0.0, 0.2),
+            outline: Outline::Circle {
+                radius: 0.2 * n as f64 * dx,
+            },
+        }]
+    }
+
+    /// The rates of the fast evaluator agree with the reference scheme's to rounding,
+    /// for every correction mode and no-slip treatment.
+    #[test]
+    fn rates_agree_with_the_reference_scheme() {
+        let (n, dx) = (30, 0.04);
+        let p = particles(n, dx);
+        for mode in [
+            CorrectionMode::None,
+            CorrectionMode::OutsideBodies,
+            CorrectionMode::All,
+        ] {
+            for no_slip in [
+                BodyNoSlip::Plain,
+                BodyNoSlip::Extrapolated,
+                BodyNoSlip::Quadratic,
+            ] {
+                let set = setting(dx, n, mode, no_slip, DVec2::ZERO);
+                let mut near = Vec::new();
+                if no_slip != BodyNoSlip::Plain {
+                    near_bodies(&p, &body(n, dx), DVec2::ZERO, &mut near);
+                }
+                let mut fast = FastEvaluator::new(&set);
+                let mut got = Rates::default();
+                fast.evaluate(&p, &near, &mut got);
+                assert_eq!(fast.list_errors(&p), 0);
+                let grid =
+                    CellGrid::covering(set.domain.0, set.domain.1, set.scheme.kernel.support());
+                let mut nl = NeighbourList::default();
+                nl.rebuild(&CellList::build(grid, &p.x), &p.x, &set.scheme.kernel);
+                let mut want = Rates::default();
+                set.scheme
+                    .evaluate(&Fields::of(&p, &near, DVec2::ZERO), &nl, &mut want);
+                let (a_scale, d_scale) = (
+                    want.acc.iter().map(|a| a.length()).fold(0.0, f64::max),
+                    want.drho.iter().map(|d| d.abs()).fold(0.0, f64::max),
+                );
+                for i in 0..p.len() {
+                    assert!(
+                        (got.acc[i] - want.acc[i]).length() < 1e-12 * a_scale,
+                        "{mode:?} {no_slip:?}: a at {i}: {} vs {}",
+                        got.acc[i],
+                        want.acc[i]
+                    );
+                    assert!(
+                        (got.drho[i] - want.drho[i]).abs() < 1e-12 * d_scale,
+                        "{mode:?} {no_slip:?}: drho at {i}: {} vs {}",
+                        got.drho[i],
+                        want.drho[i]
+                    );
+                }
+                assert!((got.mu_max - want.mu_max).abs() < 1e-12 * want.mu_max);
+            }
+        }
+    }
+
+    /// Reused lists never miss a pair within the support: particles drift in random
+    /// directions by up to a tenth of a spacing per evaluation, across the periodic ends,
+    /// and every evaluation's pairs are checked against a brute-force search. The lists
+    /// are rebuilt only when they must be.
+    #[test]
+    fn reused_lists_never_miss_a_pair() {
+        let (n, dx) = (24, 0.04);
+        let period = DVec2::new(n as f64 * dx, 0.0);
+        let mut p = particles(n, dx);
+        let set = setting(dx, n, CorrectionMode::None, BodyNoSlip::Plain, period);
+        let mut fast = FastEvaluator::new(&set);
+        fast.reorder(&mut p, Reorder::Start);
+        let mut out = Rates::default();
+        let mut seed: u64 = 3;
+        for step in 0..60 {
+            for i in 0..p.len() {
+                if p.kind[i] == Kind::Wall {
+                    continue;
+                }
+                seed = seed
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                let a = (seed >> 11) as f64 / (1u64 << 53) as f64 * std::f64::consts::TAU;
+                p.x[i] += 0.1 * dx * DVec2::new(a.cos(), a.sin());
+                p.x[i].x = p.x[i].x.rem_euclid(period.x);
+            }
+            fast.evaluate(&p, &[], &mut out);
+            assert_eq!(fast.list_errors(&p), 0, "evaluation {step}");
+            if step % 5 == 4 {
+                fast.reorder(&mut p, Reorder::Step);
+            }
+        }
+        // 60 moves of up to 0.1 dx against a half skin of 0.18 dx
+        assert!(
+            fast.builds() > 5 && fast.builds() < 60,
+            "{} builds",
+            fast.builds()
+        );
+    }
+
+    /// A permutation of the particles in memory changes no bit of any particle's rates.
+    #[test]
+    fn rates_do_not_depend_on_the_memory_order() {
+        let (n, dx) = (24, 0.04);
+        let p = particles(n, dx);
+        let set = setting(
+            dx,
+            n,
+            CorrectionMode::OutsideBodies,
+            BodyNoSlip::Quadratic,
+            DVec2::ZERO,
+        );
+        let rates = |p: &Particles| {
+            let mut near = Vec::new();
+            near_bodies(p, &body(n, dx), DVec2::ZERO, &mut near);
+            let mut out = Rates::default();
+            FastEvaluator::new(&set).evaluate(p, &near, &mut out);
+            let mut by_id = vec![(DVec2::ZERO, 0.0); p.len()];
+            for i in 0..p.len() {
+                by_id[p.id[i] as usize] = (out.acc[i], out.drho[i]);
+            }
+            (by_id, out.mu_max)
+        };
+        let mut q = p.clone();
+        let reversed: Vec<u32> = (0..q.len() as u32).rev().collect();
+        q.permute(&reversed);
+        assert_eq!(rates(&p), rates(&q));
+    }
+}

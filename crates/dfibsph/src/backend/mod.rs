@@ -1,0 +1,252 @@
+//! The backend seam. The step schedule (Beeman stages, body motion, virtual forcing,
+//! damping, stability check) is written once, in `solver`; a backend owns the particle
+//! state, the neighbour structures and every scratch array between outputs, and runs the
+//! loops over particles that the schedule asks for.
+//!
+//! Observers, output and checkpoints see the state only through `Backend::download`:
+//! a copy of the particle arrays in the backend's canonical order. They build their own
+//! neighbour index from it (`solver::Observed`) and never borrow a backend's lists.
+//!
+//! Bodies reach a backend as plain data (`BodyKinematics`: centre, velocity,
+//! acceleration and an `Outline`), never as trait objects called per particle.
+//!
+//! Backends:
+//! - `fast` (the default, `fast.rs`): neighbour lists with a skin, reused over steps;
+//!   the neighbour work of an evaluation in two sweeps; sums over each particle's
+//!   neighbours in a canonical order (by particle id), so results depend on the state
+//!   alone, not on the particles' order in memory or on when the lists were built.
+//! - `reference` (`reference.rs`): cell and neighbour lists rebuilt at every evaluation,
+//!   the scheme's passes one by one (`scheme::Scheme::evaluate`); the plain reading of
+//!   the equations, kept to test the fast backend against.
+//!
+//! Both run on the host (`host::HostBackend`, which holds what they share: the particle
+//! arrays and the elementwise stages); they differ in their `host::Evaluator`.
+
+pub mod fast;
+pub mod host;
+pub mod reference;
+
+use crate::body::forcing::{BodyForce, Forcing, PredictorBody};
+use crate::boundary::damping::DampingLayer;
+use crate::equations::eos::EquationOfState;
+use crate::particles::Particles;
+use crate::scheme::Scheme;
+use glam::DVec2;
+
+/// Which state an evaluation is at: the Beeman predicted state (its rates feed the
+/// corrector) or a new state at the end of a step (its rates become level n).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Stage {
+    Predicted,
+    New,
+}
+
+/// A body outline as plain data, for the loops over particles.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Outline {
+    Circle { radius: f64 },
+}
+
+/// Relative tolerance on the outline, so particles placed on it count as inside.
+const OUTLINE_TOL: f64 = 1e-9;
+
+impl Outline {
+    /// Volume of solid (paper Eq. 10) of a point relative to the reference point:
+    /// 1 inside the outline, 0 outside.
+    #[inline]
+    pub fn volume_of_solid(&self, local: DVec2) -> f64 {
+        match *self {
+            Outline::Circle { radius } => {
+                let r = radius * (1.0 + OUTLINE_TOL);
+                if local.length_squared() <= r * r {
+                    1.0
+                } else {
+                    0.0
+                }
+            }
+        }
+    }
+
+    /// Signed distance to the outline (negative inside).
+    #[inline]
+    pub fn signed_distance(&self, local: DVec2) -> f64 {
+        match *self {
+            Outline::Circle { radius } => local.length() - radius,
+        }
+    }
+
+    /// Unit outward normal of the outline at the point nearest `local`.
+    #[inline]
+    pub fn outward_normal(&self, local: DVec2) -> DVec2 {
+        match *self {
+            // the centre has no nearest outline point; any direction will do there
+            Outline::Circle { .. } => local.try_normalize().unwrap_or(DVec2::X),
+        }
+    }
+
+    /// Curvature of the outline at the point nearest `local`.
+    #[inline]
+    pub fn curvature(&self, _local: DVec2) -> f64 {
+        match *self {
+            Outline::Circle { radius } => 1.0 / radius,
+        }
+    }
+
+    /// Radius of the smallest circle about the reference point that holds the shape.
+    #[inline]
+    pub fn bounding_radius(&self) -> f64 {
+        match *self {
+            Outline::Circle { radius } => radius,
+        }
+    }
+}
+
+/// One body at one instant, as the loops over particles see it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BodyKinematics {
+    pub centre: DVec2,
+    pub velocity: DVec2,
+    pub acceleration: DVec2,
+    pub outline: Outline,
+}
+
+/// What a backend needs to know of the case: the scheme and the domain.
+#[derive(Clone, Copy, Debug)]
+pub struct Setting {
+    pub scheme: Scheme,
+    pub eos: EquationOfState,
+    pub domain: (DVec2, DVec2),
+    /// Period along each axis (0: not periodic).
+    pub period: DVec2,
+}
+
+/// The reductions of one evaluation that the time-step rule needs.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct Reductions {
+    /// Largest |a_i| over freely moving particles (eta < 1), at level n.
+    pub a_max: f64,
+    /// Largest Monaghan-Kos factor over all pairs of the last new-state evaluation.
+    pub mu_max: f64,
+}
+
+/// A particle whose state is not finite or out of the density band, for the message.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BadParticle {
+    pub id: u32,
+    pub x: DVec2,
+    pub quantity: String,
+}
+
+/// The particle with the largest acceleration among the freely moving ones (the one that
+/// sets dt_f), for the message of a time step below the floor.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct FastestParticle {
+    pub id: u32,
+    pub x: DVec2,
+    pub acceleration: f64,
+}
+
+/// The seam between the step schedule and the loops over particles.
+pub trait Backend: Send {
+    /// The backend's name, as `--backend` takes it.
+    fn name(&self) -> &'static str;
+    /// Take over a particle state and evaluate its rates. At the `start` of a run both
+    /// Beeman history levels are set to them (a^(n-1) = a^n); a resumed state keeps its
+    /// own history.
+    fn upload(&mut self, particles: Particles, bodies: &[BodyKinematics], start: bool);
+    /// A copy of the particle state in the backend's canonical order.
+    fn download(&self) -> Particles;
+    /// Number of particles.
+    fn len(&self) -> usize;
+    fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+    /// Number of particles of each kind (fluid, wall, body).
+    fn counts(&self) -> [usize; 3];
+
+    /// Beeman predictor (Eqs. 14-17), keeping the start-of-step state for the corrector.
+    fn predict(&mut self, dt: f64);
+    /// The forced particles in the predicted state (`PredictorBody`): body velocities
+    /// `u` at t + dt and rigid displacements `dx` to t + dt.
+    fn predict_bodies(&mut self, mode: PredictorBody, u: &[DVec2], dx: &[DVec2]);
+    /// Rates at the current state; `bodies` as they stand in this state.
+    fn evaluate(&mut self, stage: Stage, bodies: &[BodyKinematics]);
+    /// Beeman corrector (Eqs. 18-21) from the start-of-step state and the predicted rates.
+    fn correct(&mut self, dt: f64);
+    /// Virtual force (Eqs. 22-24) with body velocities `u` and displacements `dx`; the
+    /// force on each body (Eq. 11), summed in id order.
+    fn force_bodies(&mut self, u: &[DVec2], dx: &[DVec2], dt: f64) -> Vec<BodyForce>;
+    /// Damping layers, removal of escaped particles (returned: how many), volume of
+    /// solid at the bodies' new positions and, with volume forcing, capture of the fluid
+    /// inside them (returned: how many).
+    fn after_step(
+        &mut self,
+        damping: &[DampingLayer],
+        bodies: &[BodyKinematics],
+        forcing: Forcing,
+    ) -> (usize, usize);
+    /// Shift the Beeman history: the rates of the new state become level n.
+    fn advance_history(&mut self);
+    /// The reductions the time-step rule needs.
+    fn reductions(&self) -> Reductions;
+    /// The first particle (lowest id) whose state is not finite or whose density is
+    /// outside `band`.
+    fn check(&self, band: [f64; 2]) -> Option<BadParticle>;
+    /// The freely moving particle with the largest acceleration.
+    fn fastest(&self) -> Option<FastestParticle>;
+    /// Bytes held per particle (state, neighbour structures, scratch).
+    fn bytes_per_particle(&self) -> f64;
+}
+
+/// The backends `--backend` offers.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum BackendKind {
+    #[default]
+    Fast,
+    Reference,
+}
+
+impl BackendKind {
+    pub const NAMES: [&'static str; 2] = ["fast", "reference"];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            BackendKind::Fast => "fast",
+            BackendKind::Reference => "reference",
+        }
+    }
+
+    /// A new backend of this kind for a case's setting.
+    pub fn make(self, setting: Setting) -> Box<dyn Backend> {
+        match self {
+            BackendKind::Fast => Box::new(host::HostBackend::new(
+                setting,
+                fast::FastEvaluator::new(&setting),
+            )),
+            BackendKind::Reference => Box::new(host::HostBackend::new(
+                setting,
+                reference::ReferenceEvaluator::new(&setting),
+            )),
+        }
+    }
+}
+
+impl std::str::FromStr for BackendKind {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "fast" => Ok(BackendKind::Fast),
+            "reference" => Ok(BackendKind::Reference),
+            _ => Err(format!(
+                "unknown backend `{s}`; expected one of: {}",
+                Self::NAMES.join(", ")
+            )),
+        }
+    }
+}
+
+impl std::fmt::Display for BackendKind {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.name())
+    }
+}
