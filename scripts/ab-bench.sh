@@ -9,7 +9,8 @@
 # Without --rev: A is `--backend reference`, B is `--backend fast`, both from this
 # checkout's release build. With --rev: A is the given git revision (built in a
 # temporary worktree), B is this checkout, both with their default backend.
-# BENCH_ARGS go to both (default: --dx 0.04 --threads 2 --steps 20).
+# BENCH_ARGS go to both (default: --dx 0.04 --threads 2 --steps 20). DFIBSPH_BIN names
+# an already built binary for this checkout.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 rounds=5
@@ -25,8 +26,13 @@ done
 args=("$@")
 [[ ${#args[@]} -gt 0 ]] || args=(--dx 0.04 --threads 2 --steps 20)
 
-cargo build --release -q -p dfibsph-cli
-b_bin="$PWD/target/release/dfibsph"
+# DFIBSPH_BIN: use this binary for this checkout instead of building it
+if [[ -n "${DFIBSPH_BIN:-}" ]]; then
+  b_bin="$DFIBSPH_BIN"
+else
+  cargo build --release -q -p dfibsph-cli
+  b_bin="$PWD/target/release/dfibsph"
+fi
 if [[ -n "$rev" ]]; then
   wt="$(mktemp -d)"
   trap 'git worktree remove --force "$wt" >/dev/null 2>&1 || true' EXIT

@@ -257,8 +257,8 @@ fn resume_point(case: &Case, out: &Path) -> Result<Option<checkpoint::Checkpoint
             eprintln!(
                 "resuming from {} at step {}, t = {:.6}",
                 f.path.display(),
-                f.checkpoint.solver.step,
-                f.checkpoint.solver.time
+                f.checkpoint.solver.progress.step,
+                f.checkpoint.solver.progress.time
             );
             Ok(Some(f.checkpoint))
         }

@@ -323,9 +323,9 @@ fn signal_stops_with_checkpoint(sig: i32, code: i32, name: &str) {
     assert!(err.contains(name) && err.contains("--resume"), "{err}");
     let ck = checkpoint::read(&out.join(checkpoint::FILE)).unwrap();
     assert!(
-        ck.solver.time < 0.4,
+        ck.solver.progress.time < 0.4,
         "stopped at the end: t = {}",
-        ck.solver.time
+        ck.solver.progress.time
     );
     assert_whole(&out);
     run_to_end(&case, &out, 2, true);
@@ -389,7 +389,7 @@ fn a_time_step_too_large_ends_with_status_3_and_the_state_of_the_step_before() {
         assert!(out.join(f).is_file(), "{f} missing");
     }
     let ck = checkpoint::read(&out.join(checkpoint::FILE)).unwrap();
-    assert_eq!(ck.solver.step + 1, failed_step(msg), "{msg}");
+    assert_eq!(ck.solver.progress.step + 1, failed_step(msg), "{msg}");
     assert_whole(&out);
     // resuming the checkpoint of the step before fails again, the same way
     let o = run_cmd(&case, &out, 1, true).output().unwrap();

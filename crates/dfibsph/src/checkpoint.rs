@@ -260,7 +260,7 @@ pub fn find_latest(dir: &Path, case: &Case) -> Result<Option<Found>, CheckpointE
         }
         let newer = best
             .as_ref()
-            .is_none_or(|(b, _)| ck.solver.step > b.solver.step);
+            .is_none_or(|(b, _)| ck.solver.progress.step > b.solver.progress.step);
         if newer {
             best = Some((ck, path));
         }
@@ -307,8 +307,8 @@ mod tests {
             1.0,
             1.0 + f64::EPSILON,
         );
-        solver.time = 0.1 + 0.2;
-        solver.step = 7;
+        solver.progress.time = 0.1 + 0.2;
+        solver.progress.step = 7;
         Checkpoint {
             program_version: env!("CARGO_PKG_VERSION").into(),
             case_fingerprint: 42,
@@ -357,7 +357,7 @@ mod tests {
     fn of_case(case: &Case, step: u64, version: &str) -> Checkpoint {
         let mut ck = sample();
         ck.case_fingerprint = fingerprint(case);
-        ck.solver.step = step;
+        ck.solver.progress.step = step;
         ck.program_version = version.into();
         ck
     }
@@ -380,7 +380,7 @@ mod tests {
         std::fs::write(dir.join(FILE), encode(&of_case(&this, 3, v))).unwrap();
         std::fs::write(dir.join(PREV_FILE), encode(&of_case(&other, 50, v))).unwrap();
         let f = find_latest(&dir, &this).unwrap().unwrap();
-        assert_eq!((f.checkpoint.solver.step, f.skipped.len()), (3, 1));
+        assert_eq!((f.checkpoint.solver.progress.step, f.skipped.len()), (3, 1));
         // checkpoint_every is not part of the fingerprint; other keys are
         assert_eq!(fingerprint(&this), fingerprint(&quick_case("")));
         let mut c = this.clone();

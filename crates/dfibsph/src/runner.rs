@@ -337,7 +337,7 @@ impl<'a> RunState<'a> {
                     checkpoint,
                 });
             }
-            if self.solver.progress.step >= recent.solver.step + RECENT_EVERY {
+            if self.solver.progress.step >= recent.solver.progress.step + RECENT_EVERY {
                 self.fill_checkpoint(&mut recent);
             }
             let before = self.solver.progress.step;

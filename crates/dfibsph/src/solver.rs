@@ -32,18 +32,14 @@ pub struct Instability {
 }
 
 /// Everything in a `Solver` that later steps depend on and that the case does not give:
-/// the particle arrays in their current order (with both Beeman history levels), time,
-/// step count, the last time step, the body samples and the counters. The rates are not
+/// the particle arrays in the backend's canonical order (with both Beeman history
+/// levels) and the progress (time, step count, the last time step, the body samples and
+/// the counters). The rates are not
 /// kept: they are a function of the particle arrays and are re-evaluated on restore.
 #[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SolverState {
     pub particles: Particles,
-    pub time: f64,
-    pub step: u64,
-    pub last_dt: Option<TimeStep>,
-    pub body_samples: Vec<BodySample>,
-    pub left_domain: usize,
-    pub captured: usize,
+    pub progress: Progress,
 }
 
 impl SolverState {
@@ -69,10 +65,10 @@ impl SolverState {
         if lens.iter().any(|&l| l != n) {
             return Err(format!("particle arrays of unequal length ({n} positions)"));
         }
-        if self.body_samples.len() != bodies {
+        if self.progress.body_samples.len() != bodies {
             return Err(format!(
                 "{} body samples for {bodies} bodies",
-                self.body_samples.len()
+                self.progress.body_samples.len()
             ));
         }
         let bad_owner = |o: u32| o != crate::particles::NO_BODY && o as usize >= bodies;
@@ -95,7 +91,7 @@ pub struct BodySample {
 }
 
 /// Where a run stands, apart from the particles (which the backend holds).
-#[derive(Clone, Debug, Default, PartialEq)]
+#[derive(Clone, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Progress {
     pub time: f64,
     pub step: u64,
@@ -396,15 +392,9 @@ impl Solver {
 
     /// A copy of everything that later steps depend on (see `SolverState`).
     pub fn state(&self) -> SolverState {
-        let p = &self.progress;
         SolverState {
             particles: self.backend.download(),
-            time: p.time,
-            step: p.step,
-            last_dt: p.last_dt,
-            body_samples: p.body_samples.clone(),
-            left_domain: p.left_domain,
-            captured: p.captured,
+            progress: self.progress.clone(),
         }
     }
 
@@ -414,15 +404,8 @@ impl Solver {
     pub fn restore(&mut self, s: SolverState) -> Result<(), String> {
         s.check(self.bodies.len())?;
         self.observed = OnceLock::new();
-        self.progress = Progress {
-            time: s.time,
-            step: s.step,
-            last_dt: s.last_dt,
-            body_samples: s.body_samples,
-            left_domain: s.left_domain,
-            captured: s.captured,
-        };
-        let bodies = kinematics(&self.bodies, s.time);
+        self.progress = s.progress;
+        let bodies = kinematics(&self.bodies, self.progress.time);
         self.backend.upload(s.particles, &bodies, false);
         Ok(())
     }

@@ -25,11 +25,10 @@ fn paper_case_checkpoint_cost() {
         s.step().unwrap();
     }
     let step = t.elapsed().as_secs_f64() / steps as f64;
-    let mut before = s.state();
     let t = Instant::now();
     let copies = 20;
     for _ in 0..copies {
-        before = s.state();
+        std::hint::black_box(s.state());
     }
     let copy = t.elapsed().as_secs_f64() / copies as f64;
     let ck = Checkpoint {

@@ -784,13 +784,7 @@ mod tests {
     /// bottom and a disc of body particles; pressure, density and velocity vary.
     fn particles(n: usize, dx: f64) -> Particles {
         let mut p = Particles::default();
-        let mut seed: u64 = 7;
-        let mut rnd = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            ((seed >> 33) as f64 / (1u64 << 31) as f64) - 0.5
-        };
+        let mut rnd = crate::equations::testing::uniform(7);
         let centre = DVec2::splat(0.5 * n as f64 * dx);
         for iy in 0..n {
             for ix in 0..n {
@@ -936,16 +930,13 @@ mod tests {
         let mut fast = FastEvaluator::new(&set);
         fast.reorder(&mut p, Reorder::Start);
         let mut out = Rates::default();
-        let mut seed: u64 = 3;
+        let mut rnd = crate::equations::testing::uniform(3);
         for step in 0..60 {
             for i in 0..p.len() {
                 if p.kind[i] == Kind::Wall {
                     continue;
                 }
-                seed = seed
-                    .wrapping_mul(6364136223846793005)
-                    .wrapping_add(1442695040888963407);
-                let a = (seed >> 11) as f64 / (1u64 << 53) as f64 * std::f64::consts::TAU;
+                let a = rnd() * std::f64::consts::TAU;
                 p.x[i] += 0.1 * dx * DVec2::new(a.cos(), a.sin());
                 p.x[i].x = p.x[i].x.rem_euclid(period.x);
             }

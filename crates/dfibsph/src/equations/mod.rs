@@ -135,6 +135,16 @@ pub(crate) mod testing {
     use crate::particles::Kind;
     use glam::DVec2;
 
+    /// A deterministic pseudo-random sequence, uniform in [-0.5, 0.5).
+    pub fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 33) as f64 / (1u64 << 31) as f64) - 0.5
+        }
+    }
+
     pub struct Lattice {
         pub x: Vec<DVec2>,
         pub v: Vec<DVec2>,
@@ -153,13 +163,7 @@ pub(crate) mod testing {
         /// deterministic pseudo-random offset of up to `jitter` dx.
         pub fn new(n: usize, dx: f64, jitter: f64) -> Self {
             let mut x = Vec::new();
-            let mut seed: u64 = 12345;
-            let mut rnd = || {
-                seed = seed
-                    .wrapping_mul(6364136223846793005)
-                    .wrapping_add(1442695040888963407);
-                ((seed >> 33) as f64 / (1u64 << 31) as f64) - 0.5
-            };
+            let mut rnd = uniform(12345);
             for iy in 0..n {
                 for ix in 0..n {
                     let j = DVec2::new(rnd(), rnd()) * jitter * dx;
