@@ -27,6 +27,7 @@ pub mod host;
 pub mod reference;
 
 use crate::body::forcing::{BodyForce, Forcing, PredictorBody};
+pub use crate::body::shape::Outline;
 use crate::boundary::damping::DampingLayer;
 use crate::equations::eos::EquationOfState;
 use crate::particles::Particles;
@@ -39,66 +40,6 @@ use glam::DVec2;
 pub enum Stage {
     Predicted,
     New,
-}
-
-/// A body outline as plain data, for the loops over particles.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Outline {
-    Circle { radius: f64 },
-}
-
-/// Relative tolerance on the outline, so particles placed on it count as inside.
-const OUTLINE_TOL: f64 = 1e-9;
-
-impl Outline {
-    /// Volume of solid (paper Eq. 10) of a point relative to the reference point:
-    /// 1 inside the outline, 0 outside.
-    #[inline]
-    pub fn volume_of_solid(&self, local: DVec2) -> f64 {
-        match *self {
-            Outline::Circle { radius } => {
-                let r = radius * (1.0 + OUTLINE_TOL);
-                if local.length_squared() <= r * r {
-                    1.0
-                } else {
-                    0.0
-                }
-            }
-        }
-    }
-
-    /// Signed distance to the outline (negative inside).
-    #[inline]
-    pub fn signed_distance(&self, local: DVec2) -> f64 {
-        match *self {
-            Outline::Circle { radius } => local.length() - radius,
-        }
-    }
-
-    /// Unit outward normal of the outline at the point nearest `local`.
-    #[inline]
-    pub fn outward_normal(&self, local: DVec2) -> DVec2 {
-        match *self {
-            // the centre has no nearest outline point; any direction will do there
-            Outline::Circle { .. } => local.try_normalize().unwrap_or(DVec2::X),
-        }
-    }
-
-    /// Curvature of the outline at the point nearest `local`.
-    #[inline]
-    pub fn curvature(&self, _local: DVec2) -> f64 {
-        match *self {
-            Outline::Circle { radius } => 1.0 / radius,
-        }
-    }
-
-    /// Radius of the smallest circle about the reference point that holds the shape.
-    #[inline]
-    pub fn bounding_radius(&self) -> f64 {
-        match *self {
-            Outline::Circle { radius } => radius,
-        }
-    }
 }
 
 /// One body at one instant, as the loops over particles see it.

@@ -1,7 +1,6 @@
 //! Body shapes. A shape gives the volume-of-solid function (paper Eq. 10) and the
 //! body-fitted particles that fill it; a new shape needs no change to the solver.
 
-use crate::backend::Outline;
 use glam::DVec2;
 use std::f64::consts::PI;
 
@@ -11,6 +10,66 @@ use std::f64::consts::PI;
 pub struct FillParticle {
     pub offset: DVec2,
     pub area: f64,
+}
+
+/// A body outline as plain data, for the loops over particles.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Outline {
+    Circle { radius: f64 },
+}
+
+/// Relative tolerance on the outline, so particles placed on it count as inside.
+const OUTLINE_TOL: f64 = 1e-9;
+
+impl Outline {
+    /// Volume of solid (paper Eq. 10) of a point relative to the reference point:
+    /// 1 inside the outline, 0 outside.
+    #[inline]
+    pub fn volume_of_solid(&self, local: DVec2) -> f64 {
+        match *self {
+            Outline::Circle { radius } => {
+                let r = radius * (1.0 + OUTLINE_TOL);
+                if local.length_squared() <= r * r {
+                    1.0
+                } else {
+                    0.0
+                }
+            }
+        }
+    }
+
+    /// Signed distance to the outline (negative inside).
+    #[inline]
+    pub fn signed_distance(&self, local: DVec2) -> f64 {
+        match *self {
+            Outline::Circle { radius } => local.length() - radius,
+        }
+    }
+
+    /// Unit outward normal of the outline at the point nearest `local`.
+    #[inline]
+    pub fn outward_normal(&self, local: DVec2) -> DVec2 {
+        match *self {
+            // the centre has no nearest outline point; any direction will do there
+            Outline::Circle { .. } => local.try_normalize().unwrap_or(DVec2::X),
+        }
+    }
+
+    /// Curvature of the outline at the point nearest `local`.
+    #[inline]
+    pub fn curvature(&self, _local: DVec2) -> f64 {
+        match *self {
+            Outline::Circle { radius } => 1.0 / radius,
+        }
+    }
+
+    /// Radius of the smallest circle about the reference point that holds the shape.
+    #[inline]
+    pub fn bounding_radius(&self) -> f64 {
+        match *self {
+            Outline::Circle { radius } => radius,
+        }
+    }
 }
 
 pub trait Shape: Send + Sync + std::fmt::Debug {
