@@ -239,3 +239,33 @@ fn closed_stdout_pipe_is_not_a_panic() {
         out.status
     );
 }
+
+/// `bench` times a given case on either backend and ends with its rate; an unknown
+/// backend is refused with exit status 2, naming the choices.
+#[test]
+fn bench_takes_a_case_and_a_backend() {
+    let case = concat!(env!("CARGO_MANIFEST_DIR"), "/../../cases/dutsch-kc5-quick.toml");
+    for backend in ["fast", "reference"] {
+        let out = dfibsph()
+            .args(["bench", "--case", case, "--steps", "2", "--backend", backend])
+            .output()
+            .unwrap();
+        assert_success(&out);
+        let text = String::from_utf8_lossy(&out.stdout);
+        assert!(text.contains(&format!("backend {backend}")), "{text}");
+        let last = text.trim().lines().last().unwrap();
+        let rate: f64 = last
+            .strip_prefix("particle-steps/s: ")
+            .unwrap_or_else(|| panic!("last line: {last}"))
+            .parse()
+            .unwrap();
+        assert!(rate > 0.0, "{last}");
+    }
+    let out = dfibsph()
+        .args(["bench", "--case", case, "--backend", "gpu"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("fast, reference"), "{err}");
+}
