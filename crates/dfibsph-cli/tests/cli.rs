@@ -244,10 +244,21 @@ fn closed_stdout_pipe_is_not_a_panic() {
 /// backend is refused with exit status 2, naming the choices.
 #[test]
 fn bench_takes_a_case_and_a_backend() {
-    let case = concat!(env!("CARGO_MANIFEST_DIR"), "/../../cases/dutsch-kc5-quick.toml");
+    let case = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../cases/dutsch-kc5-quick.toml"
+    );
     for backend in ["fast", "reference"] {
         let out = dfibsph()
-            .args(["bench", "--case", case, "--steps", "2", "--backend", backend])
+            .args([
+                "bench",
+                "--case",
+                case,
+                "--steps",
+                "2",
+                "--backend",
+                backend,
+            ])
             .output()
             .unwrap();
         assert_success(&out);
