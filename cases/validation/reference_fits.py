@@ -5,12 +5,14 @@ The curve (dutsch1998_kc5_re100_inline_force.csv: t/T, F_x/(rho U^2 D) at 10 pha
 interpolated by the trigonometric polynomial through its 10 points (harmonics 0-4 and
 cos 5 phi). Model: C = F_x/(rho U^2 D/2) = c_d cos|cos| - c_i (pi^2/KC) sin, KC = 5,
 body velocity u = -U cos(phi). Printed:
-  - first harmonics (the fit the issue prescribes): c_d = 3 pi a1/8, c_i = -b1 KC/pi^2;
+  - first harmonics: c_d = 3 pi a1/8, c_i = -b1 KC/pi^2;
   - least squares in time of the model, on the interpolant;
   - Morison's own method: c_d = (C(0) - C(pi))/2 at the instants of peak velocity,
     c_i = (C(3pi/2) - C(pi/2)) KC/(2 pi^2) at those of peak acceleration.
 The same three fits of a run are in its summary.json (morison, morison_least_squares,
-morison_at_instants). docs/validation.md, "Session 6".
+morison_at_instants). Results (2.316, 1.432; 2.251, 1.432; 2.060, 1.445) and the curve's
+source: cases/validation/REFERENCES.md; docs/validation.md, "How the coefficients are
+fitted".
 Usage: reference_fits.py [CSV]
 """
 import csv

@@ -1,8 +1,11 @@
 #!/usr/bin/env bash
-# Reproduces the numbers of docs/validation.md. Runs two cases at a time with one thread
-# each (results do not depend on the thread count). The longest, dutsch-kc5-dx0.025-cell9,
-# is about 7e9 particle-steps (under 2 hours with 2 threads on an idle machine, some 3.5
-# hours on the one thread it gets here).
+# Runs the cases of docs/validation.md in the default configuration (the shipped case
+# files as they are; rows of other configurations there are single runs with the keys
+# they name changed). Two cases at a time with one thread each (results do not depend on
+# the thread count). The longest, dutsch-kc5-dx0.025-cell9, is about 7e9 particle-steps
+# (under 2 hours with 2 threads on an idle 2-core machine, some 3.5 hours on the one
+# thread it gets here). Summaries in OUTDIR/NAME/summary.json; then, for example,
+#   ./target/release/dfibsph plot cycle OUTDIR/dutsch-kc5 --reference cases/validation/dutsch1998_kc5_re100_inline_force.csv
 # Usage: bash cases/validation/run-all.sh [OUTDIR]   (default runs/validation)
 set -uo pipefail
 cd "$(dirname "$0")/../.."

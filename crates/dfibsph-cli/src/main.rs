@@ -356,13 +356,18 @@ fn run(
                     b.morison_least_squares.c_d, b.morison_least_squares.c_i,
                     b.morison_at_instants.c_d, b.morison_at_instants.c_i, b.cl_rms, b.cl_mean
                 );
-                let e = &b.morison_standard_error;
-                eprintln!(
-                    "{}: standard error over the {} analysed periods: first harmonics c_d {:.4}, c_i {:.4}; least squares c_d {:.4}, c_i {:.4}; at the instants c_d {:.4}, c_i {:.4}",
-                    b.name, b.morison_per_period.len(),
-                    e.first_harmonics.c_d, e.first_harmonics.c_i, e.least_squares.c_d,
-                    e.least_squares.c_i, e.at_instants.c_d, e.at_instants.c_i
-                );
+                match &b.morison_standard_error {
+                    Some(e) => eprintln!(
+                        "{}: standard error over the {} analysed periods: first harmonics c_d {:.4}, c_i {:.4}; least squares c_d {:.4}, c_i {:.4}; at the instants c_d {:.4}, c_i {:.4}",
+                        b.name, b.morison_per_period.len(),
+                        e.first_harmonics.c_d, e.first_harmonics.c_i, e.least_squares.c_d,
+                        e.least_squares.c_i, e.at_instants.c_d, e.at_instants.c_i
+                    ),
+                    None => eprintln!(
+                        "{}: standard error not available: it needs at least 2 analysed periods, the analysis window holds {}",
+                        b.name, b.morison_per_period.len()
+                    ),
+                }
             }
             for g in &s.gauges {
                 eprintln!("{}: elevation rms = {:.5}", g.name, g.eta_rms);
@@ -514,11 +519,13 @@ fn print_period_fits(periods: &[dfibsph::analysis::PeriodFits]) {
             p.start, h.cd, h.ci, l.cd, l.ci, i.cd, i.ci
         );
     }
-    let [h, l, i] = dfibsph::analysis::standard_error_over_periods(periods);
-    println!(
-        "standard error |   {:.3} {:.3} |   {:.3} {:.3} |   {:.3} {:.3}",
-        h.cd, h.ci, l.cd, l.ci, i.cd, i.ci
-    );
+    match dfibsph::analysis::standard_error_over_periods(periods) {
+        Some([h, l, i]) => println!(
+            "standard error |   {:.3} {:.3} |   {:.3} {:.3} |   {:.3} {:.3}",
+            h.cd, h.ci, l.cd, l.ci, i.cd, i.ci
+        ),
+        None => println!("standard error: not available (fewer than 2 whole periods)"),
+    }
 }
 
 fn plot_cycle(

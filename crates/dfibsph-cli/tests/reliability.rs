@@ -139,15 +139,26 @@ fn assert_same_outputs(want: &[(String, Vec<u8>)], got: &[(String, Vec<u8>)], wh
     }
 }
 
-/// Nothing in `out` is half-written: every checkpoint decodes, every CSV ends with a
-/// newline, every VTU/PVD is closed, summary.json is closed.
+/// Nothing in `out` is half-written: every checkpoint decodes, every VTU/PVD is closed,
+/// summary.json is closed, and every CSV is whole up to the mark the newest checkpoint
+/// recorded for it (a kill during an append may leave part of a line after that mark;
+/// a resume cuts it away, and the readers take whole lines only).
 fn assert_whole(out: &Path) {
-    for name in [checkpoint::FILE, checkpoint::PREV_FILE] {
+    let mut marks = None;
+    for name in [checkpoint::PREV_FILE, checkpoint::FILE] {
         let p = out.join(name);
         if p.exists() {
-            checkpoint::read(&p).unwrap_or_else(|e| panic!("{e}"));
+            let ck = checkpoint::read(&p).unwrap_or_else(|e| panic!("{e}"));
+            marks = Some(ck.runner.series);
         }
     }
+    let mark_of = |name: &str| {
+        marks.map(|m| match name {
+            "forces.csv" => m.forces.bytes,
+            "gauges.csv" => m.gauges.bytes,
+            _ => m.probes.bytes,
+        })
+    };
     for dir in [out.to_path_buf(), out.join("vtk")] {
         let Ok(entries) = std::fs::read_dir(&dir) else {
             continue;
@@ -159,7 +170,15 @@ fn assert_whole(out: &Path) {
                 continue; // temporaries are removed by the next run
             }
             let bytes = std::fs::read(&path).unwrap();
-            let ok = if name.ends_with(".csv") || name.ends_with(".toml") {
+            let ok = if name.ends_with(".csv") {
+                // without a checkpoint a resume starts afresh: the header must be whole
+                let header = bytes
+                    .iter()
+                    .position(|&b| b == b'\n')
+                    .map_or(usize::MAX, |i| i + 1);
+                let cut = mark_of(&name).map_or(header, |m| m as usize);
+                bytes.len() >= cut && bytes[..cut].ends_with(b"\n")
+            } else if name.ends_with(".toml") {
                 bytes.ends_with(b"\n")
             } else if name.ends_with(".vtu") || name.ends_with(".pvd") {
                 bytes.ends_with(b"</VTKFile>\n")

@@ -18,13 +18,13 @@
 
 use crate::case::Case;
 use crate::output::atomic::write_rotating;
-use crate::runner::Records;
+use crate::records::SeriesMarks;
 use crate::solver::SolverState;
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
 /// Version of the file layout and payload; bumped whenever either changes.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 /// The newest checkpoint in a run's output directory.
 pub const FILE: &str = "checkpoint.bin";
 /// The checkpoint before it, kept until the newest is whole.
@@ -45,7 +45,8 @@ pub struct Checkpoint {
     pub runner: RunnerState,
 }
 
-/// The runner's part of a run's state: the sampling schedule and what was recorded.
+/// The runner's part of a run's state: the sampling schedule and how far the series
+/// files had been written (their rows are read back from the files on resume).
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct RunnerState {
     pub next_sample: f64,
@@ -56,7 +57,7 @@ pub struct RunnerState {
     pub particle_steps: f64,
     /// Wall seconds spent before this checkpoint (over every leg of the run).
     pub wall_seconds: f64,
-    pub records: Records,
+    pub series: SeriesMarks,
     /// The PVD series so far: (time, file name).
     pub pvd_entries: Vec<(f64, String)>,
 }

@@ -1,4 +1,4 @@
-//! Wendland C2 ("quintic Wendland") kernel in 2D, support radius 2h (METHOD.md, "Kernel";
+//! Wendland C2 ("quintic Wendland") kernel in 2D, support radius 2h (docs/method-notes.md, "Kernel";
 //! the paper's W_ij in Eqs. 5-8).
 //!
 //!   W(q)  = a_d (1 - q/2)^4 (1 + 2q),        a_d = 7 / (4 pi h^2),  q = r/h <= 2

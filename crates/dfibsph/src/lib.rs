@@ -23,6 +23,7 @@ pub mod particles;
 pub mod plot;
 pub mod postprocess;
 pub mod probes;
+pub mod records;
 pub mod runner;
 pub mod scheme;
 pub mod setup;

@@ -250,10 +250,6 @@ impl NeighbourList {
             .zip(&self.f[s..s + n])
             .map(|(&j, &f)| Neighbour { j: j as usize, f })
     }
-
-    pub fn total_pairs(&self) -> usize {
-        self.count.iter().map(|&c| c as usize).sum()
-    }
 }
 
 #[cfg(test)]

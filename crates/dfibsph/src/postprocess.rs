@@ -30,50 +30,27 @@ pub(crate) fn read_err(path: &Path, reason: impl std::fmt::Display) -> PostError
     }
 }
 
-/// Read the rows of one body (by name, or the first body when `body` is None).
+/// Read the rows of one body (by name, or the first body when `body` is None), as the
+/// typed rows that wrote them (`records::ForceRow`).
 pub fn read_forces(path: &Path, body: Option<&str>) -> Result<ForceSeries, PostError> {
-    let mut rdr = csv::Reader::from_path(path).map_err(|e| read_err(path, e))?;
-    let headers = rdr.headers().map_err(|e| read_err(path, e))?.clone();
-    let col = |name: &str| {
-        headers
-            .iter()
-            .position(|h| h == name)
-            .ok_or_else(|| read_err(path, format!("no column {name:?}")))
+    use crate::records::{read_rows, ForceRow, FORCE_HEADER};
+    let rows: Vec<ForceRow> = read_rows(path, FORCE_HEADER).map_err(|e| PostError::Read {
+        path: e.path,
+        reason: e.reason,
+    })?;
+    let Some(name) = body.or(rows.first().map(|r| r.body.as_str())) else {
+        return Err(read_err(path, "no force samples"));
     };
-    let (cb, ct, ccd, ccl, cfx, cfx_ib) = (
-        col("body")?,
-        col("t")?,
-        col("cd")?,
-        col("cl")?,
-        col("fx")?,
-        col("fx_ib")?,
-    );
     let mut s = ForceSeries::default();
-    let mut first: Option<String> = None;
-    for (n, rec) in rdr.records().enumerate() {
-        let rec = rec.map_err(|e| read_err(path, e))?;
-        let name = &rec[cb];
-        let wanted = match body {
-            Some(b) => name == b,
-            None => first.get_or_insert_with(|| name.to_string()) == name,
-        };
-        if !wanted {
-            continue;
-        }
-        let num = |c: usize| -> Result<f64, PostError> {
-            rec[c]
-                .parse::<f64>()
-                .map_err(|e| read_err(path, format!("row {}: {e}", n + 2)))
-        };
-        let (cd, fx, fx_ib) = (num(ccd)?, num(cfx)?, num(cfx_ib)?);
-        s.t.push(num(ct)?);
-        s.cd.push(cd);
-        s.cl.push(num(ccl)?);
+    for r in rows.iter().filter(|r| r.body == name) {
+        s.t.push(r.t);
+        s.cd.push(r.cd);
+        s.cl.push(r.cl);
         // C from F_ib with the same normalisation as cd (cd / fx = 1 / (0.5 D))
-        s.cd_ib.push(if fx != 0.0 {
-            cd / fx * fx_ib
+        s.cd_ib.push(if r.fx != 0.0 {
+            r.cd / r.fx * r.fx_ib
         } else {
-            2.0 * fx_ib
+            2.0 * r.fx_ib
         });
     }
     if s.t.is_empty() {
@@ -319,19 +296,15 @@ pub fn morison_fits_per_period(
 /// `case.resolved.toml`.
 pub fn run_info(run_dir: &Path) -> Result<(f64, String, f64), PostError> {
     let path = run_dir.join("case.resolved.toml");
-    let text = std::fs::read_to_string(&path).map_err(|e| read_err(&path, e))?;
-    let table: toml::Table = toml::from_str(&text).map_err(|e| read_err(&path, e.message()))?;
-    let get = |sec: &str, key: &str| table.get(sec).and_then(|s| s.get(key)).cloned();
-    let period = get("derived", "period")
-        .and_then(|v| v.as_float())
-        .ok_or_else(|| read_err(&path, "no derived.period"))?;
-    let name = get("case", "name")
-        .and_then(|v| v.as_str().map(str::to_string))
-        .unwrap_or_default();
-    let cycles = get("run", "analysis_periods")
-        .and_then(|v| v.as_float())
-        .unwrap_or(1.0);
-    Ok((period, name, cycles))
+    let case = crate::case::read_resolved(&path).map_err(|e| PostError::Read {
+        path: path.display().to_string(),
+        reason: e.to_string(),
+    })?;
+    Ok((
+        case.derived.period,
+        case.case.name,
+        case.run.analysis_periods,
+    ))
 }
 
 #[cfg(test)]

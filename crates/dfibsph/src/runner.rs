@@ -2,7 +2,7 @@
 //! outputs (every file written aside and renamed into place), and summarise.
 //!
 //! Files in the output directory:
-//!   case.resolved.toml, forces.csv, gauges.csv, probes.csv, summary.json,
+//!   case.resolved.toml, forces.csv, gauges.csv, probes.csv (`records`), summary.json,
 //!   vtk/particles.pvd + vtk/snapshot_NNNNN.vtu, checkpoint.bin + checkpoint.prev.bin
 //!   (see `checkpoint`); after an instability vtk/unstable.vtu and vtk/last_good.vtu.
 
@@ -11,9 +11,10 @@ use crate::case::Case;
 use crate::checkpoint::{self, Checkpoint, CheckpointError, RunnerState};
 use crate::output::atomic::{remove_stale_temporaries, write_bytes_atomic};
 use crate::output::vtk::{write_vtu, Field, PointData, PvdSeries};
-use crate::probes::{self, gauge, line, ForceRow, FORCE_HEADER};
+use crate::probes::{self, gauge, line};
+use crate::records::{ProbeRow, Records, RowCounts, SeriesFiles};
 use crate::solver::{Instability, Solver};
-use crate::summary::{summarise, Summary};
+use crate::summary::{summarise, RunTotals, Summary};
 use glam::DVec2;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicUsize, Ordering};
@@ -80,7 +81,7 @@ impl Progress {
 #[derive(Clone, Debug)]
 pub struct RunOptions {
     pub out_dir: PathBuf,
-    /// Wall seconds between rewrites of the CSV files during the run.
+    /// Wall seconds between appends to the CSV files during the run.
     pub flush_seconds: f64,
     /// Wall seconds between progress reports.
     pub progress_seconds: f64,
@@ -111,15 +112,6 @@ impl RunOptions {
             .as_ref()
             .is_some_and(|s| s.load(Ordering::SeqCst) != 0)
     }
-}
-
-/// Time series gathered during a run.
-#[derive(Debug, Default, Clone, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct Records {
-    pub forces: Vec<ForceRow>,
-    pub gauge_t: Vec<f64>,
-    pub gauge_eta: Vec<Vec<f64>>,
-    pub probe_lines: Vec<String>,
 }
 
 /// Run a case to its end time (or, with `opts.resume`, continue it from its newest
@@ -183,6 +175,7 @@ struct RunState<'a> {
     out: &'a Path,
     solver: Solver,
     rec: Records,
+    files: SeriesFiles,
     pvd: PvdSeries,
     next_sample: f64,
     next_snapshot: f64,
@@ -199,14 +192,13 @@ impl<'a> RunState<'a> {
     fn fresh(case: &'a Case, out: &'a Path, backend: BackendKind) -> Result<Self, RunError> {
         let started = Instant::now();
         let solver = Solver::with_backend(case, backend);
+        let files = SeriesFiles::create(out, case).map_err(io_err(out))?;
         let mut st = RunState {
             case,
             out,
             solver,
-            rec: Records {
-                gauge_eta: vec![Vec::new(); case.gauges.len()],
-                ..Default::default()
-            },
+            rec: Records::for_case(case),
+            files,
             pvd: PvdSeries::new(out.join("vtk").join("particles.pvd")),
             next_sample: 0.0,
             next_snapshot: case.run.snapshot_start,
@@ -240,13 +232,20 @@ impl<'a> RunState<'a> {
             })
         };
         let r = ck.runner;
-        if r.records.gauge_eta.len() != case.gauges.len()
-            || r.probe_cycle.len() != case.line_probes.len()
-        {
+        if r.probe_cycle.len() != case.line_probes.len() {
             return Err(inconsistent("probe records do not match the case".into()));
         }
         let mut solver = Solver::with_backend(case, backend);
         solver.restore(ck.solver).map_err(inconsistent)?;
+        let (files, rec) = SeriesFiles::resume(out, case, r.series).map_err(|e| {
+            RunError::Checkpoint(CheckpointError::Corrupted {
+                path: e.path,
+                reason: format!(
+                    "{}; the series files do not continue the checkpoint",
+                    e.reason
+                ),
+            })
+        })?;
         let pvd = PvdSeries::with_entries(out.join("vtk").join("particles.pvd"), r.pvd_entries);
         if !pvd.entries().is_empty() {
             pvd.rewrite().map_err(io_err(pvd.path()))?;
@@ -255,7 +254,8 @@ impl<'a> RunState<'a> {
             case,
             out,
             solver,
-            rec: r.records,
+            rec,
+            files,
             pvd,
             next_sample: r.next_sample,
             next_snapshot: r.next_snapshot,
@@ -271,44 +271,70 @@ impl<'a> RunState<'a> {
         self.wall_before + self.started.elapsed().as_secs_f64()
     }
 
-    /// Copy the whole state into `ck`, reusing its allocations.
-    fn fill_checkpoint(&self, ck: &mut Checkpoint) {
-        ck.solver = self.solver.state();
-        let r = &mut ck.runner;
+    /// Copy the state held in memory for a replay into `recent`, reusing its
+    /// allocations: the solver, the schedule, and the rows recorded so far.
+    fn keep_recent(&self, recent: &mut Recent) {
+        recent.ck.solver = self.solver.state();
+        self.fill_runner(&mut recent.ck.runner);
+        recent.rows = self.rec.rows();
+    }
+
+    fn fill_runner(&self, r: &mut RunnerState) {
         r.next_sample = self.next_sample;
         r.next_snapshot = self.next_snapshot;
         r.next_checkpoint = self.next_checkpoint;
         r.probe_cycle.clone_from(&self.probe_cycle);
         r.particle_steps = self.particle_steps;
         r.wall_seconds = self.wall_seconds();
-        r.records.clone_from(&self.rec);
+        r.series = self.files.marks();
         r.pvd_entries.clear();
         r.pvd_entries.extend_from_slice(self.pvd.entries());
     }
 
     /// The whole state as a checkpoint.
     fn to_checkpoint(&self) -> Checkpoint {
+        let mut runner = RunnerState::default();
+        self.fill_runner(&mut runner);
         Checkpoint {
             program_version: env!("CARGO_PKG_VERSION").to_string(),
             case_fingerprint: checkpoint::fingerprint(self.case),
             case_name: self.case.case.name.clone(),
             solver: self.solver.state(),
-            runner: RunnerState {
-                next_sample: self.next_sample,
-                next_snapshot: self.next_snapshot,
-                next_checkpoint: self.next_checkpoint,
-                probe_cycle: self.probe_cycle.clone(),
-                particle_steps: self.particle_steps,
-                wall_seconds: self.wall_seconds(),
-                records: self.rec.clone(),
-                pvd_entries: self.pvd.entries().to_vec(),
-            },
+            runner,
         }
     }
 
+    /// The state `recent` held: the solver, the schedule and the records as they were.
+    /// The series files are left as they are: the replay from here appends only the rows
+    /// they do not hold yet, which are the rows the interrupted leg recorded.
+    fn rewind(&mut self, recent: Recent) -> Result<(), RunError> {
+        let r = recent.ck.runner;
+        self.solver.restore(recent.ck.solver).map_err(|reason| {
+            RunError::Checkpoint(CheckpointError::Corrupted {
+                path: "the state held in memory".into(),
+                reason,
+            })
+        })?;
+        self.next_sample = r.next_sample;
+        self.next_snapshot = r.next_snapshot;
+        self.next_checkpoint = r.next_checkpoint;
+        self.probe_cycle = r.probe_cycle;
+        self.particle_steps = r.particle_steps;
+        self.pvd = PvdSeries::with_entries(self.pvd.path().to_path_buf(), r.pvd_entries);
+        self.rec.truncate(recent.rows);
+        Ok(())
+    }
+
+    /// Append the rows recorded since the last flush to the CSV files.
+    fn flush_series(&mut self) -> Result<(), RunError> {
+        self.files
+            .append(self.case, &self.rec)
+            .map_err(io_err(self.out))
+    }
+
     /// Write the CSVs and a checkpoint of the current state.
-    fn write_checkpoint(&self) -> Result<PathBuf, RunError> {
-        write_series(self.case, self.out, &self.rec)?;
+    fn write_checkpoint(&mut self) -> Result<PathBuf, RunError> {
+        self.flush_series()?;
         let path = self.out.join(checkpoint::FILE);
         checkpoint::write(self.out, &self.to_checkpoint())
             .map(|(p, _)| p)
@@ -327,7 +353,10 @@ impl<'a> RunState<'a> {
         progress: &mut impl FnMut(&Progress),
     ) -> Result<(), RunError> {
         let (mut last_flush, mut last_progress) = (Instant::now(), Instant::now());
-        let mut recent = self.to_checkpoint();
+        let mut recent = Recent {
+            ck: self.to_checkpoint(),
+            rows: self.rec.rows(),
+        };
         while !self.done() {
             if opts.stop_requested() {
                 let checkpoint = self.write_checkpoint()?;
@@ -337,8 +366,8 @@ impl<'a> RunState<'a> {
                     checkpoint,
                 });
             }
-            if self.solver.progress.step >= recent.solver.progress.step + RECENT_EVERY {
-                self.fill_checkpoint(&mut recent);
+            if self.solver.progress.step >= recent.ck.solver.progress.step + RECENT_EVERY {
+                self.keep_recent(&mut recent);
             }
             let before = self.solver.progress.step;
             self.step_and_observe()
@@ -352,7 +381,7 @@ impl<'a> RunState<'a> {
                 }
             }
             if last_flush.elapsed().as_secs_f64() > opts.flush_seconds {
-                write_series(self.case, self.out, &self.rec)?;
+                self.flush_series()?;
                 last_flush = Instant::now();
             }
             if last_progress.elapsed().as_secs_f64() > opts.progress_seconds {
@@ -417,20 +446,16 @@ impl<'a> RunState<'a> {
     /// as it was; otherwise the state of the step before is rebuilt by replaying from
     /// `recent`, the copy of the state kept every `RECENT_EVERY` steps (a copy before
     /// every step would cost about 3 % of the run, see docs/reliability.md).
-    fn failed(&mut self, e: RunError, before: u64, recent: Checkpoint) -> RunError {
+    fn failed(&mut self, e: RunError, before: u64, recent: Recent) -> RunError {
         if !matches!(e, RunError::Unstable(_)) {
             return e;
         }
         let result = (|| {
-            write_series(self.case, self.out, &self.rec)?;
+            self.flush_series()?;
             write_particles(&self.solver, &self.out.join("vtk").join("unstable.vtu"))?;
             if self.solver.progress.step != before {
-                let mut good =
-                    RunState::resume(self.case, self.out, recent, self.solver.backend_kind())?;
-                good.wall_before = self.wall_before;
-                good.started = self.started;
-                good.replay(before)?;
-                *self = good;
+                self.rewind(recent)?;
+                self.replay(before)?;
             }
             write_particles(&self.solver, &self.out.join("vtk").join("last_good.vtu"))?;
             self.write_checkpoint()
@@ -452,15 +477,37 @@ impl<'a> RunState<'a> {
         if case.run.checkpoint_every > 0.0 {
             self.write_checkpoint()?;
         } else {
-            write_series(case, out, &self.rec)?;
+            self.flush_series()?;
         }
-        let wall = self.wall_seconds();
-        let summary = summarise(case, &self.solver, &self.rec, wall, self.particle_steps);
+        let progress = &self.solver.progress;
+        let totals = RunTotals {
+            counts: self.solver.counts(),
+            steps: progress.step,
+            time: progress.time,
+            left_domain: progress.left_domain,
+            captured_by_bodies: progress.captured,
+            inside_mass: progress
+                .body_samples
+                .iter()
+                .map(|s| s.force.inside_mass)
+                .collect(),
+            wall_seconds: self.wall_seconds(),
+            particle_steps: self.particle_steps,
+        };
+        let summary = summarise(case, &self.rec, &totals);
         let path = out.join("summary.json");
         let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
         write_bytes_atomic(&path, json.as_bytes()).map_err(io_err(&path))?;
         Ok(summary)
     }
+}
+
+/// A copy of the state held in memory, from which the step before an instability is
+/// replayed: a checkpoint (never written) and the rows recorded up to it.
+#[derive(Clone)]
+struct Recent {
+    ck: Checkpoint,
+    rows: RowCounts,
 }
 
 /// Steps between the copies of the state held in memory, from which the step before an
@@ -477,8 +524,7 @@ fn first_checkpoint_time(case: &Case) -> f64 {
 
 /// Record forces and gauges at the current state, and schedule the next sample.
 fn sample(case: &Case, solver: &Solver, rec: &mut Records, next: &mut f64) {
-    rec.forces
-        .extend(probes::force_rows(solver, case.derived.reference_length));
+    rec.forces.extend(probes::force_rows(solver, case));
     if !case.gauges.is_empty() {
         rec.gauge_t.push(solver.progress.time);
         let seen = solver.observe();
@@ -516,51 +562,20 @@ fn sample_line_probes(
             for at in line::points(lp.x, lp.y, lp.points) {
                 let (u, p) = line::interpolate(&fields, &seen.cells, &seen.kernel, at)
                     .unwrap_or((DVec2::splat(f64::NAN), f64::NAN));
-                rec.probe_lines.push(format!(
-                    "{},{},{:?},{:?},{:?},{:?},{:?},{:?}",
-                    lp.name, c, ph, at.x, at.y, u.x, u.y, p
-                ));
+                rec.probes.push(ProbeRow {
+                    probe: lp.name.clone(),
+                    cycle: c,
+                    phase: ph,
+                    x: at.x,
+                    y: at.y,
+                    u: u.x,
+                    v: u.y,
+                    p: p - seen.background_pressure,
+                });
             }
             cycle[k] += 1;
         }
     }
-}
-
-/// Rewrite forces.csv, gauges.csv and probes.csv whole.
-fn write_series(case: &Case, out: &Path, rec: &Records) -> Result<(), RunError> {
-    let mut s = String::with_capacity(rec.forces.len() * 200);
-    s.push_str(FORCE_HEADER);
-    s.push('\n');
-    for r in &rec.forces {
-        s.push_str(&r.csv_line(&case.bodies[r.body].name));
-        s.push('\n');
-    }
-    let path = out.join("forces.csv");
-    write_bytes_atomic(&path, s.as_bytes()).map_err(io_err(&path))?;
-
-    let mut s = String::from("t");
-    for g in &case.gauges {
-        s.push(',');
-        s.push_str(&g.name);
-    }
-    s.push('\n');
-    for (k, t) in rec.gauge_t.iter().enumerate() {
-        s.push_str(&format!("{t:?}"));
-        for series in &rec.gauge_eta {
-            s.push_str(&format!(",{:?}", series[k]));
-        }
-        s.push('\n');
-    }
-    let path = out.join("gauges.csv");
-    write_bytes_atomic(&path, s.as_bytes()).map_err(io_err(&path))?;
-
-    let mut s = String::from("probe,cycle,phase,x,y,u,v,p\n");
-    for l in &rec.probe_lines {
-        s.push_str(l);
-        s.push('\n');
-    }
-    let path = out.join("probes.csv");
-    write_bytes_atomic(&path, s.as_bytes()).map_err(io_err(&path))
 }
 
 /// Write a VTU snapshot of the current state and add it to the PVD series.
@@ -585,7 +600,12 @@ pub fn write_particles(solver: &Solver, path: &Path) -> Result<(), RunError> {
     let vel: Vec<DVec2> = order.iter().map(|&i| p.v[i]).collect();
     let kind: Vec<i32> = order.iter().map(|&i| p.kind[i] as i32).collect();
     let id: Vec<i32> = order.iter().map(|&i| p.id[i] as i32).collect();
-    let (pr, rho, eta, w) = (pick(&p.p), pick(&p.rho), pick(&p.eta), pick(&vort));
+    let (pr, rho, eta, w) = (
+        pick(&seen.gauge_pressure()),
+        pick(&p.rho),
+        pick(&p.eta),
+        pick(&vort),
+    );
     let fields = [
         Field {
             name: "velocity",

@@ -1,6 +1,6 @@
 //! Case -> initial particles and bodies: a square lattice of fluid particles with
 //! hydrostatic density, layers of dynamic wall particles, and body-fitted particles
-//! filling each immersed body (METHOD.md, "Particles").
+//! filling each immersed body (docs/method-notes.md, "Particles").
 
 use crate::body::shape::FillParticle;
 use crate::body::{Body, BodyLayout, Circle, Motion, Oscillation, Stationary};

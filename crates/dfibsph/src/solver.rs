@@ -1,5 +1,5 @@
 //! The solver: particles, bodies and the scheme advanced one Beeman step at a time
-//! (METHOD.md, "Time integration", steps 1-7). Observers (probes, output) read its state
+//! (docs/method-notes.md, "Time integration", steps 1-7). Observers (probes, output) read its state
 //! between steps.
 
 use crate::backend::{Backend, BackendKind, Setting, Stage};
@@ -109,18 +109,27 @@ pub struct Observed {
     pub cells: CellList,
     pub kernel: Wendland,
     pub period: DVec2,
+    /// p_b of the equation of state (Eq. 6): the particles' `p` includes it.
+    pub background_pressure: f64,
     correction_min_eigenvalue: f64,
     correction_mode: CorrectionMode,
 }
 
 impl Observed {
-    fn new(particles: Particles, grid: CellGrid, scheme: &Scheme, period: DVec2) -> Self {
+    fn new(
+        particles: Particles,
+        grid: CellGrid,
+        scheme: &Scheme,
+        period: DVec2,
+        background_pressure: f64,
+    ) -> Self {
         let cells = CellList::build(grid, &particles.x);
         Observed {
             particles,
             cells,
             kernel: scheme.kernel,
             period,
+            background_pressure,
             correction_min_eigenvalue: scheme.correction_min_eigenvalue,
             correction_mode: scheme.correction_mode,
         }
@@ -128,6 +137,13 @@ impl Observed {
 
     pub fn fields(&self) -> Fields<'_> {
         Fields::of(&self.particles, &[], self.period)
+    }
+
+    /// The pressure a user reads: relative to the ambient state, p - p_b (zero at a free
+    /// surface, and at rho = rho0 in a closed cell), for each particle.
+    pub fn gauge_pressure(&self) -> Vec<f64> {
+        let pb = self.background_pressure;
+        self.particles.p.iter().map(|p| p - pb).collect()
     }
 
     /// Vorticity of every particle (with the scheme's kernel gradient correction).
@@ -156,6 +172,7 @@ pub struct Solver {
     pub damping: Vec<DampingLayer>,
     pub period: DVec2,
     pub density_band: [f64; 2],
+    background_pressure: f64,
     /// The time step below which the run stops as unstable (numerics.min_time_step).
     pub min_time_step: f64,
     pub forcing: Forcing,
@@ -216,6 +233,7 @@ impl Solver {
             damping: init.damping,
             period: init.period,
             density_band: case.numerics.density_ratio_band,
+            background_pressure: case.numerics.background_pressure,
             min_time_step: case.numerics.min_time_step,
             forcing: case.numerics.forcing,
             predictor_body: case.numerics.predictor_body,
@@ -264,6 +282,7 @@ impl Solver {
                 self.grid,
                 &self.scheme,
                 self.period,
+                self.background_pressure,
             )
         })
     }

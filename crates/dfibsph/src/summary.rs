@@ -6,18 +6,20 @@ use crate::analysis::{
     standard_error_over_periods, time_mean, time_rms, window, Morison,
 };
 use crate::case::Case;
-use crate::runner::Records;
-use crate::solver::Solver;
-use serde::Serialize;
+use crate::records::Records;
+use serde::{Deserialize, Serialize};
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Summary {
     pub version: String,
     pub case: String,
     pub particles: ParticleCounts,
     pub steps: u64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub simulated_time: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub wall_seconds: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub particle_steps_per_second: f64,
     pub left_domain: usize,
     pub captured_by_bodies: usize,
@@ -26,7 +28,7 @@ pub struct Summary {
     pub gauges: Vec<GaugeSummary>,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct ParticleCounts {
     pub fluid: usize,
     pub wall: usize,
@@ -34,9 +36,11 @@ pub struct ParticleCounts {
     pub total: usize,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct MorisonFit {
+    #[serde(deserialize_with = "nan_if_null")]
     pub c_d: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub c_i: f64,
 }
 
@@ -51,7 +55,7 @@ impl From<Morison> for MorisonFit {
 
 /// The three Morison fits of one record: first harmonics, least squares, at the
 /// instants (`analysis::morison_fits`).
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct MorisonFits {
     pub first_harmonics: MorisonFit,
     pub least_squares: MorisonFit,
@@ -69,19 +73,23 @@ impl From<[Morison; 3]> for MorisonFits {
 }
 
 /// The three fits over one whole period of the analysis window.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct PeriodSummary {
     /// Start time of the period.
+    #[serde(deserialize_with = "nan_if_null")]
     pub start: f64,
     #[serde(flatten)]
     pub fits: MorisonFits,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct BodySummary {
     pub name: String,
+    #[serde(deserialize_with = "nan_if_null")]
     pub cd_rms: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub cl_rms: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub cl_mean: f64,
     /// Morison c_d, c_i from F = F_ib + M_in a_s (the force on the body).
     pub morison: MorisonFit,
@@ -97,43 +105,69 @@ pub struct BodySummary {
     /// (`analysis::morison_fits_per_period`).
     pub morison_per_period: Vec<PeriodSummary>,
     /// Standard error of the mean of the per-period values: how far the coefficients
-    /// above may move by the noise from period to period alone (NaN, written as null,
-    /// for one period).
-    pub morison_standard_error: MorisonFits,
+    /// above may move by the noise from period to period alone; null (not available)
+    /// with fewer than two analysed periods.
+    pub morison_standard_error: Option<MorisonFits>,
     pub cd_peak_f_over_f0: Option<f64>,
     pub cl_peak_f_over_f0: Option<f64>,
+    #[serde(deserialize_with = "nan_if_null")]
     pub inside_mass: f64,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct GaugeSummary {
     pub name: String,
+    #[serde(deserialize_with = "nan_if_null")]
     pub x: f64,
+    #[serde(deserialize_with = "nan_if_null")]
     pub eta_rms: f64,
     pub peak_f_over_f0: Option<f64>,
+}
+
+/// serde_json writes a NaN as null; read null back as NaN.
+fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> {
+    Option::<f64>::deserialize(d).map(|v| v.unwrap_or(f64::NAN))
+}
+
+/// Read a `summary.json` back.
+pub fn read(path: &std::path::Path) -> Result<Summary, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
 }
 
 /// Frequencies below this (in f/f0) are not taken as spectral peaks (slow drift).
 const MIN_PEAK_F: f64 = 0.25;
 
-pub fn summarise(
-    case: &Case,
-    solver: &Solver,
-    rec: &Records,
-    wall_seconds: f64,
-    particle_steps: f64,
-) -> Summary {
-    let end = solver.progress.time;
+/// What a summary needs of a run besides its records.
+#[derive(Debug, Clone, Default)]
+pub struct RunTotals {
+    /// Fluid, wall and body particles at the end.
+    pub counts: [usize; 3],
+    pub steps: u64,
+    pub time: f64,
+    pub left_domain: usize,
+    pub captured_by_bodies: usize,
+    /// M_in of each body at the end.
+    pub inside_mass: Vec<f64>,
+    pub wall_seconds: f64,
+    pub particle_steps: f64,
+}
+
+/// The summary of a run from its records (the analysis window is the last
+/// `run.analysis_periods` periods before `totals.time`).
+pub fn summarise(case: &Case, rec: &Records, totals: &RunTotals) -> Summary {
+    let end = totals.time;
     let t0 = (end - case.run.analysis_periods * case.derived.period).max(0.0);
     let f0 = 1.0 / case.derived.period;
-    let kc = case.flow.keulegan_carpenter;
+    // KC = U T / D (U = 1)
+    let kc = case.derived.period / case.derived.reference_length;
     let q = 0.5 * case.derived.reference_length;
     let bodies = case
         .bodies
         .iter()
         .enumerate()
         .map(|(b, spec)| {
-            let rows: Vec<_> = rec.forces.iter().filter(|r| r.body == b).collect();
+            let rows: Vec<_> = rec.forces.iter().filter(|r| r.body == spec.name).collect();
             let t: Vec<f64> = rows.iter().map(|r| r.t).collect();
             let w = window(&t, t0, end);
             let t = &t[w.clone()];
@@ -152,7 +186,7 @@ pub fn summarise(
                 morison_ib: morison_coefficients(t, &cd_ib, kc).into(),
                 morison_least_squares: least_squares.into(),
                 morison_at_instants: at_instants.into(),
-                morison_standard_error: standard_error_over_periods(&per_period).into(),
+                morison_standard_error: standard_error_over_periods(&per_period).map(Into::into),
                 morison_per_period: per_period
                     .iter()
                     .map(|p| PeriodSummary {
@@ -162,12 +196,7 @@ pub fn summarise(
                     .collect(),
                 cd_peak_f_over_f0: peak_f_over_f0(&spectrum(t, &cd, f0), MIN_PEAK_F),
                 cl_peak_f_over_f0: peak_f_over_f0(&spectrum(t, &cl, f0), MIN_PEAK_F),
-                inside_mass: solver
-                    .progress
-                    .body_samples
-                    .get(b)
-                    .map(|s| s.force.inside_mass)
-                    .unwrap_or(0.0),
+                inside_mass: totals.inside_mass.get(b).copied().unwrap_or(0.0),
             }
         })
         .collect();
@@ -192,7 +221,8 @@ pub fn summarise(
             }
         })
         .collect();
-    let [fluid, wall, body] = solver.counts();
+    let [fluid, wall, body] = totals.counts;
+    let wall_seconds = totals.wall_seconds;
     Summary {
         version: env!("CARGO_PKG_VERSION").to_string(),
         case: case.case.name.clone(),
@@ -202,16 +232,16 @@ pub fn summarise(
             body,
             total: fluid + wall + body,
         },
-        steps: solver.progress.step,
-        simulated_time: solver.progress.time,
+        steps: totals.steps,
+        simulated_time: totals.time,
         wall_seconds,
         particle_steps_per_second: if wall_seconds > 0.0 {
-            particle_steps / wall_seconds
+            totals.particle_steps / wall_seconds
         } else {
             0.0
         },
-        left_domain: solver.progress.left_domain,
-        captured_by_bodies: solver.progress.captured,
+        left_domain: totals.left_domain,
+        captured_by_bodies: totals.captured_by_bodies,
         analysis_window: [t0, end],
         bodies,
         gauges,

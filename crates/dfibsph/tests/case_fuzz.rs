@@ -42,7 +42,6 @@ const SCHEMA: &[(&str, bool, &[&str])] = &[
             "body_outline_offset",
             "forcing",
             "predictor_body",
-            "predictor_forcing",
             "body_no_slip",
             "no_slip_max_factor",
             "wall_layers",

@@ -1,8 +1,13 @@
 //! A tank at rest (free surface, gravity, no body) stays at rest: after settling, the
-//! pressure near the bottom is within 1 % of rho g L of rho g (L - y) (issue 2's target),
+//! pressure near the bottom is within 1 % of rho g L of rho g (L - y),
 //! and no particle crosses a wall.
 //! Re = 10 damps the sloshing that the initial adjustment of the wall layers starts, and
 //! the pressure is averaged over the last time unit, so the test sees the settled state.
+//! The tank runs with the paper's corrected kernel gradient (Eq. 8, `kernel_correction
+//! = "all"`): with the default plain gradients the pressure near the bottom reads 5.6 %
+//! of rho g L high, because the plain SPH gradient of a linear field on a lattice at
+//! h = 1.2 dx is 0.964 of the exact one, so the pressure that holds the liquid up is
+//! higher by about that factor (docs/method-notes.md, "Kernel gradient correction").
 //! The depth is 40 particle spacings: the pressure's deficit is a resolution effect of
 //! the free surface (at y = 0.2 L it was 1.9 % of rho g L with 20 spacings, 0.4-0.5 %
 //! with 40), so at 20 spacings the bottom pressure missed the 1 % by up to 0.8 %.
@@ -22,6 +27,7 @@ keulegan_carpenter = 5
 froude = 0.35
 [numerics]
 dx = 0.025
+kernel_correction = "all"
 [tank]
 length = 2
 height = 1.5

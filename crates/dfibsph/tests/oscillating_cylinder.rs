@@ -1,7 +1,7 @@
 //! A coarse run of the validation case (cases/dutsch-kc5-quick.toml: dx = 0.1 D, 2
 //! periods, 6 D x 6 D periodic cell) checks the Morison coefficients of the in-line force
 //! against Dütsch, Durst, Becker & Lienhart (1998), J. Fluid Mech. 360, 249-271:
-//! c_d = 2.10, c_i = 1.45 (shared/validation/README.md).
+//! c_d = 2.10, c_i = 1.45 (cases/validation/REFERENCES.md).
 //!
 //! At dx = 0.1 D the Stokes layer (thickness sqrt(2 nu / omega) = 0.13 D) spans about one
 //! particle, so the coarse run is not expected to match: measured here, with the default

@@ -306,9 +306,13 @@ pub fn morison_fits_per_period(t: &[f64], c_inline: &[f64], kc: f64) -> Vec<Peri
 }
 
 /// Standard error of the mean over the periods of each fit's `cd` and `ci`
-/// ([`mean_and_standard_error`]), in the order of [`PeriodFits::fits`].
-pub fn standard_error_over_periods(periods: &[PeriodFits]) -> [Morison; 3] {
-    std::array::from_fn(|f| {
+/// ([`mean_and_standard_error`]), in the order of [`PeriodFits::fits`]; none for fewer
+/// than two periods, where the scatter from period to period is not known.
+pub fn standard_error_over_periods(periods: &[PeriodFits]) -> Option<[Morison; 3]> {
+    if periods.len() < 2 {
+        return None;
+    }
+    Some(std::array::from_fn(|f| {
         let of = |get: fn(&Morison) -> f64| {
             let v: Vec<f64> = periods.iter().map(|p| get(&p.fits[f])).collect();
             mean_and_standard_error(&v).1
@@ -317,7 +321,7 @@ pub fn standard_error_over_periods(periods: &[PeriodFits]) -> [Morison; 3] {
             cd: of(|m| m.cd),
             ci: of(|m| m.ci),
         }
-    })
+    }))
 }
 
 /// Mean and standard error of the mean, `s/sqrt(n)` with the sample standard deviation
@@ -762,7 +766,8 @@ mod tests {
         let (mean, se) = mean_and_standard_error(&fh);
         assert_relative_eq!(mean, 2.1, max_relative = 1e-3);
         assert_relative_eq!(se, 0.1 / 3f64.sqrt(), max_relative = 1e-2);
-        for m in standard_error_over_periods(&per) {
+        assert!(standard_error_over_periods(&per[..1]).is_none());
+        for m in standard_error_over_periods(&per).unwrap() {
             assert_relative_eq!(m.cd, 0.1 / 3f64.sqrt(), max_relative = 1e-2);
             assert!(m.ci < 1e-3, "{m:?}");
         }

@@ -335,7 +335,8 @@ impl FastEvaluator {
             .with_min_len(MIN_LEN)
             .for_each(|(i, (c, grad))| {
                 let (a, g, raw) = self.moment_sums::<PERIODIC>(i);
-                *c = correction_of(a, g, kind[i], mode, s.correction_min_eigenvalue);
+                let near = mode.needs_body_neighbours() && self.touches_body(kind, i);
+                *c = correction_of(a, g, kind[i], near, mode, s.correction_min_eigenvalue);
                 *grad = c.l_rho * raw;
             });
         // the curvature's pressure sum visits only fluid particles within a support of
@@ -354,6 +355,17 @@ impl FastEvaluator {
 
     /// A_i, G_i and the raw density-gradient sum of particle i.
     #[inline(always)]
+    /// Whether particle i is a body particle or has one within its support (its
+    /// non-wall pairs of this evaluation).
+    fn touches_body(&self, kind: &[Kind], i: usize) -> bool {
+        kind[i] == Kind::Body
+            || self
+                .pairs
+                .nonwall_of(i)
+                .iter()
+                .any(|&j| kind[j as usize] == Kind::Body)
+    }
+
     fn moment_sums<const PERIODIC: bool>(&self, i: usize) -> (DMat2, DVec2, DVec2) {
         let k = &self.scheme.kernel;
         let pl = &self.payload;
@@ -871,6 +883,7 @@ mod tests {
         for mode in [
             CorrectionMode::None,
             CorrectionMode::OutsideBodies,
+            CorrectionMode::AwayFromBodies,
             CorrectionMode::All,
         ] {
             for no_slip in [

@@ -1,5 +1,5 @@
 //! The virtual force of the direct-forcing immersed boundary and the force it puts on
-//! each body (paper Eqs. 9-11, 22-24; METHOD.md, "Force on the body").
+//! each body (paper Eqs. 9-11, 22-24; docs/method-notes.md, "Force on the body").
 
 use crate::backend::BodyKinematics;
 use crate::particles::{Kind, Particles, NO_BODY};

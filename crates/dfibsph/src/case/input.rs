@@ -47,8 +47,6 @@ pub struct NumericsSection {
     pub forcing: Option<crate::body::forcing::Forcing>,
     pub body_layout: Option<crate::body::BodyLayout>,
     pub predictor_body: Option<crate::body::forcing::PredictorBody>,
-    /// Older spelling: true is predictor_body = "velocity", false "paper".
-    pub predictor_forcing: Option<bool>,
     pub body_no_slip: Option<crate::equations::momentum::BodyNoSlip>,
     pub no_slip_max_factor: Option<f64>,
     pub wall_layers: Option<i64>,

@@ -3,15 +3,16 @@
 //! The format is documented key by key in `docs/case-format.md`.
 //!
 //! Units are non-dimensional: the first body's diameter D, the oscillation velocity
-//! amplitude U = 1 and the reference density rho0 = 1 (METHOD.md, "Units").
+//! amplitude U = 1 and the reference density rho0 = 1 (docs/method-notes.md, "Units").
 
 mod input;
 mod resolve;
 
 pub use input::CaseInput;
 pub use resolve::{
-    BodyMotion, Case, GaugeSpec, LineProbeSpec, ResolvedBody, ResolvedNumerics, ResolvedRun,
-    ResolvedTank, BYTES_PER_PARTICLE,
+    memory_warning, BodyMotion, Case, GaugeSpec, LineProbeSpec, ResolvedBody, ResolvedNumerics,
+    ResolvedRun, ResolvedTank, BYTES_PER_PARTICLE, DEFAULT_DENSITY_RATIO_BAND,
+    DEFAULT_KERNEL_CORRECTION,
 };
 
 use std::path::Path;
@@ -42,12 +43,27 @@ impl CaseError {
 
 /// Read, parse, validate and resolve a case file.
 pub fn load(path: &Path) -> Result<Case, CaseError> {
-    let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| CaseError::Io {
-        file: file.clone(),
-        reason: e.to_string(),
-    })?;
+    let (text, file) = read_text(path)?;
     parse(&text, &file)
+}
+
+/// The text of a file and its name for messages.
+fn read_text(path: &Path) -> Result<(String, String), CaseError> {
+    let file = path.display().to_string();
+    match std::fs::read_to_string(path) {
+        Ok(text) => Ok((text, file)),
+        Err(e) => Err(CaseError::Io {
+            file,
+            reason: e.to_string(),
+        }),
+    }
+}
+
+/// The resolved case a run wrote (`case.resolved.toml`), read back as the `Case` that
+/// wrote it.
+pub fn read_resolved(path: &Path) -> Result<Case, CaseError> {
+    let (text, file) = read_text(path)?;
+    toml::from_str(&text).map_err(|e| syntax_error(&e, &text, &file))
 }
 
 /// Parse, validate and resolve case text; `file` names it in messages.

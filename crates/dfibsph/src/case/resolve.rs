@@ -2,12 +2,12 @@
 
 use super::input::*;
 use super::CaseError;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::f64::consts::PI;
 
 /// A case with every default and derived value filled in; written to
 /// `case.resolved.toml` by a run.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Case {
     pub case: CaseInfo,
     pub flow: ResolvedFlow,
@@ -21,21 +21,23 @@ pub struct Case {
     pub line_probes: Vec<LineProbeSpec>,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct CaseInfo {
     pub name: String,
     pub description: String,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct ResolvedFlow {
     pub reynolds: f64,
-    pub keulegan_carpenter: f64,
+    /// KC = U T / D; none for a case without an oscillating body.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub keulegan_carpenter: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub froude: Option<f64>,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct ResolvedNumerics {
     pub dx: f64,
     pub h_over_dx: f64,
@@ -62,7 +64,7 @@ pub struct ResolvedNumerics {
     pub max_particles: usize,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct ResolvedTank {
     pub length: f64,
     pub height: f64,
@@ -75,20 +77,20 @@ pub struct ResolvedTank {
     pub periodic_y: bool,
 }
 
-#[derive(Debug, Clone, Copy, Serialize)]
+#[derive(Debug, Clone, Copy, Serialize, Deserialize)]
 pub struct Block {
     pub min: [f64; 2],
     pub max: [f64; 2],
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum BodyMotion {
     Oscillate,
     Fixed,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct ResolvedBody {
     pub name: String,
     pub shape: String,
@@ -103,7 +105,7 @@ pub struct ResolvedBody {
     pub submergence: Option<f64>,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct ResolvedRun {
     pub end_time: f64,
     pub periods: f64,
@@ -115,13 +117,13 @@ pub struct ResolvedRun {
     pub checkpoint_every: f64,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct GaugeSpec {
     pub name: String,
     pub x: f64,
 }
 
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct LineProbeSpec {
     pub name: String,
     pub x: f64,
@@ -131,7 +133,7 @@ pub struct LineProbeSpec {
 }
 
 /// Quantities derived from the case (non-dimensional, D = 1st body's diameter, U = 1).
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct Derived {
     pub reference_length: f64,
     pub velocity_amplitude: f64,
@@ -188,444 +190,76 @@ fn required<T>(key: &str, v: Option<T>) -> Result<T, CaseError> {
 pub const BYTES_PER_PARTICLE: f64 = 1100.0;
 
 impl CaseInput {
+    /// Validate every section and fill in every default and derived value. Each section
+    /// of the case file is resolved by its own function, in the order in which they
+    /// depend on each other: flow and numerics, the tank, the flow's scales (from the
+    /// first body), the bodies, the sound speed and background pressure, the run, the
+    /// probes, and the size and time-step estimates.
     pub fn resolve(self) -> Result<Case, CaseError> {
         let info = self.case.unwrap_or_default();
-        let flow = self.flow.unwrap_or_default();
-        let num = self.numerics.unwrap_or_default();
-        let tank = required("tank", self.tank)?;
-        let run = self.run.unwrap_or_default();
-
-        let reynolds = positive("flow.reynolds", required("flow.reynolds", flow.reynolds)?)?;
-        let kc = positive(
-            "flow.keulegan_carpenter",
-            required("flow.keulegan_carpenter", flow.keulegan_carpenter)?,
-        )?;
-        let froude = match flow.froude {
-            Some(f) => Some(positive("flow.froude", f)?),
-            None => None,
-        };
-
-        let dx = positive("numerics.dx", required("numerics.dx", num.dx)?)?;
-        let h_over_dx = in_range("numerics.h_over_dx", num.h_over_dx.unwrap_or(1.2), 1.0, 3.0)?;
-        let delta = in_range("numerics.delta", num.delta.unwrap_or(0.1), 0.0, 1.0)?;
-        let cfl = in_range("numerics.cfl", num.cfl.unwrap_or(0.2), 1e-3, 1.0)?;
-        let ssf = in_range(
-            "numerics.sound_speed_factor",
-            num.sound_speed_factor.unwrap_or(10.0),
-            1.0,
-            1000.0,
-        )?;
-        let min_eig = in_range(
-            "numerics.correction_min_eigenvalue",
-            num.correction_min_eigenvalue.unwrap_or(0.3),
-            1e-3,
-            1.0,
-        )?;
-        let outline_offset = in_range(
-            "numerics.body_outline_offset",
-            num.body_outline_offset.unwrap_or(0.5),
-            0.0,
-            1.0,
-        )?;
-        let no_slip_max = in_range(
-            "numerics.no_slip_max_factor",
-            num.no_slip_max_factor.unwrap_or(3.0),
-            1.0,
-            100.0,
-        )?;
-        let predictor_body = {
-            use crate::body::forcing::PredictorBody;
-            match (num.predictor_body, num.predictor_forcing) {
-                (Some(_), Some(_)) => {
-                    return err(
-                        "numerics.predictor_forcing",
-                        "is the older spelling of numerics.predictor_body; give only one",
-                    )
-                }
-                (Some(b), None) => b,
-                (None, Some(true)) => PredictorBody::Velocity,
-                (None, Some(false) | None) => PredictorBody::Paper,
-            }
-        };
-        let h = h_over_dx * dx;
-        let min_layers = (2.0 * h / dx - 1e-9).ceil() as usize;
-        let wall_layers = match num.wall_layers {
-            None => min_layers,
-            Some(n) if n >= min_layers as i64 && n <= 20 => n as usize,
-            Some(n) => {
-                return err(
-                    "numerics.wall_layers",
-                    format!("must be at least ceil(2h/dx) = {min_layers} (and at most 20) so no kernel is truncated by a wall, got {n}"),
-                )
-            }
-        };
-        let band = num.density_ratio_band.unwrap_or([0.8, 1.25]);
-        if !(band[0].is_finite()
-            && band[1].is_finite()
-            && 0.0 < band[0]
-            && band[0] < 1.0
-            && band[1] > 1.0)
-        {
-            return err(
-                "numerics.density_ratio_band",
-                format!("must be [low, high] with 0 < low < 1 < high, got {band:?}"),
-            );
-        }
-        let max_particles = match num.max_particles {
-            None => 50_000_000,
-            Some(n) if n > 0 => n as usize,
-            Some(n) => {
-                return err(
-                    "numerics.max_particles",
-                    format!("must be positive, got {n}"),
-                )
-            }
-        };
-
-        // --- tank
-        let length = positive("tank.length", required("tank.length", tank.length)?)?;
-        let height = positive("tank.height", required("tank.height", tank.height)?)?;
-        let lid = tank.lid.unwrap_or(false);
-        let periodic_x = tank.periodic_x.unwrap_or(false);
-        let periodic_y = tank.periodic_y.unwrap_or(false);
-        let whole_spacings = |key: &str, l: f64| -> Result<(), CaseError> {
-            let n = l / dx;
-            if (n - n.round()).abs() > 1e-6 * n.max(1.0) {
-                return err(
-                    key,
-                    format!(
-                        "{l} must be a whole number of spacings dx = {dx} along a periodic axis"
-                    ),
-                );
-            }
-            if l < 6.0 * h_over_dx * dx {
-                return err(
-                    key,
-                    format!("{l} is shorter than three kernel supports, too short to be periodic"),
-                );
-            }
-            Ok(())
-        };
-        if periodic_x {
-            whole_spacings("tank.length", length)?;
-        }
-        if periodic_y {
-            whole_spacings("tank.height", height)?;
-            if lid {
-                return err("tank.lid", "cannot be combined with tank.periodic_y");
-            }
-            if froude.is_some() {
-                return err(
-                    "tank.periodic_y",
-                    "cannot be combined with gravity (flow.froude)",
-                );
-            }
-            if tank.water_depth.is_some()
-                || self.fluid_blocks.as_ref().is_some_and(|b| !b.is_empty())
-            {
-                return err(
-                    "tank.periodic_y",
-                    "fills the tank: give neither tank.water_depth nor fluid_blocks",
-                );
-            }
-        }
-        let blocks: Vec<Block> = self
-            .fluid_blocks
-            .unwrap_or_default()
-            .into_iter()
-            .map(|b| Block {
-                min: b.min,
-                max: b.max,
-            })
-            .collect();
-        for (k, b) in blocks.iter().enumerate() {
-            let key = format!("fluid_blocks[{k}]");
-            if !(b.min.iter().chain(&b.max).all(|v| v.is_finite())) {
-                return err(key, "min and max must be finite");
-            }
-            if b.min[0] >= b.max[0] || b.min[1] >= b.max[1] {
-                return err(
-                    key,
-                    format!("min {:?} must be below and left of max {:?}", b.min, b.max),
-                );
-            }
-            if b.min[0] < 0.0 || b.min[1] < 0.0 || b.max[0] > length || b.max[1] > height {
-                return err(
-                    key,
-                    format!("must lie inside the tank [0, {length}] x [0, {height}]"),
-                );
-            }
-        }
-        let water_depth =
-            match (tank.water_depth, blocks.is_empty()) {
-                (Some(d), _) => {
-                    let d = positive("tank.water_depth", d)?;
-                    if d > height {
-                        return err(
-                            "tank.water_depth",
-                            format!("{d} exceeds tank.height {height}"),
-                        );
-                    }
-                    d
-                }
-                (None, false) => blocks.iter().map(|b| b.max[1]).fold(0.0, f64::max),
-                (None, true) if lid || periodic_y || froude.is_none() => height,
-                (None, true) => return err(
-                    "tank.water_depth",
-                    "is required for a free-surface tank (no lid, gravity on) without fluid_blocks",
-                ),
-            };
-        let damping_length = tank.damping_length.unwrap_or(0.0);
-        if !damping_length.is_finite() || damping_length < 0.0 || 2.0 * damping_length >= length {
-            return err(
-                "tank.damping_length",
-                format!("must be >= 0 and less than half the tank length, got {damping_length}"),
-            );
-        }
-        if periodic_y && 2.0 * damping_length >= height {
-            return err(
-                "tank.damping_length",
-                format!("must be less than half the tank height in a cell periodic in y, got {damping_length}"),
-            );
-        }
-        let closed_and_full = lid && blocks.is_empty() && water_depth >= height;
-        let free_surface = !(periodic_y || closed_and_full);
-        if dx > 0.25 * height.min(length) {
-            return err(
-                "numerics.dx",
-                format!("{dx} is too coarse for a tank of {length} x {height}"),
-            );
-        }
-
-        // --- flow scales
+        let flow_in = self.flow.unwrap_or_default();
+        let num_in = self.numerics.unwrap_or_default();
         let bodies_in = self.bodies.unwrap_or_default();
-        let reference_length = match bodies_in.first() {
-            Some(b) => positive(
-                "bodies[0].diameter",
-                required("bodies[0].diameter", b.diameter)?,
-            )?,
-            None => 1.0,
-        };
-        let u_amp = 1.0;
-        let period = kc * reference_length / u_amp;
-        let omega = 2.0 * PI / period;
-        let amplitude = u_amp / omega;
-        let nu = u_amp * reference_length / reynolds;
-        let g = froude.map(|fr| u_amp * u_amp / (fr * fr * reference_length));
-        let gravity = [0.0, -g.unwrap_or(0.0)];
+        let oscillating = bodies_in
+            .iter()
+            .any(|b| b.motion.as_deref().unwrap_or("oscillate") == "oscillate");
 
-        // --- bodies
+        let flow = resolve_flow(&flow_in, oscillating)?;
+        let num = resolve_numerics(&num_in)?;
+        let (tank, blocks, free_surface) = resolve_tank(
+            required("tank", self.tank)?,
+            self.fluid_blocks.unwrap_or_default(),
+            &num,
+            flow.froude.is_some(),
+        )?;
+        let run_in = self.run.unwrap_or_default();
+        let scales = flow_scales(&flow, &bodies_in, &run_in)?;
+
         let mut bodies = Vec::new();
         for (k, b) in bodies_in.into_iter().enumerate() {
             bodies.push(resolve_body(
                 k,
                 b,
                 &BodyContext {
-                    length,
-                    height,
-                    water_depth,
+                    length: tank.length,
+                    height: tank.height,
+                    periodic_x: tank.periodic_x,
+                    periodic_y: tank.periodic_y,
+                    water_depth: tank.water_depth,
                     free_surface,
                     blocks: &blocks,
-                    h,
-                    dx,
-                    amplitude,
+                    h: num.h,
+                    dx: num.dx,
+                    amplitude: scales.amplitude,
                 },
             )?);
         }
-        let max_body_speed = if bodies.iter().any(|b| b.motion == BodyMotion::Oscillate) {
-            u_amp
-        } else {
-            0.0
-        };
-        let depth_for_sound_speed = if blocks.is_empty() {
-            water_depth
-        } else {
-            blocks
-                .iter()
-                .map(|b| b.max[1] - b.min[1])
-                .fold(0.0, f64::max)
-        };
-        // without gravity the velocity scale is at least U (a fixed body in a moving fluid)
-        let body_speed = if g.is_some() {
-            max_body_speed
-        } else {
-            max_body_speed.max(u_amp)
-        };
-        let c0 = crate::equations::eos::sound_speed(ssf, g, depth_for_sound_speed, body_speed);
-        let suction_estimate = if max_body_speed > 0.0 {
-            crate::equations::eos::potential_flow_suction(u_amp, omega, reference_length)
-        } else {
-            0.0
-        };
-        let background_pressure =
-            resolve_background_pressure(num.background_pressure, free_surface, suction_estimate)?;
-
-        // --- run
-        if run.periods.is_some() && run.end_time.is_some() {
-            return err("run", "give either periods or end_time, not both");
-        }
-        let end_time = match (run.periods, run.end_time) {
-            (Some(p), None) => positive("run.periods", p)? * period,
-            (None, Some(t)) => positive("run.end_time", t)?,
-            _ => 6.0 * period,
-        };
-        if !end_time.is_finite() {
-            return err(
-                "run",
-                format!("the run length {end_time} (period T = {period:?}) is not finite"),
-            );
-        }
-        let periods = end_time / period;
-        let sample_every = positive(
-            "run.sample_every",
-            run.sample_every.unwrap_or(period / 200.0),
+        let sound = sound_scales(&bodies, &blocks, &tank, &num, &scales);
+        let background_pressure = resolve_background_pressure(
+            num_in.background_pressure,
+            free_surface,
+            sound.suction_estimate,
         )?;
-        let snapshot_every = run.snapshot_every.unwrap_or(period / 4.0);
-        if !snapshot_every.is_finite() || snapshot_every < 0.0 {
-            return err(
-                "run.snapshot_every",
-                format!("must be >= 0 (0: no snapshots), got {snapshot_every}"),
-            );
-        }
-        let snapshot_start = run.snapshot_start.unwrap_or((end_time - period).max(0.0));
-        if !snapshot_start.is_finite() || snapshot_start < 0.0 {
-            return err(
-                "run.snapshot_start",
-                format!("must be >= 0, got {snapshot_start}"),
-            );
-        }
-        let analysis_periods = run.analysis_periods.unwrap_or(3.0f64.min(periods));
-        if !analysis_periods.is_finite()
-            || analysis_periods <= 0.0
-            || analysis_periods > periods + 1e-9
-        {
-            return err(
-                "run.analysis_periods",
-                format!("must be positive and at most the run's {periods} periods, got {analysis_periods}"),
-            );
-        }
-
-        let checkpoint_every = run.checkpoint_every.unwrap_or(period / 20.0);
-        if !checkpoint_every.is_finite() || checkpoint_every < 0.0 {
-            return err(
-                "run.checkpoint_every",
-                format!("must be >= 0 (0: no checkpoints), got {checkpoint_every}"),
-            );
-        }
-
-        // --- probes
-        let mut gauges = Vec::new();
-        for (k, gsec) in self.gauges.unwrap_or_default().into_iter().enumerate() {
-            let key = format!("gauges[{k}].x");
-            let x = required(&key, gsec.x)?;
-            if !(x.is_finite() && x > 0.0 && x < length) {
-                return err(key, format!("{x} lies outside the tank (0, {length})"));
-            }
-            if !free_surface {
-                return err(
-                    format!("gauges[{k}]"),
-                    "needs a free surface (the tank is full and closed)",
-                );
-            }
-            gauges.push(GaugeSpec {
-                name: gsec.name.unwrap_or_else(|| format!("gauge{k}")),
-                x,
-            });
-        }
-        let mut line_probes = Vec::new();
-        for (k, l) in self.line_probes.unwrap_or_default().into_iter().enumerate() {
-            let key = |s: &str| format!("line_probes[{k}].{s}");
-            let x = required(&key("x"), l.x)?;
-            if !(x.is_finite() && x > 0.0 && x < length) {
-                return err(key("x"), format!("{x} lies outside the tank (0, {length})"));
-            }
-            let y = required(&key("y"), l.y)?;
-            if !(y[0].is_finite()
-                && y[1].is_finite()
-                && y[0] >= 0.0
-                && y[1] <= height
-                && y[0] < y[1])
-            {
-                return err(
-                    key("y"),
-                    format!("must be [y0, y1] with 0 <= y0 < y1 <= {height}, got {y:?}"),
-                );
-            }
-            let points = l.points.unwrap_or(50);
-            if !(2..=100_000).contains(&points) {
-                return err(
-                    key("points"),
-                    format!("must be between 2 and 100000, got {points}"),
-                );
-            }
-            let phases = l.phases.unwrap_or_else(|| vec![0.0]);
-            if phases.is_empty()
-                || phases
-                    .iter()
-                    .any(|p| !(p.is_finite() && (0.0..360.0).contains(p)))
-            {
-                return err(
-                    key("phases"),
-                    format!("must be a non-empty list of degrees in [0, 360), got {phases:?}"),
-                );
-            }
-            line_probes.push(LineProbeSpec {
-                name: l.name.unwrap_or_else(|| format!("line{k}")),
-                x,
-                y,
-                points: points as usize,
-                phases,
-            });
-        }
-
-        // --- size
-        let fluid_area = if blocks.is_empty() {
-            length * water_depth
-        } else {
-            blocks
-                .iter()
-                .map(|b| (b.max[0] - b.min[0]) * (b.max[1] - b.min[1]))
-                .sum()
-        };
-        let wall_band = wall_layers as f64 * dx;
-        let horizontal_walls = if periodic_y {
-            0.0
-        } else if lid {
-            2.0
-        } else {
-            1.0
-        };
-        let vertical_walls = if periodic_x { 0.0 } else { 2.0 };
-        let wall_area = (length + 2.0 * wall_band) * wall_band * horizontal_walls
-            + vertical_walls * height * wall_band;
-        let particles_estimate = ((fluid_area + wall_area) / (dx * dx)).round() as usize;
-        let memory_estimate_bytes = particles_estimate as f64 * BYTES_PER_PARTICLE;
-        if particles_estimate > max_particles {
+        let run = resolve_run(&run_in, scales.period)?;
+        let gauges = resolve_gauges(self.gauges.unwrap_or_default(), &tank, free_surface)?;
+        let line_probes = resolve_line_probes(self.line_probes.unwrap_or_default(), &tank)?;
+        let particles_estimate = estimate_particles(&tank, &blocks, &num);
+        if particles_estimate > num.max_particles {
             return err(
                 "numerics.dx",
-                format!("gives about {particles_estimate} particles, more than numerics.max_particles = {max_particles}"),
+                format!(
+                    "gives about {particles_estimate} particles, more than numerics.max_particles = {}",
+                    num.max_particles
+                ),
             );
-        }
-        if let Some(avail) = available_memory_bytes() {
-            if memory_estimate_bytes > 0.8 * avail {
-                return err(
-                    "numerics.dx",
-                    format!(
-                        "case too large for memory: about {particles_estimate} particles need ~{:.1} GiB, {:.1} GiB available",
-                        memory_estimate_bytes / GIB,
-                        avail / GIB
-                    ),
-                );
-            }
         }
         let viscous_factor = num
             .body_no_slip
-            .unwrap_or_default()
-            .factor_cap(no_slip_max)
+            .factor_cap(num.no_slip_max_factor)
             .unwrap_or(1.0);
-        let dt_viscous = 0.125 * h * h / (nu * viscous_factor);
-        let dt_estimate = (cfl * h / (c0 + u_amp)).min(dt_viscous);
-        let min_time_step = num.min_time_step.unwrap_or(1e-3 * dt_estimate);
+        let dt_viscous = 0.125 * num.h * num.h / (scales.nu * viscous_factor);
+        let dt_estimate = (num.cfl * num.h / (sound.c0 + scales.u_amp)).min(dt_viscous);
+        let min_time_step = num_in.min_time_step.unwrap_or(1e-3 * dt_estimate);
         if !min_time_step.is_finite() || min_time_step < 0.0 {
             return err(
                 "numerics.min_time_step",
@@ -638,76 +272,605 @@ impl CaseInput {
                 name: info.name.unwrap_or_else(|| "case".into()),
                 description: info.description.unwrap_or_default(),
             },
-            flow: ResolvedFlow {
-                reynolds,
-                keulegan_carpenter: kc,
-                froude,
-            },
             numerics: ResolvedNumerics {
-                dx,
-                h_over_dx,
-                delta,
-                cfl,
-                sound_speed_factor: ssf,
                 background_pressure,
-                correction_min_eigenvalue: min_eig,
-                kernel_correction: num
-                    .kernel_correction
-                    .unwrap_or(crate::equations::correction::CorrectionMode::OutsideBodies),
-                body_outline_offset: outline_offset,
-                forcing: num.forcing.unwrap_or(crate::body::forcing::Forcing::Volume),
-                body_layout: num.body_layout.unwrap_or_default(),
-                predictor_body,
-                body_no_slip: num.body_no_slip.unwrap_or_default(),
-                no_slip_max_factor: no_slip_max,
-                wall_layers,
-                density_ratio_band: band,
                 min_time_step,
-                max_particles,
-            },
-            tank: ResolvedTank {
-                length,
-                height,
-                water_depth,
-                lid,
-                damping_length,
-                periodic_x,
-                periodic_y,
-            },
-            run: ResolvedRun {
-                end_time,
-                periods,
-                sample_every,
-                snapshot_every,
-                snapshot_start,
-                analysis_periods,
-                checkpoint_every,
+                ..num.resolved
             },
             derived: Derived {
-                reference_length,
-                velocity_amplitude: u_amp,
-                period,
-                omega,
-                nu,
-                gravity,
-                h,
-                c0,
+                reference_length: scales.reference_length,
+                velocity_amplitude: scales.u_amp,
+                period: scales.period,
+                omega: scales.omega,
+                nu: scales.nu,
+                gravity: [0.0, -scales.g.unwrap_or(0.0)],
+                h: num.h,
+                c0: sound.c0,
                 free_surface,
-                depth_for_sound_speed,
-                suction_estimate,
-                amplitude,
+                depth_for_sound_speed: sound.depth,
+                suction_estimate: sound.suction_estimate,
+                amplitude: scales.amplitude,
                 dt_viscous,
                 dt_estimate,
-                steps_estimate: (end_time / dt_estimate).ceil(),
+                steps_estimate: (run.end_time / dt_estimate).ceil(),
                 particles_estimate,
-                memory_estimate_bytes,
+                memory_estimate_bytes: particles_estimate as f64 * BYTES_PER_PARTICLE,
             },
+            flow,
+            tank,
+            run,
             fluid_blocks: blocks,
             bodies,
             gauges,
             line_probes,
         })
     }
+}
+
+/// `[flow]`. The Keulegan-Carpenter number sets the period; it may be left out only
+/// when no body oscillates (a dam break, a tank at rest).
+fn resolve_flow(flow: &FlowSection, oscillating: bool) -> Result<ResolvedFlow, CaseError> {
+    let reynolds = positive("flow.reynolds", required("flow.reynolds", flow.reynolds)?)?;
+    let keulegan_carpenter = match (flow.keulegan_carpenter, oscillating) {
+        (Some(kc), _) => Some(positive("flow.keulegan_carpenter", kc)?),
+        (None, false) => None,
+        (None, true) => {
+            return err(
+                "flow.keulegan_carpenter",
+                "is required when a body oscillates",
+            )
+        }
+    };
+    let froude = match flow.froude {
+        Some(f) => Some(positive("flow.froude", f)?),
+        None => None,
+    };
+    Ok(ResolvedFlow {
+        reynolds,
+        keulegan_carpenter,
+        froude,
+    })
+}
+
+/// `[numerics]` as far as it stands on its own; the background pressure and the
+/// time-step floor need the rest of the case and are filled in by `resolve`.
+struct NumericsParts {
+    resolved: ResolvedNumerics,
+    dx: f64,
+    h: f64,
+    cfl: f64,
+    ssf: f64,
+    body_no_slip: crate::equations::momentum::BodyNoSlip,
+    no_slip_max_factor: f64,
+    wall_layers: usize,
+    max_particles: usize,
+}
+
+fn resolve_numerics(num: &NumericsSection) -> Result<NumericsParts, CaseError> {
+    let dx = positive("numerics.dx", required("numerics.dx", num.dx)?)?;
+    let h_over_dx = in_range("numerics.h_over_dx", num.h_over_dx.unwrap_or(1.2), 1.0, 3.0)?;
+    let delta = in_range("numerics.delta", num.delta.unwrap_or(0.1), 0.0, 1.0)?;
+    let cfl = in_range("numerics.cfl", num.cfl.unwrap_or(0.2), 1e-3, 1.0)?;
+    let ssf = in_range(
+        "numerics.sound_speed_factor",
+        num.sound_speed_factor.unwrap_or(10.0),
+        1.0,
+        1000.0,
+    )?;
+    let min_eig = in_range(
+        "numerics.correction_min_eigenvalue",
+        num.correction_min_eigenvalue.unwrap_or(0.3),
+        1e-3,
+        1.0,
+    )?;
+    let outline_offset = in_range(
+        "numerics.body_outline_offset",
+        num.body_outline_offset.unwrap_or(0.5),
+        0.0,
+        1.0,
+    )?;
+    let no_slip_max = in_range(
+        "numerics.no_slip_max_factor",
+        num.no_slip_max_factor.unwrap_or(3.0),
+        1.0,
+        100.0,
+    )?;
+    let h = h_over_dx * dx;
+    let min_layers = (2.0 * h / dx - 1e-9).ceil() as usize;
+    let wall_layers = match num.wall_layers {
+        None => min_layers,
+        Some(n) if n >= min_layers as i64 && n <= 20 => n as usize,
+        Some(n) => {
+            return err(
+                "numerics.wall_layers",
+                format!("must be at least ceil(2h/dx) = {min_layers} (and at most 20) so no kernel is truncated by a wall, got {n}"),
+            )
+        }
+    };
+    let band = num.density_ratio_band.unwrap_or(DEFAULT_DENSITY_RATIO_BAND);
+    if !(band[0].is_finite()
+        && band[1].is_finite()
+        && 0.0 < band[0]
+        && band[0] < 1.0
+        && band[1] > 1.0)
+    {
+        return err(
+            "numerics.density_ratio_band",
+            format!("must be [low, high] with 0 < low < 1 < high, got {band:?}"),
+        );
+    }
+    let max_particles = match num.max_particles {
+        None => 50_000_000,
+        Some(n) if n > 0 => n as usize,
+        Some(n) => {
+            return err(
+                "numerics.max_particles",
+                format!("must be positive, got {n}"),
+            )
+        }
+    };
+    let body_no_slip = num.body_no_slip.unwrap_or_default();
+    Ok(NumericsParts {
+        resolved: ResolvedNumerics {
+            dx,
+            h_over_dx,
+            delta,
+            cfl,
+            sound_speed_factor: ssf,
+            background_pressure: 0.0,
+            correction_min_eigenvalue: min_eig,
+            kernel_correction: num.kernel_correction.unwrap_or(DEFAULT_KERNEL_CORRECTION),
+            body_outline_offset: outline_offset,
+            forcing: num.forcing.unwrap_or(crate::body::forcing::Forcing::Volume),
+            body_layout: num.body_layout.unwrap_or_default(),
+            predictor_body: num.predictor_body.unwrap_or_default(),
+            body_no_slip,
+            no_slip_max_factor: no_slip_max,
+            wall_layers,
+            density_ratio_band: band,
+            min_time_step: 0.0,
+            max_particles,
+        },
+        dx,
+        h,
+        cfl,
+        ssf,
+        body_no_slip,
+        no_slip_max_factor: no_slip_max,
+        wall_layers,
+        max_particles,
+    })
+}
+
+/// The kernel gradient where no case says otherwise: plain SPH gradients. The paper's
+/// corrected gradient (Eq. 8) in the momentum equation moves c_d of the quick
+/// validation case by +61 % (linear no-slip continuation; docs/method-notes.md,
+/// "Kernel gradient correction: where the solver departs from the paper"); every
+/// validated cylinder case runs without it.
+pub const DEFAULT_KERNEL_CORRECTION: crate::equations::correction::CorrectionMode =
+    crate::equations::correction::CorrectionMode::None;
+
+/// rho/rho0 outside this band stops a run as unstable. At the paper's sound speed
+/// (Mach <= 0.1) the density of a liquid in motion stays within a few per cent of rho0;
+/// an impact on a wall (the dam break's surge front) raises it by tens of per cent for
+/// a few steps (1.19 at dx = a/25), and a divergence runs through any bound. The band
+/// lets impacts through and stops a density that has halved or doubled
+/// (docs/method-notes.md, "Stability guard and particles leaving").
+pub const DEFAULT_DENSITY_RATIO_BAND: [f64; 2] = [0.5, 2.0];
+
+/// `[tank]` and `[[fluid_blocks]]`: the tank, the liquid's blocks, and whether the
+/// liquid has a free surface.
+fn resolve_tank(
+    tank: TankSection,
+    fluid_blocks: Vec<FluidBlock>,
+    num: &NumericsParts,
+    gravity: bool,
+) -> Result<(ResolvedTank, Vec<Block>, bool), CaseError> {
+    let dx = num.dx;
+    let length = positive("tank.length", required("tank.length", tank.length)?)?;
+    let height = positive("tank.height", required("tank.height", tank.height)?)?;
+    let lid = tank.lid.unwrap_or(false);
+    let periodic_x = tank.periodic_x.unwrap_or(false);
+    let periodic_y = tank.periodic_y.unwrap_or(false);
+    let whole_spacings = |key: &str, l: f64| -> Result<(), CaseError> {
+        let n = l / dx;
+        if (n - n.round()).abs() > 1e-6 * n.max(1.0) {
+            return err(
+                key,
+                format!("{l} must be a whole number of spacings dx = {dx} along a periodic axis"),
+            );
+        }
+        if l < 6.0 * num.h {
+            return err(
+                key,
+                format!("{l} is shorter than three kernel supports, too short to be periodic"),
+            );
+        }
+        Ok(())
+    };
+    if periodic_x {
+        whole_spacings("tank.length", length)?;
+    }
+    if periodic_y {
+        whole_spacings("tank.height", height)?;
+        if lid {
+            return err("tank.lid", "cannot be combined with tank.periodic_y");
+        }
+        if gravity {
+            return err(
+                "tank.periodic_y",
+                "cannot be combined with gravity (flow.froude)",
+            );
+        }
+        if tank.water_depth.is_some() || !fluid_blocks.is_empty() {
+            return err(
+                "tank.periodic_y",
+                "fills the tank: give neither tank.water_depth nor fluid_blocks",
+            );
+        }
+    }
+    let blocks = resolve_blocks(fluid_blocks, length, height)?;
+    let water_depth = match (tank.water_depth, blocks.is_empty()) {
+        (Some(d), _) => {
+            let d = positive("tank.water_depth", d)?;
+            if d > height {
+                return err(
+                    "tank.water_depth",
+                    format!("{d} exceeds tank.height {height}"),
+                );
+            }
+            d
+        }
+        (None, false) => blocks.iter().map(|b| b.max[1]).fold(0.0, f64::max),
+        (None, true) if lid || periodic_y || !gravity => height,
+        (None, true) => {
+            return err(
+                "tank.water_depth",
+                "is required for a free-surface tank (no lid, gravity on) without fluid_blocks",
+            )
+        }
+    };
+    let damping_length = tank.damping_length.unwrap_or(0.0);
+    if !damping_length.is_finite() || damping_length < 0.0 || 2.0 * damping_length >= length {
+        return err(
+            "tank.damping_length",
+            format!("must be >= 0 and less than half the tank length, got {damping_length}"),
+        );
+    }
+    if periodic_y && 2.0 * damping_length >= height {
+        return err(
+            "tank.damping_length",
+            format!("must be less than half the tank height in a cell periodic in y, got {damping_length}"),
+        );
+    }
+    let closed_and_full = lid && blocks.is_empty() && water_depth >= height;
+    let free_surface = !(periodic_y || closed_and_full);
+    if dx > 0.25 * height.min(length) {
+        return err(
+            "numerics.dx",
+            format!("{dx} is too coarse for a tank of {length} x {height}"),
+        );
+    }
+    let tank = ResolvedTank {
+        length,
+        height,
+        water_depth,
+        lid,
+        damping_length,
+        periodic_x,
+        periodic_y,
+    };
+    Ok((tank, blocks, free_surface))
+}
+
+/// `[[fluid_blocks]]`: rectangles of liquid inside the tank.
+fn resolve_blocks(
+    fluid_blocks: Vec<FluidBlock>,
+    length: f64,
+    height: f64,
+) -> Result<Vec<Block>, CaseError> {
+    let blocks: Vec<Block> = fluid_blocks
+        .into_iter()
+        .map(|b| Block {
+            min: b.min,
+            max: b.max,
+        })
+        .collect();
+    for (k, b) in blocks.iter().enumerate() {
+        let key = format!("fluid_blocks[{k}]");
+        if !(b.min.iter().chain(&b.max).all(|v| v.is_finite())) {
+            return err(key, "min and max must be finite");
+        }
+        if b.min[0] >= b.max[0] || b.min[1] >= b.max[1] {
+            return err(
+                key,
+                format!("min {:?} must be below and left of max {:?}", b.min, b.max),
+            );
+        }
+        if b.min[0] < 0.0 || b.min[1] < 0.0 || b.max[0] > length || b.max[1] > height {
+            return err(
+                key,
+                format!("must lie inside the tank [0, {length}] x [0, {height}]"),
+            );
+        }
+    }
+    Ok(blocks)
+}
+
+/// The flow's scales in the units of the case (D = the first body's diameter, U = 1).
+struct FlowScales {
+    reference_length: f64,
+    u_amp: f64,
+    period: f64,
+    omega: f64,
+    amplitude: f64,
+    nu: f64,
+    g: Option<f64>,
+}
+
+/// D, U, the period T = KC D / U and its derived values, nu = U D / Re and
+/// g = U^2 / (Fr^2 D). Without an oscillating body (no KC) the "period" is the run's
+/// length, which `run.end_time` must then give: the analysis spans the whole run.
+fn flow_scales(
+    flow: &ResolvedFlow,
+    bodies: &[BodySection],
+    run: &RunSection,
+) -> Result<FlowScales, CaseError> {
+    let reference_length = match bodies.first() {
+        Some(b) => positive(
+            "bodies[0].diameter",
+            required("bodies[0].diameter", b.diameter)?,
+        )?,
+        None => 1.0,
+    };
+    let u_amp = 1.0;
+    let period = match flow.keulegan_carpenter {
+        Some(kc) => kc * reference_length / u_amp,
+        None => {
+            if run.periods.is_some() {
+                return err(
+                    "run.periods",
+                    "needs a period (flow.keulegan_carpenter); give run.end_time instead",
+                );
+            }
+            positive(
+                "run.end_time",
+                required("run.end_time", run.end_time).map_err(|_| {
+                    CaseError::invalid(
+                        "run.end_time",
+                        "is required when the case has no period (no flow.keulegan_carpenter)",
+                    )
+                })?,
+            )?
+        }
+    };
+    let omega = 2.0 * PI / period;
+    Ok(FlowScales {
+        reference_length,
+        u_amp,
+        period,
+        omega,
+        amplitude: u_amp / omega,
+        nu: u_amp * reference_length / flow.reynolds,
+        g: flow
+            .froude
+            .map(|fr| u_amp * u_amp / (fr * fr * reference_length)),
+    })
+}
+
+/// The sound speed (Eq. 13) and what it rests on.
+struct SoundScales {
+    c0: f64,
+    depth: f64,
+    suction_estimate: f64,
+}
+
+fn sound_scales(
+    bodies: &[ResolvedBody],
+    blocks: &[Block],
+    tank: &ResolvedTank,
+    num: &NumericsParts,
+    scales: &FlowScales,
+) -> SoundScales {
+    let max_body_speed = if bodies.iter().any(|b| b.motion == BodyMotion::Oscillate) {
+        scales.u_amp
+    } else {
+        0.0
+    };
+    let depth = if blocks.is_empty() {
+        tank.water_depth
+    } else {
+        blocks
+            .iter()
+            .map(|b| b.max[1] - b.min[1])
+            .fold(0.0, f64::max)
+    };
+    // without gravity the velocity scale is at least U (a fixed body in a moving fluid)
+    let body_speed = if scales.g.is_some() {
+        max_body_speed
+    } else {
+        max_body_speed.max(scales.u_amp)
+    };
+    let c0 = crate::equations::eos::sound_speed(num.ssf, scales.g, depth, body_speed);
+    let suction_estimate = if max_body_speed > 0.0 {
+        crate::equations::eos::potential_flow_suction(
+            scales.u_amp,
+            scales.omega,
+            scales.reference_length,
+        )
+    } else {
+        0.0
+    };
+    SoundScales {
+        c0,
+        depth,
+        suction_estimate,
+    }
+}
+
+/// `[run]`: the run's length and the intervals of samples, snapshots and checkpoints.
+fn resolve_run(run: &RunSection, period: f64) -> Result<ResolvedRun, CaseError> {
+    if run.periods.is_some() && run.end_time.is_some() {
+        return err("run", "give either periods or end_time, not both");
+    }
+    let end_time = match (run.periods, run.end_time) {
+        (Some(p), None) => positive("run.periods", p)? * period,
+        (None, Some(t)) => positive("run.end_time", t)?,
+        _ => 6.0 * period,
+    };
+    if !end_time.is_finite() {
+        return err(
+            "run",
+            format!("the run length {end_time} (period T = {period:?}) is not finite"),
+        );
+    }
+    let periods = end_time / period;
+    let sample_every = positive(
+        "run.sample_every",
+        run.sample_every.unwrap_or(period / 200.0),
+    )?;
+    let snapshot_every = run.snapshot_every.unwrap_or(period / 4.0);
+    if !snapshot_every.is_finite() || snapshot_every < 0.0 {
+        return err(
+            "run.snapshot_every",
+            format!("must be >= 0 (0: no snapshots), got {snapshot_every}"),
+        );
+    }
+    let snapshot_start = run.snapshot_start.unwrap_or((end_time - period).max(0.0));
+    if !snapshot_start.is_finite() || snapshot_start < 0.0 {
+        return err(
+            "run.snapshot_start",
+            format!("must be >= 0, got {snapshot_start}"),
+        );
+    }
+    let analysis_periods = run.analysis_periods.unwrap_or(3.0f64.min(periods));
+    if !analysis_periods.is_finite() || analysis_periods <= 0.0 || analysis_periods > periods + 1e-9
+    {
+        return err(
+            "run.analysis_periods",
+            format!(
+                "must be positive and at most the run's {periods} periods, got {analysis_periods}"
+            ),
+        );
+    }
+    let checkpoint_every = run.checkpoint_every.unwrap_or(period / 20.0);
+    if !checkpoint_every.is_finite() || checkpoint_every < 0.0 {
+        return err(
+            "run.checkpoint_every",
+            format!("must be >= 0 (0: no checkpoints), got {checkpoint_every}"),
+        );
+    }
+    Ok(ResolvedRun {
+        end_time,
+        periods,
+        sample_every,
+        snapshot_every,
+        snapshot_start,
+        analysis_periods,
+        checkpoint_every,
+    })
+}
+
+/// `[[gauges]]`: free-surface elevation gauges.
+fn resolve_gauges(
+    sections: Vec<GaugeSection>,
+    tank: &ResolvedTank,
+    free_surface: bool,
+) -> Result<Vec<GaugeSpec>, CaseError> {
+    let length = tank.length;
+    let mut gauges = Vec::new();
+    for (k, gsec) in sections.into_iter().enumerate() {
+        let key = format!("gauges[{k}].x");
+        let x = required(&key, gsec.x)?;
+        if !(x.is_finite() && x > 0.0 && x < length) {
+            return err(key, format!("{x} lies outside the tank (0, {length})"));
+        }
+        if !free_surface {
+            return err(
+                format!("gauges[{k}]"),
+                "needs a free surface (the tank is full and closed)",
+            );
+        }
+        gauges.push(GaugeSpec {
+            name: gsec.name.unwrap_or_else(|| format!("gauge{k}")),
+            x,
+        });
+    }
+    Ok(gauges)
+}
+
+/// `[[line_probes]]`: velocity and pressure along vertical lines at given phases.
+fn resolve_line_probes(
+    sections: Vec<LineProbeSection>,
+    tank: &ResolvedTank,
+) -> Result<Vec<LineProbeSpec>, CaseError> {
+    let (length, height) = (tank.length, tank.height);
+    let mut line_probes = Vec::new();
+    for (k, l) in sections.into_iter().enumerate() {
+        let key = |s: &str| format!("line_probes[{k}].{s}");
+        let x = required(&key("x"), l.x)?;
+        if !(x.is_finite() && x > 0.0 && x < length) {
+            return err(key("x"), format!("{x} lies outside the tank (0, {length})"));
+        }
+        let y = required(&key("y"), l.y)?;
+        if !(y[0].is_finite() && y[1].is_finite() && y[0] >= 0.0 && y[1] <= height && y[0] < y[1]) {
+            return err(
+                key("y"),
+                format!("must be [y0, y1] with 0 <= y0 < y1 <= {height}, got {y:?}"),
+            );
+        }
+        let points = l.points.unwrap_or(50);
+        if !(2..=100_000).contains(&points) {
+            return err(
+                key("points"),
+                format!("must be between 2 and 100000, got {points}"),
+            );
+        }
+        let phases = l.phases.unwrap_or_else(|| vec![0.0]);
+        if phases.is_empty()
+            || phases
+                .iter()
+                .any(|p| !(p.is_finite() && (0.0..360.0).contains(p)))
+        {
+            return err(
+                key("phases"),
+                format!("must be a non-empty list of degrees in [0, 360), got {phases:?}"),
+            );
+        }
+        line_probes.push(LineProbeSpec {
+            name: l.name.unwrap_or_else(|| format!("line{k}")),
+            x,
+            y,
+            points: points as usize,
+            phases,
+        });
+    }
+    Ok(line_probes)
+}
+
+/// Liquid and wall particles of the case, from their areas over dx^2.
+fn estimate_particles(tank: &ResolvedTank, blocks: &[Block], num: &NumericsParts) -> usize {
+    let dx = num.dx;
+    let fluid_area = if blocks.is_empty() {
+        tank.length * tank.water_depth
+    } else {
+        blocks
+            .iter()
+            .map(|b| (b.max[0] - b.min[0]) * (b.max[1] - b.min[1]))
+            .sum()
+    };
+    let wall_band = num.wall_layers as f64 * dx;
+    let horizontal_walls = if tank.periodic_y {
+        0.0
+    } else if tank.lid {
+        2.0
+    } else {
+        1.0
+    };
+    let vertical_walls = if tank.periodic_x { 0.0 } else { 2.0 };
+    let wall_area = (tank.length + 2.0 * wall_band) * wall_band * horizontal_walls
+        + vertical_walls * tank.height * wall_band;
+    ((fluid_area + wall_area) / (dx * dx)).round() as usize
 }
 
 /// `numerics.background_pressure`: a number >= 0, or `"suction"` for the potential-flow
@@ -753,6 +916,22 @@ fn resolve_background_pressure(
 
 const GIB: f64 = 1024.0 * 1024.0 * 1024.0;
 
+/// A warning when the case's estimated memory exceeds 80 % of the memory this machine
+/// has free now (MemAvailable of /proc/meminfo, where there is one). Whether a case is
+/// valid does not depend on the machine: only `numerics.max_particles` refuses a size.
+pub fn memory_warning(case: &Case) -> Option<String> {
+    let avail = available_memory_bytes()?;
+    let need = case.derived.memory_estimate_bytes;
+    (need > 0.8 * avail).then(|| {
+        format!(
+            "about {} particles need ~{:.1} GiB, and this machine has {:.1} GiB available",
+            case.derived.particles_estimate,
+            need / GIB,
+            avail / GIB
+        )
+    })
+}
+
 /// MemAvailable from /proc/meminfo, where there is one.
 fn available_memory_bytes() -> Option<f64> {
     let text = std::fs::read_to_string("/proc/meminfo").ok()?;
@@ -764,6 +943,8 @@ fn available_memory_bytes() -> Option<f64> {
 struct BodyContext<'a> {
     length: f64,
     height: f64,
+    periodic_x: bool,
+    periodic_y: bool,
     water_depth: f64,
     free_surface: bool,
     blocks: &'a [Block],
@@ -851,16 +1032,28 @@ fn resolve_body(k: usize, b: BodySection, cx: &BodyContext) -> Result<ResolvedBo
     };
     let (ex, ey) = (excursion * dir[0].abs(), excursion * dir[1].abs());
     let clear = 2.0 * cx.h;
-    if center[0] - r - ex < clear || center[0] + r + ex > cx.length - clear {
+    let (x0, x1) = (center[0] - r - ex, center[0] + r + ex);
+    if x0 < clear || x1 > cx.length - clear {
+        let what = if cx.periodic_x {
+            format!("crosses or comes within 2h of the ends x = 0 and x = {} of the periodic cell (a body may not straddle them)", cx.length)
+        } else {
+            "leaves the tank or comes within 2h of a side wall".to_string()
+        };
         return err(
             key("center"),
-            format!("the body (x from {:.3} to {:.3} over its motion) leaves the tank or comes within 2h of a side wall", center[0] - r - ex, center[0] + r + ex),
+            format!("the body (x from {x0:.3} to {x1:.3} over its motion) {what}"),
         );
     }
-    if center[1] - r - ey < clear || center[1] + r + ey > cx.height - clear {
+    let (y0, y1) = (center[1] - r - ey, center[1] + r + ey);
+    if y0 < clear || y1 > cx.height - clear {
+        let what = if cx.periodic_y {
+            format!("crosses or comes within 2h of the ends y = 0 and y = {} of the periodic cell (a body may not straddle them)", cx.height)
+        } else {
+            "leaves the tank or comes within 2h of the bottom or top".to_string()
+        };
         return err(
             key("center"),
-            format!("the body (y from {:.3} to {:.3} over its motion) leaves the tank or comes within 2h of the bottom or top", center[1] - r - ey, center[1] + r + ey),
+            format!("the body (y from {y0:.3} to {y1:.3} over its motion) {what}"),
         );
     }
     let top = center[1] + r + ey;

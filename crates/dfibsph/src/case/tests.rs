@@ -39,22 +39,83 @@ fn with(extra_replace: &[(&str, &str)]) -> String {
     t
 }
 
+/// Every `.toml` under `cases/` (the validation cases included): a study file loads as a
+/// study, every other file as a case.
 #[test]
 fn shipped_cases_load() {
-    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../cases");
-    let mut n = 0;
-    for entry in std::fs::read_dir(&dir).unwrap() {
-        let path = entry.unwrap().path();
-        if path.extension().is_some_and(|e| e == "toml")
-            && !path
-                .file_name()
-                .is_some_and(|f| f.to_string_lossy().contains("study"))
-        {
-            load(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
-            n += 1;
+    fn walk(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
+        for entry in std::fs::read_dir(dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                walk(&path, out);
+            } else if path.extension().is_some_and(|e| e == "toml") {
+                out.push(path);
+            }
         }
     }
-    assert!(n >= 3);
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../cases");
+    let mut files = Vec::new();
+    walk(&dir, &mut files);
+    let (mut cases, mut studies, mut validation) = (0, 0, 0);
+    for path in &files {
+        let text = std::fs::read_to_string(path).unwrap();
+        let is_study = toml::from_str::<toml::Table>(&text)
+            .unwrap()
+            .contains_key("grid");
+        if is_study {
+            crate::study::spec::load(path, None)
+                .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            studies += 1;
+        } else {
+            load(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+            cases += 1;
+        }
+        validation += path.parent().unwrap().ends_with("validation") as usize;
+    }
+    assert!(cases >= 5 && studies >= 2 && validation >= 10, "{files:?}");
+}
+
+/// Defaults that depart from the paper are the validated settings: plain kernel
+/// gradients (docs/method-notes.md) and a density band that lets a wall impact through.
+#[test]
+fn defaults_are_the_validated_settings() {
+    let c = parse(BASE, "t").unwrap();
+    assert_eq!(
+        c.numerics.kernel_correction,
+        crate::equations::correction::CorrectionMode::None
+    );
+    assert_eq!(c.numerics.density_ratio_band, [0.5, 2.0]);
+}
+
+/// A case without an oscillating body needs no KC; its analysis spans the run.
+#[test]
+fn a_case_without_a_period_needs_its_end_time() {
+    let dam = "[flow]\nreynolds = 1000\nfroude = 1\n[numerics]\ndx = 0.05\n\
+               [tank]\nlength = 4\nheight = 3\n[[fluid_blocks]]\nmin = [0, 0]\nmax = [1, 2]\n";
+    let c = parse(&format!("{dam}[run]\nend_time = 6\n"), "t").unwrap();
+    assert_eq!(c.flow.keulegan_carpenter, None);
+    assert_eq!((c.derived.period, c.run.analysis_periods), (6.0, 1.0));
+    let msg = refusal(dam);
+    assert!(msg.starts_with("run.end_time:"), "{msg}");
+    let msg = refusal(&format!("{dam}[run]\nperiods = 2\n"));
+    assert!(msg.starts_with("run.periods:"), "{msg}");
+    let msg = refusal(&BASE.replace("keulegan_carpenter = 10\n", ""));
+    assert!(msg.starts_with("flow.keulegan_carpenter:"), "{msg}");
+}
+
+/// In a cell periodic in x, a body near the cell's ends is named as such, not as a
+/// body near a side wall.
+#[test]
+fn body_at_the_end_of_a_periodic_cell_is_named_so() {
+    let cell = "[flow]\nreynolds = 100\nkeulegan_carpenter = 5\n[numerics]\ndx = 0.1\n\
+                [tank]\nlength = 6\nheight = 6\nperiodic_x = true\nperiodic_y = true\n\
+                [[bodies]]\ndiameter = 1\ncenter = [0.9, 3]\n";
+    let msg = refusal(cell);
+    assert!(
+        msg.starts_with("bodies[0].center:") && msg.contains("periodic cell"),
+        "{msg}"
+    );
+    assert!(!msg.contains("side wall"), "{msg}");
 }
 
 #[test]
@@ -326,7 +387,7 @@ fn body_no_slip_defaults_and_refusals() {
 }
 
 #[test]
-fn predictor_body_and_its_older_spelling() {
+fn predictor_body_default_and_choices() {
     use crate::body::forcing::PredictorBody;
     let get = |line: &str| {
         let t = with(&[("dx = 0.1", &format!("dx = 0.1\n{line}"))]);
@@ -337,14 +398,12 @@ fn predictor_body_and_its_older_spelling() {
         PredictorBody::Paper
     );
     assert_eq!(get("predictor_body = \"rigid\""), PredictorBody::Rigid);
-    assert_eq!(get("predictor_forcing = true"), PredictorBody::Velocity);
-    assert_eq!(get("predictor_forcing = false"), PredictorBody::Paper);
-    let both = with(&[(
-        "dx = 0.1",
-        "dx = 0.1\npredictor_body = \"rigid\"\npredictor_forcing = true",
-    )]);
-    let msg = refusal(&both);
-    assert!(msg.contains("numerics.predictor_forcing"), "{msg}");
+    assert_eq!(
+        get("predictor_body = \"velocity\""),
+        PredictorBody::Velocity
+    );
+    let old = with(&[("dx = 0.1", "dx = 0.1\npredictor_forcing = true")]);
+    assert!(refusal(&old).contains("unknown field `predictor_forcing`"));
     let bad = with(&[("dx = 0.1", "dx = 0.1\npredictor_body = \"ahead\"")]);
     assert!(refusal(&bad).contains("unknown variant"));
 }

@@ -101,8 +101,26 @@ pub enum CorrectionMode {
     /// Every particle except the body-fitted ones, whose pair forces then stay
     /// antisymmetric among themselves, so the internal forces of the rigid set cancel.
     OutsideBodies,
+    /// Every particle without a body particle within its support: the body and the
+    /// fluid next to it keep plain gradients, so every pair across the outline stays
+    /// antisymmetric, and the liquid elsewhere (the free surface, the walls, the bulk)
+    /// has the corrected gradient of Eq. 8.
+    AwayFromBodies,
     /// Nowhere (plain SPH gradients; conservative pressure term).
     None,
+}
+
+impl CorrectionMode {
+    /// Whether the correction needs to know which particles have a body particle within
+    /// their support.
+    pub fn needs_body_neighbours(self) -> bool {
+        self == CorrectionMode::AwayFromBodies
+    }
+}
+
+/// Whether particle `i` is a body particle or has one within its support (in `nl`).
+pub fn touches_body(fields: &Fields, nl: &NeighbourList, i: usize) -> bool {
+    fields.kind[i] == Kind::Body || nl.of(i).any(|n| fields.kind[n.j] == Kind::Body)
 }
 
 /// The correction pass over all particles.
@@ -124,24 +142,28 @@ pub fn correction_pass(
     );
     out.par_iter_mut().enumerate().for_each(|(i, c)| {
         let (a, g) = moment_matrix(fields, nl, i);
-        *c = correction_of(a, g, fields.kind[i], mode, min_eigenvalue);
+        let near = mode.needs_body_neighbours() && touches_body(fields, nl, i);
+        *c = correction_of(a, g, fields.kind[i], near, mode, min_eigenvalue);
     });
 }
 
 /// The correction of a particle of kind `kind` from its moment matrix A_i and Schwaiger
 /// sum G_i: L_i where `mode` applies it and A_i is safely invertible, and the
-/// renormalisation of the density gradient.
+/// renormalisation of the density gradient. `touches_body`: whether a body particle
+/// lies within the particle's support (looked at only by `AwayFromBodies`).
 #[inline]
 pub fn correction_of(
     a: DMat2,
     g: DVec2,
     kind: Kind,
+    touches_body: bool,
     mode: CorrectionMode,
     min_eigenvalue: f64,
 ) -> Correction {
     let applies = match mode {
         CorrectionMode::All => true,
         CorrectionMode::OutsideBodies => kind != Kind::Body,
+        CorrectionMode::AwayFromBodies => !touches_body,
         CorrectionMode::None => false,
     };
     let (l, corrected) = if applies {

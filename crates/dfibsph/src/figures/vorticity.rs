@@ -3,9 +3,10 @@
 //!
 //! The particles' vorticity (fluid particles only) is interpolated to a regular grid by
 //! the Shepard-normalised SPH interpolation  w(x) = sum_j w_j V_j W / sum_j V_j W,
-//! V_j = m_j / rho_j = dx^2 / rho_j. Grid nodes where the kernel sum sum_j V_j W is below
-//! [`MIN_SUPPORT`] (outside the liquid, inside the body) are left blank. The free surface
-//! is the top-most level where that sum crosses [`MIN_SUPPORT`] in each grid column; the
+//! V_j = m_j / rho_j = dx^2 / rho_j (`probes::interpolate`). Grid nodes where the kernel
+//! sum phi = sum_j V_j W is below [`IN_LIQUID`] (outside the liquid, inside the body) are
+//! left blank. The free surface is the top-most level where phi crosses [`IN_LIQUID`] in
+//! each grid column; the
 //! body is drawn as a circle at the centroid of its particles.
 
 use super::{read_geometry, RunGeometry};
@@ -17,8 +18,7 @@ use crate::postprocess::{read_err, PostError};
 use glam::DVec2;
 use std::path::{Path, PathBuf};
 
-/// Kernel sum below which a grid node is taken as outside the liquid.
-pub const MIN_SUPPORT: f64 = 0.5;
+use crate::probes::interpolate::{kernel_sums, IN_LIQUID};
 /// Grid nodes per particle spacing.
 const NODES_PER_DX: f64 = 2.0;
 /// Width of a panel, and of its plotting area without labels and colour bar (pixels).
@@ -122,16 +122,12 @@ pub fn interpolate(
     for j in 0..ny {
         for i in 0..nx {
             let at = g.node(i, j);
-            let (mut sw, mut sv) = (0.0, 0.0);
-            cells.for_each_near(&pts, at, r, |k, _, r2| {
-                let p = near[k];
-                let w = volume[p] * kernel.w(r2.sqrt());
-                sw += w;
-                sv += w * values[p];
+            let s = kernel_sums(&cells, &pts, kernel, at, |k| {
+                Some((volume[near[k]], [values[near[k]]]))
             });
-            g.support[j * nx + i] = sw;
-            if sw >= MIN_SUPPORT {
-                g.values[j * nx + i] = sv / sw;
+            g.support[j * nx + i] = s.phi;
+            if let Some([v]) = s.values() {
+                g.values[j * nx + i] = v;
             }
         }
     }
@@ -139,19 +135,19 @@ pub fn interpolate(
 }
 
 /// The free surface: in each grid column, the top-most height where the kernel sum
-/// crosses [`MIN_SUPPORT`] (linear between nodes); columns without liquid are skipped.
+/// crosses [`IN_LIQUID`] (linear between nodes); columns without liquid are skipped.
 pub fn surface_line(g: &GridField) -> Vec<(f64, f64)> {
     let mut line = Vec::new();
     for i in 0..g.nx {
         let top = (0..g.ny)
             .rev()
-            .find(|&j| g.support[j * g.nx + i] >= MIN_SUPPORT);
+            .find(|&j| g.support[j * g.nx + i] >= IN_LIQUID);
         let Some(j) = top else { continue };
         let p = g.node(i, j);
         let y = if j + 1 < g.ny {
             let (a, b) = (g.support[j * g.nx + i], g.support[(j + 1) * g.nx + i]);
             let dy = g.node(i, j + 1).y - p.y;
-            p.y + dy * (a - MIN_SUPPORT) / (a - b).max(1e-12)
+            p.y + dy * (a - IN_LIQUID) / (a - b).max(1e-12)
         } else {
             p.y
         };

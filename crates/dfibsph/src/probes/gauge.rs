@@ -1,8 +1,8 @@
 //! Wave gauges: the free-surface elevation above the still-water level at a given x,
 //! from the SPH-interpolated fluid fraction phi(x, y) = sum_j V_j W(|x - x_j|) along the
-//! vertical: the highest point where phi >= 0.5 (METHOD.md, "Free-surface elevation").
-//! A lone splashed particle gives phi <= V W(0) ~ 0.39 (h = 1.2 dx), so it is not taken
-//! for the surface.
+//! vertical: the highest point where phi >= [`IN_LIQUID`] (`interpolate`;
+//! docs/method-notes.md, "Free-surface elevation"). A lone splashed particle gives
+//! phi <= V W(0) ~ 0.39 (h = 1.2 dx), so it is not taken for the surface.
 
 use crate::equations::{minimum_image, Fields};
 use crate::kernel::Wendland;
@@ -10,8 +10,8 @@ use crate::neighbours::{CellGrid, CellList};
 use crate::particles::Kind;
 use glam::DVec2;
 
-/// The level of phi that defines the surface.
-pub const SURFACE_LEVEL: f64 = 0.5;
+use super::interpolate::kernel_sums;
+pub use super::interpolate::IN_LIQUID;
 
 /// Height of the free surface at `x`, or None where no liquid lies under it.
 pub fn surface_height(
@@ -22,11 +22,11 @@ pub fn surface_height(
     dx: f64,
 ) -> Option<f64> {
     let support = kernel.support();
-    // the liquid particles within one support of the vertical line, highest first
     let grid = cells.grid;
     let (cx0, _) = grid.cell_of(DVec2::new(x, 0.0));
     let (xs, nxs) = CellGrid::adjacent(cx0, grid.nx, grid.period.x > 0.0);
-    let mut column: Vec<(f64, DVec2, f64)> = Vec::new();
+    // heights of the liquid particles within one support of the vertical line
+    let mut column: Vec<f64> = Vec::new();
     for cy in 0..grid.ny {
         for &cx in &xs[..nxs] {
             for &j in cells.cell(grid.index(cx, cy)) {
@@ -37,7 +37,7 @@ pub fn surface_height(
                 let p = fields.x[j];
                 let d = minimum_image(DVec2::new(p.x - x, 0.0), fields.period).x;
                 if d.abs() < support {
-                    column.push((p.y, DVec2::new(x + d, p.y), fields.volume(j)));
+                    column.push(p.y);
                 }
             }
         }
@@ -45,39 +45,36 @@ pub fn surface_height(
     if column.is_empty() {
         return None;
     }
-    column.sort_by(|a, b| b.0.total_cmp(&a.0));
+    column.sort_by(|a, b| b.total_cmp(a));
     let phi = |y: f64| -> f64 {
-        let at = DVec2::new(x, y);
-        column
-            .iter()
-            .skip_while(|c| c.0 > y + support)
-            .take_while(|c| c.0 > y - support)
-            .map(|c| c.2 * kernel.w((c.1 - at).length()))
-            .sum()
+        kernel_sums::<0>(cells, fields.x, kernel, DVec2::new(x, y), |j| {
+            (fields.kind[j] != Kind::Wall).then(|| (fields.volume(j), []))
+        })
+        .phi
     };
     // march down from above the highest particle; jump over empty gaps
     let step = 0.1 * dx;
-    let mut y = column[0].0 + support;
-    let bottom = column[column.len() - 1].0 - support;
+    let mut y = column[0] + support;
+    let bottom = column[column.len() - 1] - support;
     let mut prev = (y, phi(y));
     let mut next_particle = 0;
     while y > bottom {
         y -= step;
-        while next_particle < column.len() && column[next_particle].0 > y + support {
+        while next_particle < column.len() && column[next_particle] > y + support {
             next_particle += 1;
         }
-        if next_particle < column.len() && column[next_particle].0 < y - support {
+        if next_particle < column.len() && column[next_particle] < y - support {
             // nothing within one support of y: skip down to the next particle's reach
-            y = column[next_particle].0 + support;
+            y = column[next_particle] + support;
             prev = (y, phi(y));
             continue;
         }
         let f = phi(y);
-        if f >= SURFACE_LEVEL {
+        if f >= IN_LIQUID {
             // linear interpolation between the last two samples
             let (y0, f0) = prev;
             let s = if (f - f0).abs() > 0.0 {
-                (SURFACE_LEVEL - f0) / (f - f0)
+                (IN_LIQUID - f0) / (f - f0)
             } else {
                 1.0
             };

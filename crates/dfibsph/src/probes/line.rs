@@ -1,7 +1,8 @@
 //! Line probes: u, v and p interpolated along a vertical line in the fixed frame, by the
-//! Shepard-normalised SPH interpolation  q(x) = sum_j q_j V_j W / sum_j V_j W
-//! over fluid and body particles (walls excluded).
+//! Shepard-normalised SPH interpolation of `interpolate` over fluid and body particles
+//! (walls excluded).
 
+use super::interpolate::kernel_sums;
 use crate::equations::Fields;
 use crate::kernel::Wendland;
 use crate::neighbours::CellList;
@@ -15,18 +16,11 @@ pub fn interpolate(
     kernel: &Wendland,
     at: DVec2,
 ) -> Option<(DVec2, f64)> {
-    let (mut sw, mut su, mut sp) = (0.0, DVec2::ZERO, 0.0);
-    cells.for_each_near(fields.x, at, kernel.support(), |j, _d, r2| {
-        if fields.kind[j] == Kind::Wall {
-            return;
-        }
-        let w = fields.volume(j) * kernel.w(r2.sqrt());
-        sw += w;
-        su += w * fields.v[j];
-        sp += w * fields.p[j];
+    let sums = kernel_sums(cells, fields.x, kernel, at, |j| {
+        let v = fields.v[j];
+        (fields.kind[j] != Kind::Wall).then(|| (fields.volume(j), [v.x, v.y, fields.p[j]]))
     });
-    // below a quarter of a full neighbourhood the point is not in the liquid
-    (sw > 0.25).then(|| (su / sw, sp / sw))
+    sums.values().map(|[u, v, p]| (DVec2::new(u, v), p))
 }
 
 /// Equally spaced points on the line from (x, y0) to (x, y1).

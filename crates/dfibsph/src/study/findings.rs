@@ -1,4 +1,4 @@
-//! The paper's eleven findings (Sec. 3.2; `shared/validation/README.md`), each checked
+//! The paper's eleven findings (Sec. 3.2; `cases/validation/REFERENCES.md`), each checked
 //! against the study's rows where the numbers allow it.
 
 use super::table::{fmt_num, CaseRow};

@@ -104,12 +104,7 @@ pub fn status(out: &Path, case: &StudyCase) -> CaseStatus {
         Ok(have) if have == want => {}
         _ => return CaseStatus::NotRun,
     }
-    let summary = std::fs::read_to_string(dir.join("summary.json"));
-    if summary
-        .ok()
-        .and_then(|s| serde_json::from_str::<serde_json::Value>(&s).ok())
-        .is_some()
-    {
+    if crate::summary::read(&dir.join("summary.json")).is_ok() {
         return CaseStatus::Finished;
     }
     match std::fs::read_to_string(dir.join("failure.txt")) {

@@ -4,7 +4,7 @@ use super::run::{run_dir, Manifest};
 use super::spec::StudyError;
 use crate::figures::read_geometry;
 use crate::output::atomic::write_bytes_atomic;
-use serde_json::Value;
+use crate::summary::Summary;
 use std::path::{Path, PathBuf};
 
 /// The reduced results of one case (NaN where not available).
@@ -49,18 +49,6 @@ impl CaseRow {
     }
 }
 
-/// The number at `path` in a JSON value; null (how NaN is written) and absent give NaN.
-fn num(v: &Value, path: &[&str]) -> f64 {
-    let mut cur = v;
-    for k in path {
-        match k.parse::<usize>() {
-            Ok(i) => cur = &cur[i],
-            Err(_) => cur = &cur[*k],
-        }
-    }
-    cur.as_f64().unwrap_or(f64::NAN)
-}
-
 /// Read the row of `name` from its run directory; a case not (successfully) run gives a
 /// row of NaNs with its status.
 pub fn read_row(out: &Path, name: &str, kc: f64, h: f64) -> CaseRow {
@@ -103,44 +91,39 @@ pub fn read_row(out: &Path, name: &str, kc: f64, h: f64) -> CaseRow {
     if let Ok(reason) = std::fs::read_to_string(dir.join("failure.txt")) {
         row.status = format!("failed: {}", reason.trim());
     }
-    let summary = std::fs::read_to_string(dir.join("summary.json"))
-        .ok()
-        .and_then(|s| serde_json::from_str::<Value>(&s).ok());
-    if let Some(s) = summary {
+    if let Ok(s) = crate::summary::read(&dir.join("summary.json")) {
         fill_summary(&mut row, &s);
         row.status = "ok".into();
     }
     row
 }
 
-fn fill_summary(row: &mut CaseRow, s: &Value) {
-    let b = |k: &str| num(s, &["bodies", "0", k]);
-    row.cd_rms = b("cd_rms");
-    row.cl_rms = b("cl_rms");
-    row.cl_mean = b("cl_mean");
-    row.cd_peak = b("cd_peak_f_over_f0");
-    row.cl_peak = b("cl_peak_f_over_f0");
-    row.c_d = num(s, &["bodies", "0", "morison", "c_d"]);
-    row.c_i = num(s, &["bodies", "0", "morison", "c_i"]);
-    row.wall_seconds = num(s, &["wall_seconds"]);
-    let gauges = s["gauges"].as_array().cloned().unwrap_or_default();
-    row.gauges = gauges
+fn fill_summary(row: &mut CaseRow, s: &Summary) {
+    if let Some(b) = s.bodies.first() {
+        row.cd_rms = b.cd_rms;
+        row.cl_rms = b.cl_rms;
+        row.cl_mean = b.cl_mean;
+        row.cd_peak = b.cd_peak_f_over_f0.unwrap_or(f64::NAN);
+        row.cl_peak = b.cl_peak_f_over_f0.unwrap_or(f64::NAN);
+        row.c_d = b.morison.c_d;
+        row.c_i = b.morison.c_i;
+    }
+    row.wall_seconds = s.wall_seconds;
+    row.gauges = s
+        .gauges
         .iter()
-        .map(|g| {
-            let name = g["name"].as_str().unwrap_or("").to_string();
-            (name, num(g, &["x"]), num(g, &["eta_rms"]))
-        })
+        .map(|g| (g.name.clone(), g.x, g.eta_rms))
         .collect();
     // the gauge nearest the body's mean x is "the" elevation
     let cx = row.body_center[0];
-    let nearest = gauges.iter().min_by(|a, b| {
-        let d = |g: &Value| (num(g, &["x"]) - cx).abs();
-        d(a).total_cmp(&d(b))
-    });
+    let nearest = s
+        .gauges
+        .iter()
+        .min_by(|a, b| (a.x - cx).abs().total_cmp(&(b.x - cx).abs()));
     if let Some(g) = nearest {
-        row.main_gauge = g["name"].as_str().unwrap_or("").to_string();
-        row.eta_rms = num(g, &["eta_rms"]);
-        row.eta_peak = num(g, &["peak_f_over_f0"]);
+        row.main_gauge = g.name.clone();
+        row.eta_rms = g.eta_rms;
+        row.eta_peak = g.peak_f_over_f0.unwrap_or(f64::NAN);
     }
 }
 
