@@ -386,8 +386,11 @@ fn failed_step(msg: &str) -> u64 {
 
 #[test]
 fn a_time_step_too_large_ends_with_status_3_and_the_state_of_the_step_before() {
-    // cfl = 1 is accepted (the range is 0.001 ... 1) but unstable for this case
-    let (d, case) = workdir("unstable", &CASE.replace("dx = 0.1", "dx = 0.1\ncfl = 1.0"));
+    // cfl = 1 is accepted (the range is 0.001 ... 1) but unstable for this case with the
+    // corrected gradient everywhere but the body; the density band [0.8, 1.25] stops it
+    let unstable = "dx = 0.1\ncfl = 1.0\nkernel_correction = \"outside-bodies\"\n\
+                    density_ratio_band = [0.8, 1.25]";
+    let (d, case) = workdir("unstable", &CASE.replace("dx = 0.1", unstable));
     let out = d.join("out");
     let o = run_cmd(&case, &out, 2, false).output().unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
