@@ -829,14 +829,80 @@ mod tests {
     }
 
     #[test]
-    fn nan_gaps_are_skipped() {
+    fn nan_gaps_split_a_series_into_runs() {
+        let s = LineSeries {
+            x: vec![0.0, 1.0, 2.0, 3.0, 4.0, f64::INFINITY, 6.0, 7.0],
+            y: vec![1.0, 2.0, f64::NAN, 4.0, 5.0, 6.0, 7.0, 0.0],
+            ..Default::default()
+        };
+        assert_eq!(
+            runs(&s, false),
+            vec![
+                vec![(0.0, 1.0), (1.0, 2.0)],
+                vec![(3.0, 4.0), (4.0, 5.0)],
+                vec![(6.0, 7.0), (7.0, 0.0)],
+            ]
+        );
+        // on a log axis a non-positive value breaks the line as well
+        assert_eq!(
+            runs(&s, true),
+            vec![
+                vec![(0.0, 1.0), (1.0, 2.0)],
+                vec![(3.0, 4.0), (4.0, 5.0)],
+                vec![(6.0, 7.0)],
+            ]
+        );
+    }
+
+    #[test]
+    fn nan_gaps_break_the_drawn_line() {
+        // A horizontal line over x in [0, 10] with NaN for 4 < x < 6: the series colour
+        // appears on both sides of the gap and in no pixel column inside it.
         let dir = test_dir("gaps");
-        let mut fig = two_series(SeriesStyle::Line);
-        fig.series[0].y[50] = f64::NAN;
-        fig.series[1].x[3] = f64::INFINITY;
+        let x: Vec<f64> = (0..=100).map(|i| i as f64 * 0.1).collect();
+        let y: Vec<f64> = x
+            .iter()
+            .map(|&x| if x > 4.05 && x < 5.95 { f64::NAN } else { 1.0 })
+            .collect();
+        let fig = Figure {
+            series: vec![LineSeries {
+                x,
+                y,
+                ..Default::default()
+            }],
+            ..Default::default()
+        };
         let path = dir.join("g.png");
-        write_png(&fig, &path, 400, 300).unwrap();
-        assert!(has_color(&decode(&path).2, palette(0)));
+        let (w, h) = (600u32, 300u32);
+        write_png(&fig, &path, w, h).unwrap();
+        let (_, _, rgb) = decode(&path);
+        let column_has = |c: usize| {
+            (0..h as usize).any(|r| {
+                let i = (r * w as usize + c) * 3;
+                (rgb[i], rgb[i + 1], rgb[i + 2]) == palette(0)
+            })
+        };
+        let cols: Vec<usize> = (0..w as usize).filter(|&c| column_has(c)).collect();
+        let (first, last) = (cols[0] as f64, *cols.last().unwrap() as f64);
+        let px = |x: f64| first + (last - first) * x / 10.0;
+        let (gap0, gap1) = (px(4.0), px(6.0));
+        assert!(
+            cols.iter().any(|&c| (c as f64) < gap0 - 5.0),
+            "no line left of the gap"
+        );
+        assert!(
+            cols.iter().any(|&c| (c as f64) > gap1 + 5.0),
+            "no line right of the gap"
+        );
+        let inside: Vec<usize> = cols
+            .iter()
+            .copied()
+            .filter(|&c| (c as f64) > gap0 + 3.0 && (c as f64) < gap1 - 3.0)
+            .collect();
+        assert!(
+            inside.is_empty(),
+            "line drawn across the gap at columns {inside:?}"
+        );
         fs::remove_dir_all(&dir).unwrap();
     }
 
