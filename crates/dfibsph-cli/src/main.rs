@@ -1,7 +1,8 @@
 //! `dfibsph`: the command line. Argument parsing, progress display and exit codes only;
 //! the physics lives in the `dfibsph` library.
 //!
-//! Exit status: 0 done, 1 I/O failure, 2 bad input (a case or checkpoint refused),
+//! Exit status: 0 done, 1 I/O failure (an input file that cannot be read, an output that
+//! cannot be written), 2 bad input (a case, option or checkpoint refused),
 //! 3 the run went unstable, 130 / 143 interrupted by SIGINT / SIGTERM (with a checkpoint).
 
 use clap::{Parser, Subcommand};
@@ -156,7 +157,7 @@ fn main() -> ExitCode {
             }
             let case = match case::load(&case_path) {
                 Ok(c) => c,
-                Err(e) => return bad_input(&e),
+                Err(e) => return case_refused(&e),
             };
             let stop = match install_stop_handlers() {
                 Ok(s) => s,
@@ -172,7 +173,7 @@ fn main() -> ExitCode {
                 print_check(&c);
                 ExitCode::SUCCESS
             }
-            Err(e) => bad_input(&e),
+            Err(e) => case_refused(&e),
         },
         Command::Plot { what } => match what {
             PlotCommand::Cycle {
@@ -216,6 +217,21 @@ fn main() -> ExitCode {
 pub(crate) fn bad_input(e: &dyn std::fmt::Display) -> ExitCode {
     eprintln!("error: {e}");
     ExitCode::from(2)
+}
+
+/// One line on stderr; exit status 1 for an I/O error (`io`), else 2 (bad input).
+pub(crate) fn refuse(e: &dyn std::fmt::Display, io: bool) -> ExitCode {
+    if io {
+        eprintln!("error: {e}");
+        ExitCode::from(1)
+    } else {
+        bad_input(e)
+    }
+}
+
+/// A case that could not be loaded: exit 1 if the file could not be read, else 2.
+fn case_refused(e: &case::CaseError) -> ExitCode {
+    refuse(e, e.is_io())
 }
 
 fn set_threads(threads: Option<usize>) -> Result<(), ExitCode> {
@@ -474,7 +490,7 @@ fn bench(dx: f64, steps: u64, file: Option<&std::path::Path>, backend: BackendKi
     };
     let case = match case {
         Ok(c) => c,
-        Err(e) => return bad_input(&e),
+        Err(e) => return case_refused(&e),
     };
     let mut solver = Solver::with_backend(&case, backend);
     let n = solver.len();
@@ -576,6 +592,6 @@ fn plot_cycle(
             eprintln!("wrote {}", out.display());
             ExitCode::SUCCESS
         }
-        Err(e) => bad_input(&e),
+        Err(e) => refuse(&e, e.is_io()),
     }
 }

@@ -1,6 +1,6 @@
 //! The `study`, `plot vorticity` and `plot study` subcommands.
 
-use crate::bad_input;
+use crate::{bad_input, refuse};
 use dfibsph::figures::vorticity::{self, VorticityOptions};
 use dfibsph::study::{self, Event, StudyOptions};
 use std::path::{Path, PathBuf};
@@ -25,7 +25,7 @@ pub fn study(
     }
     let s = match study::load(file, dx) {
         Ok(s) => s,
-        Err(e) => return bad_input(&e),
+        Err(e) => return refuse(&e, e.is_io()),
     };
     let threads = threads.unwrap_or_else(|| {
         std::thread::available_parallelism()
@@ -119,6 +119,9 @@ fn regenerate(out: &Path) -> Result<(), ExitCode> {
 
 /// `dfibsph plot study DIR`.
 pub fn plot_study(dir: &Path) -> ExitCode {
+    if let Err(e) = std::fs::read_dir(dir) {
+        return refuse(&format!("{}: cannot read: {e}", dir.display()), true);
+    }
     if !dir.join("study.json").exists() {
         return bad_input(&format!(
             "{}: not a study directory (no study.json)",
@@ -159,6 +162,6 @@ pub fn plot_vorticity(
             eprintln!("wrote {} (snapshots at t = {times:?})", opts.out.display());
             ExitCode::SUCCESS
         }
-        Err(e) => bad_input(&e),
+        Err(e) => refuse(&e, e.is_io()),
     }
 }

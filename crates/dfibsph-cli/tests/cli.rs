@@ -105,14 +105,59 @@ fn hostile_inputs_exit_2_with_one_line() {
     }
 }
 
+/// An input file or directory that cannot be read is an I/O error: exit status 1 (as the
+/// README says), one line naming the file, from every subcommand that reads one.
 #[test]
-fn missing_file_is_refused() {
+fn missing_input_files_exit_1_with_one_line() {
+    let dir = temp("missing");
+    let out_dir = dir.join("out");
+    let out_dir = out_dir.to_str().unwrap();
+    let runs: [&[&str]; 7] = [
+        &["check", "/nonexistent/case.toml"],
+        &["run", "/nonexistent/case.toml", "--out", out_dir],
+        &["bench", "--case", "/nonexistent/case.toml", "--steps", "1"],
+        &["study", "/nonexistent/study.toml", "--out", out_dir],
+        &["plot", "cycle", "/nonexistent/run"],
+        &["plot", "vorticity", "/nonexistent/run"],
+        &["plot", "study", "/nonexistent/study-dir"],
+    ];
+    for args in runs {
+        let out = dfibsph().args(args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
+        assert!(
+            err.starts_with("error: /nonexistent/") && err.contains("cannot read"),
+            "{args:?}: {err}"
+        );
+    }
+    // a study whose base case file is missing: the same, naming the key
+    let study = dir.join("study.toml");
+    std::fs::write(
+        &study,
+        "[study]\nbase_case = \"no-such-base.toml\"\n[grid]\nkeulegan_carpenter = [3]\nsubmergence = [1]\n",
+    )
+    .unwrap();
     let out = dfibsph()
-        .args(["check", "/nonexistent/case.toml"])
+        .arg("study")
+        .arg(&study)
+        .args(["--out", out_dir])
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read"));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("no-such-base.toml: cannot read: study.base_case"),
+        "{err}"
+    );
+    // a file that is read but is not text is bad input (exit 2), not an I/O error
+    let garbage = dir.join("garbage.toml");
+    std::fs::write(&garbage, b"\xff\xfe[case]\n").unwrap();
+    let out = dfibsph().arg("check").arg(&garbage).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("garbage.toml:1: not UTF-8 text"), "{err}");
 }
 
 #[test]
@@ -193,6 +238,20 @@ fn short_run_writes_every_output() {
     assert!(
         s.contains("no comparison with reference: no sample of the run within"),
         "{s}"
+    );
+    // a reference curve that cannot be read is an I/O error: exit 1, one line
+    let out = dfibsph()
+        .args(["plot", "cycle"])
+        .arg(&out_dir)
+        .args(["--reference", "/nonexistent/curve.csv", "--out"])
+        .arg(dir.join("cd2.png"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.trim().lines().count() == 1 && err.contains("/nonexistent/curve.csv: cannot read"),
+        "{err}"
     );
     // no temporary files left behind
     for e in std::fs::read_dir(&out_dir).unwrap() {

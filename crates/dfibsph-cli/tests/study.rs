@@ -81,14 +81,14 @@ fn killed_study_restarted_finishes_every_case_once() {
         "{csv}"
     );
 
-    // bad input: one line, exit 2
+    // a study file that cannot be read: an I/O error, one line, exit 1
     let o = dfibsph()
         .args(["study", "/nonexistent/study.toml", "--out"])
         .arg(&out)
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert_eq!(o.status.code(), Some(1), "{err}");
     assert_eq!(err.trim().lines().count(), 1, "{err}");
     let o = dfibsph()
         .args(["plot", "vorticity"])

@@ -16,10 +16,49 @@ pub struct ForceSeries {
 /// Why post-processing failed.
 #[derive(Debug, thiserror::Error)]
 pub enum PostError {
+    /// The file could not be read at all (missing, no permission).
+    #[error("{path}: cannot read: {reason}")]
+    Io { path: String, reason: String },
+    /// The file was read but its contents are not what a run writes.
     #[error("{path}: {reason}")]
     Read { path: String, reason: String },
     #[error("{0}")]
     Plot(#[from] PlotError),
+}
+
+impl PostError {
+    /// Whether a file could not be read or written (an I/O error, where every other
+    /// failure is bad input).
+    pub fn is_io(&self) -> bool {
+        matches!(
+            self,
+            PostError::Io { .. } | PostError::Plot(PlotError::Io { .. })
+        )
+    }
+}
+
+/// An I/O error reading `path`: [`PostError::Io`], except for the kinds that report
+/// malformed contents (invalid data, unexpected end of file), which are [`PostError::Read`].
+pub(crate) fn io_err(path: &Path, e: std::io::Error) -> PostError {
+    use std::io::ErrorKind::{InvalidData, InvalidInput, UnexpectedEof};
+    match e.kind() {
+        InvalidData | InvalidInput | UnexpectedEof => read_err(path, e),
+        _ => PostError::Io {
+            path: path.display().to_string(),
+            reason: e.to_string(),
+        },
+    }
+}
+
+/// A CSV error reading `path`: [`PostError::Io`] if reading failed, else [`PostError::Read`].
+pub(crate) fn csv_err(path: &Path, e: csv::Error) -> PostError {
+    if !e.is_io_error() {
+        return read_err(path, e);
+    }
+    match e.into_kind() {
+        csv::ErrorKind::Io(e) => io_err(path, e),
+        k => read_err(path, format!("{k:?}")),
+    }
 }
 
 /// A read error naming the file.
@@ -32,8 +71,8 @@ pub(crate) fn read_err(path: &Path, reason: impl std::fmt::Display) -> PostError
 
 /// Read the rows of one body (by name, or the first body when `body` is None).
 pub fn read_forces(path: &Path, body: Option<&str>) -> Result<ForceSeries, PostError> {
-    let mut rdr = csv::Reader::from_path(path).map_err(|e| read_err(path, e))?;
-    let headers = rdr.headers().map_err(|e| read_err(path, e))?.clone();
+    let mut rdr = csv::Reader::from_path(path).map_err(|e| csv_err(path, e))?;
+    let headers = rdr.headers().map_err(|e| csv_err(path, e))?.clone();
     let col = |name: &str| {
         headers
             .iter()
@@ -51,7 +90,7 @@ pub fn read_forces(path: &Path, body: Option<&str>) -> Result<ForceSeries, PostE
     let mut s = ForceSeries::default();
     let mut first: Option<String> = None;
     for (n, rec) in rdr.records().enumerate() {
-        let rec = rec.map_err(|e| read_err(path, e))?;
+        let rec = rec.map_err(|e| csv_err(path, e))?;
         let name = &rec[cb];
         let wanted = match body {
             Some(b) => name == b,
@@ -85,7 +124,7 @@ pub fn read_forces(path: &Path, body: Option<&str>) -> Result<ForceSeries, PostE
 /// Read a reference curve: two numeric columns, lines starting with '#' and a header
 /// line skipped.
 pub fn read_curve(path: &Path) -> Result<(Vec<f64>, Vec<f64>), PostError> {
-    let text = std::fs::read_to_string(path).map_err(|e| read_err(path, e))?;
+    let text = std::fs::read_to_string(path).map_err(|e| io_err(path, e))?;
     let (mut x, mut y) = (Vec::new(), Vec::new());
     for line in text.lines().filter(|l| !l.trim_start().starts_with('#')) {
         let mut it = line.split(',').map(|v| v.trim().parse::<f64>());
@@ -319,7 +358,7 @@ pub fn morison_fits_per_period(
 /// `case.resolved.toml`.
 pub fn run_info(run_dir: &Path) -> Result<(f64, String, f64), PostError> {
     let path = run_dir.join("case.resolved.toml");
-    let text = std::fs::read_to_string(&path).map_err(|e| read_err(&path, e))?;
+    let text = std::fs::read_to_string(&path).map_err(|e| io_err(&path, e))?;
     let table: toml::Table = toml::from_str(&text).map_err(|e| read_err(&path, e.message()))?;
     let get = |sec: &str, key: &str| table.get(sec).and_then(|s| s.get(key)).cloned();
     let period = get("derived", "period")

@@ -32,6 +32,12 @@ pub enum CaseError {
 }
 
 impl CaseError {
+    /// Whether the file could not be read at all (missing, no permission, a directory):
+    /// an I/O error, where every other refusal is bad input.
+    pub fn is_io(&self) -> bool {
+        matches!(self, CaseError::Io { .. })
+    }
+
     pub fn invalid(key: impl Into<String>, reason: impl Into<String>) -> Self {
         CaseError::Invalid {
             key: key.into(),
@@ -42,12 +48,28 @@ impl CaseError {
 
 /// Read, parse, validate and resolve a case file.
 pub fn load(path: &Path) -> Result<Case, CaseError> {
+    let text = read_text(path)?;
+    parse(&text, &path.display().to_string())
+}
+
+/// The text of an input file. A file that cannot be read is [`CaseError::Io`]; one that
+/// is read but is not UTF-8 text is a [`CaseError::Syntax`] at the line of the first
+/// bad byte (bad input, like any other malformed file).
+pub fn read_text(path: &Path) -> Result<String, CaseError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| CaseError::Io {
+    let bytes = std::fs::read(path).map_err(|e| CaseError::Io {
         file: file.clone(),
         reason: e.to_string(),
     })?;
-    parse(&text, &file)
+    String::from_utf8(bytes).map_err(|e| {
+        let good = e.utf8_error().valid_up_to();
+        let line = e.as_bytes()[..good].iter().filter(|&&b| b == b'\n').count() + 1;
+        CaseError::Syntax {
+            file,
+            line,
+            reason: format!("not UTF-8 text (invalid byte at offset {good})"),
+        }
+    })
 }
 
 /// Parse, validate and resolve case text; `file` names it in messages.

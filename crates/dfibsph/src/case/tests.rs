@@ -201,6 +201,21 @@ fn unreadable_file_is_one_line() {
 }
 
 #[test]
+fn a_file_that_is_not_utf8_is_bad_input_at_its_line() {
+    let path = std::env::temp_dir().join(format!("dfibsph-not-utf8-{}.toml", std::process::id()));
+    std::fs::write(&path, b"[case]\nname = \"a\"\n\xff\xfe = 1\n").unwrap();
+    let e = load(&path).unwrap_err();
+    std::fs::remove_file(&path).unwrap();
+    assert!(!e.is_io(), "{e}");
+    assert!(
+        matches!(&e, CaseError::Syntax { line: 3, reason, .. } if reason.contains("not UTF-8")),
+        "{e}"
+    );
+    let missing = load(std::path::Path::new("/nonexistent/case.toml")).unwrap_err();
+    assert!(missing.is_io(), "{missing}");
+}
+
+#[test]
 fn start_ramp_is_zero_or_at_least_half_a_period() {
     let ramp = |v: &str| {
         with(&[(

@@ -7,7 +7,7 @@ pub mod vorticity;
 
 use crate::analysis::{spectrum, window};
 use crate::plot::{write_grid_png, write_png, Figure, LineSeries, SeriesStyle};
-use crate::postprocess::{read_err, read_forces, PostError};
+use crate::postprocess::{csv_err, io_err, read_err, read_forces, PostError};
 use std::path::Path;
 
 /// Spectra are drawn up to this f/f0.
@@ -35,7 +35,7 @@ pub struct RunGeometry {
 /// Read [`RunGeometry`] from `RUN/case.resolved.toml`.
 pub fn read_geometry(run_dir: &Path) -> Result<RunGeometry, PostError> {
     let path = run_dir.join("case.resolved.toml");
-    let text = std::fs::read_to_string(&path).map_err(|e| read_err(&path, e))?;
+    let text = std::fs::read_to_string(&path).map_err(|e| io_err(&path, e))?;
     let t: toml::Table = toml::from_str(&text).map_err(|e| read_err(&path, e.message()))?;
     let num = |v: Option<&toml::Value>| {
         v.and_then(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)))
@@ -87,8 +87,8 @@ pub struct GaugeSeries {
 
 /// Read `gauges.csv` (NaN where no surface was found).
 pub fn read_gauges(path: &Path) -> Result<GaugeSeries, PostError> {
-    let mut rdr = csv::Reader::from_path(path).map_err(|e| read_err(path, e))?;
-    let headers = rdr.headers().map_err(|e| read_err(path, e))?.clone();
+    let mut rdr = csv::Reader::from_path(path).map_err(|e| csv_err(path, e))?;
+    let headers = rdr.headers().map_err(|e| csv_err(path, e))?.clone();
     let names: Vec<String> = headers.iter().skip(1).map(str::to_string).collect();
     let mut g = GaugeSeries {
         eta: vec![Vec::new(); names.len()],
@@ -96,7 +96,7 @@ pub fn read_gauges(path: &Path) -> Result<GaugeSeries, PostError> {
         t: Vec::new(),
     };
     for (n, rec) in rdr.records().enumerate() {
-        let rec = rec.map_err(|e| read_err(path, e))?;
+        let rec = rec.map_err(|e| csv_err(path, e))?;
         let mut vals = rec.iter().map(|v| v.trim().parse::<f64>());
         let row_err = |e: std::num::ParseFloatError| read_err(path, format!("row {}: {e}", n + 2));
         let t = vals.next().ok_or_else(|| read_err(path, "empty row"))?;

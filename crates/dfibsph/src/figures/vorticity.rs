@@ -13,7 +13,7 @@ use crate::kernel::Wendland;
 use crate::neighbours::{CellGrid, CellList};
 use crate::output::vtk::{read_vtu, PvdSeries};
 use crate::plot::{write_field_grid_png, FieldPanel};
-use crate::postprocess::{read_err, PostError};
+use crate::postprocess::{io_err, read_err, PostError};
 use glam::DVec2;
 use std::path::{Path, PathBuf};
 
@@ -41,7 +41,7 @@ pub struct Snapshot {
 
 /// Read the fluid particles of a VTU snapshot written by a run (particle spacing `dx`).
 pub fn read_snapshot(path: &Path, time: f64, dx: f64) -> Result<Snapshot, PostError> {
-    let vtu = read_vtu(path).map_err(|e| read_err(path, e))?;
+    let vtu = read_vtu(path).map_err(|e| io_err(path, e))?;
     let kind = vtu.scalar("kind").map_err(|e| read_err(path, e))?;
     let w = vtu.scalar("vorticity").map_err(|e| read_err(path, e))?;
     let rho = vtu.scalar("density").map_err(|e| read_err(path, e))?;
@@ -218,7 +218,7 @@ pub struct VorticityOptions {
 pub fn plot_vorticity(run_dir: &Path, opts: &VorticityOptions) -> Result<Vec<f64>, PostError> {
     let geo = read_geometry(run_dir)?;
     let pvd_path = run_dir.join("vtk").join("particles.pvd");
-    let pvd = PvdSeries::load(&pvd_path).map_err(|e| read_err(&pvd_path, e))?;
+    let pvd = PvdSeries::load(&pvd_path).map_err(|e| io_err(&pvd_path, e))?;
     let times: Vec<f64> = pvd.entries().iter().map(|e| e.0).collect();
     if times.is_empty() || opts.phases_deg.is_empty() {
         return Err(read_err(&pvd_path, "no snapshots (or no phases) to plot"));

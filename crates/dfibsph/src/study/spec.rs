@@ -56,6 +56,16 @@ pub enum StudyError {
 }
 
 impl StudyError {
+    /// Whether a file could not be read or written (the study file, its base case, the
+    /// study directory): an I/O error, where every other refusal is bad input.
+    pub fn is_io(&self) -> bool {
+        match self {
+            StudyError::Input(e) => e.is_io(),
+            StudyError::Case { source, .. } => source.is_io(),
+            StudyError::Io { .. } => true,
+        }
+    }
+
     fn invalid(key: &str, reason: impl Into<String>) -> Self {
         StudyError::Input(CaseError::invalid(key, reason))
     }
@@ -103,15 +113,9 @@ pub fn case_name(kc: f64, submergence: f64) -> String {
 
 /// Read a study file and expand it; `dx` (the `--dx` flag) overrides `numerics.dx`.
 pub fn load(path: &Path, dx: Option<f64>) -> Result<Study, StudyError> {
-    let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| {
-        StudyError::Input(CaseError::Io {
-            file: file.clone(),
-            reason: e.to_string(),
-        })
-    })?;
+    let text = case::read_text(path).map_err(StudyError::Input)?;
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-    parse(&text, &file, &dir, dx)
+    parse(&text, &path.display().to_string(), &dir, dx)
 }
 
 /// Parse and expand study text; `file` names it in messages, `dir` is where the base
@@ -199,11 +203,12 @@ fn check_grid(key: &str, v: &[f64]) -> Result<(), StudyError> {
 
 fn read_base(path: &Path) -> Result<Table, StudyError> {
     let file = path.display().to_string();
-    let text = std::fs::read_to_string(path).map_err(|e| {
-        StudyError::Input(CaseError::Io {
-            file: file.clone(),
-            reason: format!("study.base_case: {e}"),
-        })
+    let text = case::read_text(path).map_err(|e| match e {
+        CaseError::Io { file, reason } => StudyError::Input(CaseError::Io {
+            file,
+            reason: format!("study.base_case: {reason}"),
+        }),
+        e => StudyError::Input(e),
     })?;
     toml::from_str(&text).map_err(|e| StudyError::Input(case::syntax_error(&e, &text, &file)))
 }
