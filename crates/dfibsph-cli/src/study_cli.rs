@@ -96,18 +96,23 @@ fn report_event(e: Event) {
     }
 }
 
-/// Rewrite study.csv, the figures and report.md; figure problems are warnings.
+/// Rewrite study.csv, the figures and report.md, printing each file written (stdout);
+/// figure problems are warnings.
 fn regenerate(out: &Path) -> Result<(), ExitCode> {
     match study::write_outputs(out) {
-        Ok(warnings) => {
-            for w in warnings {
+        Ok(done) => {
+            for w in &done.warnings {
                 eprintln!("warning: {w}");
             }
-            eprintln!(
-                "wrote {}/study.csv and {}/report.md",
-                out.display(),
-                out.display()
-            );
+            for f in &done.written {
+                println!("wrote {}", f.display());
+            }
+            if !done.kept.is_empty() {
+                println!(
+                    "kept {} case figure(s) newer than their runs' summary.json",
+                    done.kept.len()
+                );
+            }
             Ok(())
         }
         Err(e) => {

@@ -81,6 +81,36 @@ fn killed_study_restarted_finishes_every_case_once() {
         "{csv}"
     );
 
+    // `plot study` names every file it writes, on stdout
+    let o = dfibsph()
+        .args(["plot", "study"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    let wrote: Vec<&str> = text
+        .lines()
+        .filter_map(|l| l.strip_prefix("wrote "))
+        .collect();
+    for f in [
+        "study.csv",
+        "report.md",
+        "figures/spectra-cl.png",
+        "figures/trend-cl-rms.png",
+    ] {
+        let want = out.join(f);
+        assert!(
+            wrote.iter().any(|w| std::path::Path::new(w) == want),
+            "{f}: {text}"
+        );
+    }
+    assert!(
+        wrote.iter().all(|w| std::path::Path::new(w).is_file()),
+        "{text}"
+    );
+    assert!(text.contains("kept 6 case figure(s)"), "{text}");
+
     // a study file that cannot be read: an I/O error, one line, exit 1
     let o = dfibsph()
         .args(["study", "/nonexistent/study.toml", "--out"])

@@ -149,7 +149,29 @@ fn coarse_two_case_study_runs_resumes_and_reports() {
     let log = |e: Event| events.lock().unwrap().push(format!("{e:?}"));
     let failed = run_study(&s, &opts(&out), &log).unwrap();
     assert!(failed.is_empty(), "{failed:?}");
-    study::write_outputs(&out).unwrap();
+    let done = study::write_outputs(&out).unwrap();
+    // every file written is named, once: the tables, 3 figures per case, 3 spectra,
+    // 3 trends and the report
+    let named = |list: &[PathBuf]| -> Vec<String> {
+        list.iter()
+            .map(|p| p.strip_prefix(&out).unwrap().display().to_string())
+            .collect()
+    };
+    let written = named(&done.written);
+    assert_eq!(written.len(), 15, "{written:?} {:?}", done.warnings);
+    for f in [
+        "study.csv",
+        "failures.txt",
+        "report.md",
+        "figures/cases/kc1-h0.5-forces.png",
+        "figures/cases/kc1.5-h0.5-vorticity.png",
+        "figures/spectra-eta.png",
+        "figures/trend-cl-mean.png",
+    ] {
+        assert!(written.iter().any(|w| w == f), "{f} not in {written:?}");
+    }
+    assert!(done.written.iter().all(|p| p.is_file()), "{written:?}");
+    assert!(done.kept.is_empty() && done.warnings.is_empty(), "{done:?}");
     let rows = csv_rows(&out);
     assert_eq!(rows.len(), 2);
     assert!(rows.iter().all(|r| r[6] == "ok"), "{rows:?}");
@@ -187,7 +209,18 @@ fn coarse_two_case_study_runs_resumes_and_reports() {
     events.lock().unwrap().clear();
     let failed = run_study(&s, &opts(&out), &log).unwrap();
     assert!(failed.is_empty());
-    study::write_outputs(&out).unwrap();
+    let done = study::write_outputs(&out).unwrap();
+    // the figures of the finished case are kept, those of the rerun case redrawn
+    assert_eq!(
+        named(&done.kept),
+        [
+            "figures/cases/kc1-h0.5-forces.png",
+            "figures/cases/kc1-h0.5-gauges.png",
+            "figures/cases/kc1-h0.5-vorticity.png"
+        ]
+    );
+    assert!(named(&done.written).contains(&"figures/cases/kc1.5-h0.5-forces.png".to_string()));
+    assert_eq!(done.written.len(), 12);
     let ev = events.lock().unwrap().clone();
     assert_eq!(
         ev.iter().filter(|e| e.starts_with("Started")).count(),

@@ -12,6 +12,6 @@ pub mod run;
 pub mod spec;
 pub mod table;
 
-pub use report::write_outputs;
+pub use report::{write_outputs, Outputs};
 pub use run::{run_study, Event, StudyOptions};
 pub use spec::{load, parse, Study, StudyCase, StudyError};

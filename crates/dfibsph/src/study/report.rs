@@ -12,31 +12,39 @@ use crate::figures::{
 };
 use crate::output::atomic::write_bytes_atomic;
 use crate::postprocess::PostError;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 /// Phases (degrees) of the vorticity figures.
 pub const VORTICITY_PHASES: [f64; 4] = [0.0, 90.0, 180.0, 270.0];
 
+/// What [`write_outputs`] did.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Outputs {
+    /// Every file written, in the order written.
+    pub written: Vec<PathBuf>,
+    /// Per-case figures kept because they are newer than their case's summary.json.
+    pub kept: Vec<PathBuf>,
+    /// Figures that could not be drawn (also listed in the report).
+    pub warnings: Vec<String>,
+}
+
 /// Regenerate `study.csv`, `failures.txt`, the figures and `report.md` in `out`.
 /// Figures that cannot be drawn are reported (returned and listed in the report), not
 /// fatal.
-pub fn write_outputs(out: &Path) -> Result<Vec<String>, StudyError> {
+pub fn write_outputs(out: &Path) -> Result<Outputs, StudyError> {
     let m = read_manifest(out)?;
     let rows = read_rows(out, &m);
     write_tables(out, &rows)?;
+    let mut done = Outputs {
+        written: vec![out.join("study.csv"), out.join("failures.txt")],
+        ..Default::default()
+    };
     let fig_dir = out.join("figures");
     std::fs::create_dir_all(fig_dir.join("cases")).map_err(|e| StudyError::io(&fig_dir, e))?;
-    let mut warnings = Vec::new();
     for r in rows.iter().filter(|r| r.ok()) {
-        case_figures(out, r, &mut warnings);
+        case_figures(out, r, &mut done);
     }
-    study_figures(
-        out,
-        &m.keulegan_carpenter,
-        &m.submergence,
-        &rows,
-        &mut warnings,
-    );
+    study_figures(out, &m.keulegan_carpenter, &m.submergence, &rows, &mut done);
     let findings = evaluate(&rows);
     let geo = rows
         .iter()
@@ -48,11 +56,12 @@ pub fn write_outputs(out: &Path) -> Result<Vec<String>, StudyError> {
         &rows,
         &findings,
         geo.as_ref(),
-        &warnings,
+        &done.warnings,
     );
     let path = out.join("report.md");
     write_bytes_atomic(&path, text.as_bytes()).map_err(|e| StudyError::io(&path, e))?;
-    Ok(warnings)
+    done.written.push(path);
+    Ok(done)
 }
 
 /// Relative paths of a case's figures.
@@ -69,7 +78,7 @@ fn up_to_date(fig: &Path, run_dir: &Path) -> bool {
     }
 }
 
-fn case_figures(out: &Path, r: &CaseRow, warnings: &mut Vec<String>) {
+fn case_figures(out: &Path, r: &CaseRow, done: &mut Outputs) {
     type Draw = fn(&Path, &Path) -> Result<(), PostError>;
     let vorticity: Draw = |run, png| {
         let opts = VorticityOptions {
@@ -87,10 +96,12 @@ fn case_figures(out: &Path, r: &CaseRow, warnings: &mut Vec<String>) {
     for (what, draw) in jobs {
         let png = out.join(case_figure(&r.name, what));
         if up_to_date(&png, &r.run_dir) {
+            done.kept.push(png);
             continue;
         }
-        if let Err(e) = draw(&r.run_dir, &png) {
-            warnings.push(format!("{} {what} figure: {e}", r.name));
+        match draw(&r.run_dir, &png) {
+            Ok(()) => done.written.push(png),
+            Err(e) => done.warnings.push(format!("{} {what} figure: {e}", r.name)),
         }
     }
 }
@@ -103,13 +114,7 @@ type Trend = (
     fn(&CaseRow) -> f64,
 );
 
-fn study_figures(
-    out: &Path,
-    kcs: &[f64],
-    hs: &[f64],
-    rows: &[CaseRow],
-    warnings: &mut Vec<String>,
-) {
+fn study_figures(out: &Path, kcs: &[f64], hs: &[f64], rows: &[CaseRow], done: &mut Outputs) {
     let find = |k: f64, h: f64| {
         rows.iter()
             .find(|r| r.keulegan_carpenter == k && r.submergence == h && r.ok())
@@ -131,8 +136,9 @@ fn study_figures(
             }
         }
         let png = out.join(format!("figures/{file}.png"));
-        if let Err(e) = plot_spectra_grid(&cells, hs.len(), signal, &png) {
-            warnings.push(format!("{file}: {e}"));
+        match plot_spectra_grid(&cells, hs.len(), signal, &png) {
+            Ok(()) => done.written.push(png),
+            Err(e) => done.warnings.push(format!("{file}: {e}")),
         }
     }
     let trends: [Trend; 3] = [
@@ -168,8 +174,9 @@ fn study_figures(
             })
             .collect();
         let png = out.join(format!("figures/{file}.png"));
-        if let Err(e) = plot_trend(&lines, title, label, &png) {
-            warnings.push(format!("{file}: {e}"));
+        match plot_trend(&lines, title, label, &png) {
+            Ok(()) => done.written.push(png),
+            Err(e) => done.warnings.push(format!("{file}: {e}")),
         }
     }
 }
