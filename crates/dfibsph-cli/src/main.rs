@@ -121,9 +121,10 @@ enum PlotCommand {
         /// Output PNG (default RUN/vorticity.png).
         #[arg(long)]
         out: Option<PathBuf>,
-        /// Window x0,x1,y0,y1 (default: around the body, up to above the surface).
-        #[arg(long, value_delimiter = ',', num_args = 4)]
-        window: Option<Vec<f64>>,
+        /// Window x0,x1,y0,y1 (also as four separate numbers; default: the body's path
+        /// and, with a free surface, up to above it, or the whole cell without one).
+        #[arg(long, allow_hyphen_values = true, value_name = "X0,X1,Y0,Y1")]
+        window: Option<String>,
     },
     /// Regenerate study.csv, the figures and report.md of a study directory.
     Study { dir: PathBuf },
@@ -141,9 +142,27 @@ fn default_sigpipe() {
     }
 }
 
+/// `--window X0 X1 Y0 Y1` (four separate numbers) as `--window X0,X1,Y0,Y1`, the form
+/// the option takes: both are accepted.
+fn join_window_values(mut args: Vec<std::ffi::OsString>) -> Vec<std::ffi::OsString> {
+    let number = |a: &std::ffi::OsString| a.to_str().is_some_and(|s| s.parse::<f64>().is_ok());
+    let mut k = 0;
+    while k < args.len() {
+        if args[k] == "--window" && args.len() > k + 4 && args[k + 1..k + 5].iter().all(number) {
+            let joined: Vec<String> = args
+                .drain(k + 1..k + 5)
+                .map(|a| a.to_string_lossy().into_owned())
+                .collect();
+            args.insert(k + 1, joined.join(",").into());
+        }
+        k += 1;
+    }
+    args
+}
+
 fn main() -> ExitCode {
     default_sigpipe();
-    let cli = Cli::parse();
+    let cli = Cli::parse_from(join_window_values(std::env::args_os().collect()));
     match cli.command {
         Command::Run {
             case: case_path,
@@ -593,5 +612,43 @@ fn plot_cycle(
             ExitCode::SUCCESS
         }
         Err(e) => refuse(&e, e.is_io()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::join_window_values;
+
+    fn args(a: &[&str]) -> Vec<std::ffi::OsString> {
+        a.iter().map(Into::into).collect()
+    }
+
+    #[test]
+    fn four_separate_window_numbers_are_joined() {
+        let run = ["dfibsph", "plot", "vorticity", "RUN"];
+        let with = |w: &[&str]| join_window_values(args(&[&run[..], w].concat()));
+        assert_eq!(
+            with(&["--window", "-1", "7", "0", "6.5"]),
+            args(&[&run[..], &["--window", "-1,7,0,6.5"]].concat())
+        );
+        // the comma form, and anything that is not four numbers, pass through as they are
+        for w in [&["--window", "-1,7,0,6"][..], &["--window", "1", "2", "3"]] {
+            assert_eq!(with(w), args(&[&run[..], w].concat()));
+        }
+        let before = args(&[
+            "dfibsph",
+            "plot",
+            "vorticity",
+            "--window",
+            "0",
+            "6",
+            "0",
+            "6",
+            "RUN",
+        ]);
+        assert_eq!(
+            join_window_values(before),
+            args(&["dfibsph", "plot", "vorticity", "--window", "0,6,0,6", "RUN"])
+        );
     }
 }

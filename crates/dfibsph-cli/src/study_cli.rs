@@ -2,6 +2,7 @@
 
 use crate::{bad_input, refuse};
 use dfibsph::figures::vorticity::{self, VorticityOptions};
+use dfibsph::postprocess::PostError;
 use dfibsph::study::{self, Event, StudyOptions};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
@@ -144,7 +145,7 @@ pub fn plot_vorticity(
     run: &Path,
     phases: Vec<f64>,
     out: Option<PathBuf>,
-    window: Option<Vec<f64>>,
+    window: Option<String>,
 ) -> ExitCode {
     if let Some(p) = phases
         .iter()
@@ -152,21 +153,70 @@ pub fn plot_vorticity(
     {
         return bad_input(&format!("--phase: {p} is not in [0, 360)"));
     }
-    let window = match window.as_deref() {
-        None => None,
-        Some(&[x0, x1, y0, y1]) if x0 < x1 && y0 < y1 => Some([x0, x1, y0, y1]),
-        Some(w) => return bad_input(&format!("--window: need x0 < x1, y0 < y1, got {w:?}")),
+    let window = match window.as_deref().map(parse_window).transpose() {
+        Ok(w) => w,
+        Err(e) => return bad_input(&format!("--window: {e}")),
     };
     let opts = VorticityOptions {
         phases_deg: phases,
         window,
         out: out.unwrap_or_else(|| run.join("vorticity.png")),
+        skip_missing_phases: false,
     };
     match vorticity::plot_vorticity(run, &opts) {
-        Ok(times) => {
-            eprintln!("wrote {} (snapshots at t = {times:?})", opts.out.display());
+        Ok(picks) => {
+            for p in &picks {
+                println!(
+                    "phase {}°: drew the snapshot at t = {:.4}, phase {:.1}°",
+                    p.want_deg, p.time, p.phase_deg
+                );
+            }
+            eprintln!("wrote {}", opts.out.display());
             ExitCode::SUCCESS
         }
+        Err(e @ PostError::PhaseNotInLastCycle { .. }) => bad_input(&format!("--phase: {e}")),
         Err(e) => refuse(&e, e.is_io()),
+    }
+}
+
+/// `x0,x1,y0,y1`: four finite numbers with x0 < x1 and y0 < y1.
+fn parse_window(text: &str) -> Result<[f64; 4], String> {
+    let v: Vec<f64> = text
+        .split(',')
+        .map(|p| p.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| format!("need four numbers x0,x1,y0,y1, got {text:?}"))?;
+    match v[..] {
+        [_, _, _, _] if !v.iter().all(|x| x.is_finite()) => {
+            Err(format!("need finite numbers, got {text:?}"))
+        }
+        [x0, x1, y0, y1] if x0 < x1 && y0 < y1 => Ok([x0, x1, y0, y1]),
+        [_, _, _, _] => Err(format!("need x0 < x1 and y0 < y1, got {text:?}")),
+        _ => Err(format!("need four numbers x0,x1,y0,y1, got {text:?}")),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::parse_window;
+
+    #[test]
+    fn windows_are_four_increasing_pairs() {
+        assert_eq!(parse_window("-1,7, 0,6.5"), Ok([-1.0, 7.0, 0.0, 6.5]));
+        for (bad, why) in [
+            ("1,2,3", "need four numbers"),
+            ("1,2,3,4,5", "need four numbers"),
+            ("a,2,3,4", "need four numbers"),
+            ("", "need four numbers"),
+            ("2,1,0,1", "need x0 < x1 and y0 < y1"),
+            ("0,1,1,1", "need x0 < x1 and y0 < y1"),
+            ("0,inf,0,1", "need finite numbers"),
+        ] {
+            let e = parse_window(bad).unwrap_err();
+            assert!(
+                e.starts_with(why) && e.ends_with(&format!("{bad:?}")),
+                "{bad}: {e}"
+            );
+        }
     }
 }

@@ -239,6 +239,56 @@ fn short_run_writes_every_output() {
         s.contains("no comparison with reference: no sample of the run within"),
         "{s}"
     );
+    // vorticity: the window in the documented form x0,x1,y0,y1 (negative numbers too)
+    // and as four numbers; each phase drawn is named on stdout
+    let vort = |extra: &[&str]| {
+        dfibsph()
+            .args(["plot", "vorticity"])
+            .arg(&out_dir)
+            .arg("--out")
+            .arg(dir.join("v.png"))
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    for w in [
+        &["--window", "-0.5,6.5,-0.5,6.5"][..],
+        &["--window", "1", "5", "1", "5"],
+        &["--window=0.5,5.5,0.5,5.5"],
+    ] {
+        let _ = std::fs::remove_file(dir.join("v.png"));
+        let out = vort(&[w, &["--phase", "4"]].concat());
+        assert_success(&out);
+        assert!(dir.join("v.png").is_file(), "{w:?}");
+        let s = String::from_utf8_lossy(&out.stdout);
+        // snapshots every 0.1 = 7.2 degrees: 4 degrees draws the one at t = 0.1
+        assert_eq!(s.lines().count(), 1, "{w:?}: {s}");
+        assert!(
+            s.starts_with("phase 4°: drew the snapshot at t = 0.10") && s.contains(", phase 7."),
+            "{w:?}: {s}"
+        );
+    }
+    for (args, expect) in [
+        (&["--window", "1,2,3"][..], "--window: need four numbers"),
+        (
+            &["--window", "5,1,0,1"],
+            "--window: need x0 < x1 and y0 < y1",
+        ),
+        // the run covers 0 to 21.6 degrees of its period: 90 degrees has no snapshot
+        (
+            &["--phase", "90"],
+            "--phase: phase 90°: the nearest snapshot",
+        ),
+    ] {
+        let out = vort(args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
+        assert!(
+            err.starts_with(&format!("error: {expect}")),
+            "{args:?}: {err}"
+        );
+    }
     // a reference curve that cannot be read is an I/O error: exit 1, one line
     let out = dfibsph()
         .args(["plot", "cycle"])

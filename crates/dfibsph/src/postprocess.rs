@@ -24,6 +24,19 @@ pub enum PostError {
     Read { path: String, reason: String },
     #[error("{0}")]
     Plot(#[from] PlotError),
+    /// A run has no snapshots to draw.
+    #[error("no snapshots to draw")]
+    NoSnapshots,
+    /// A requested phase has no snapshot of its own in the last cycle.
+    #[error(
+        "phase {want}°: the nearest snapshot of the last cycle is at {nearest:.1}°, more \
+         than half the snapshot spacing ({half_spacing:.1}°) away"
+    )]
+    PhaseNotInLastCycle {
+        want: f64,
+        nearest: f64,
+        half_spacing: f64,
+    },
 }
 
 impl PostError {

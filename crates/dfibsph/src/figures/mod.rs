@@ -30,6 +30,16 @@ pub struct RunGeometry {
     pub gravity: f64,
     pub tank_length: f64,
     pub damping_length: f64,
+    /// Tank height, and whether the tank is periodic in x and in y.
+    pub tank_height: f64,
+    pub periodic: [bool; 2],
+    /// Whether the case has a free surface (`derived.free_surface`; gravity > 0 in files
+    /// without it).
+    pub free_surface: bool,
+    /// Amplitude of the body's motion (`derived.amplitude`; 0 if absent).
+    pub amplitude: f64,
+    /// Interval of the VTU snapshots (`run.snapshot_every`; NaN if absent).
+    pub snapshot_every: f64,
 }
 
 /// Read [`RunGeometry`] from `RUN/case.resolved.toml`.
@@ -51,6 +61,18 @@ pub fn read_geometry(run_dir: &Path) -> Result<RunGeometry, PostError> {
         .ok_or_else(|| read_err(&path, "no bodies"))?;
     let center = body.get("center").and_then(|c| c.as_array());
     let c = |i: usize| num(center.and_then(|c| c.get(i))).unwrap_or(f64::NAN);
+    let flag = |sec: &str, key: &str| {
+        t.get(sec)
+            .and_then(|s| s.get(key))
+            .and_then(|v| v.as_bool())
+            .unwrap_or(false)
+    };
+    let gravity = -num(t
+        .get("derived")
+        .and_then(|d| d.get("gravity"))
+        .and_then(|g| g.as_array())
+        .and_then(|g| g.get(1)))
+    .unwrap_or(0.0);
     Ok(RunGeometry {
         name: t
             .get("case")
@@ -66,14 +88,18 @@ pub fn read_geometry(run_dir: &Path) -> Result<RunGeometry, PostError> {
         body_center: [c(0), c(1)],
         diameter: num(body.get("diameter")).unwrap_or(1.0),
         water_depth: get("tank", "water_depth")?,
-        gravity: -num(t
-            .get("derived")
-            .and_then(|d| d.get("gravity"))
-            .and_then(|g| g.as_array())
-            .and_then(|g| g.get(1)))
-        .unwrap_or(0.0),
+        gravity,
         tank_length: get("tank", "length")?,
         damping_length: get("tank", "damping_length").unwrap_or(0.0),
+        tank_height: get("tank", "height").unwrap_or(f64::NAN),
+        periodic: [flag("tank", "periodic_x"), flag("tank", "periodic_y")],
+        free_surface: t
+            .get("derived")
+            .and_then(|d| d.get("free_surface"))
+            .and_then(|f| f.as_bool())
+            .unwrap_or(gravity > 0.0),
+        amplitude: get("derived", "amplitude").unwrap_or(0.0),
+        snapshot_every: get("run", "snapshot_every").unwrap_or(f64::NAN),
     })
 }
 

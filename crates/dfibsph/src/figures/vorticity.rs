@@ -192,6 +192,96 @@ pub fn pick_phases(times: &[f64], period: f64, phases_deg: &[f64]) -> Vec<Option
         .collect()
 }
 
+/// The phase of time `t` in degrees, 360 (t mod T)/T.
+pub fn phase_deg(t: f64, period: f64) -> f64 {
+    360.0 * (t / period).rem_euclid(1.0)
+}
+
+/// The angle between two phases, in degrees (0 to 180).
+fn phase_distance(a: f64, b: f64) -> f64 {
+    let d = (a - b).rem_euclid(360.0);
+    d.min(360.0 - d)
+}
+
+/// The snapshot drawn for a requested phase.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PhasePick {
+    /// The phase asked for (degrees).
+    pub want_deg: f64,
+    /// Index of the snapshot in the series, its time and its phase (degrees).
+    pub index: usize,
+    pub time: f64,
+    pub phase_deg: f64,
+}
+
+/// Relative slack on half the snapshot spacing: snapshots fall on the first step at or
+/// after their nominal time, so their phases are late by up to one time step.
+const SPACING_SLACK: f64 = 0.02;
+
+/// For each requested phase (degrees), the snapshot of the last cycle nearest to it
+/// ([`pick_phases`]). The snapshots are `spacing_deg` apart in phase (the run's
+/// `snapshot_every` as a phase; NaN if unknown: the smallest gap between the last
+/// cycle's snapshots is taken, as it is when that is larger). A phase whose nearest
+/// snapshot is farther than half that spacing has no snapshot of its own in the last
+/// cycle and is refused rather than drawn from another phase.
+pub fn choose_snapshots(
+    times: &[f64],
+    period: f64,
+    spacing_deg: f64,
+    phases_deg: &[f64],
+) -> Result<Vec<PhasePick>, PostError> {
+    let picks = pick_phases(times, period, phases_deg);
+    let last = times.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let mut cycle: Vec<f64> = times
+        .iter()
+        .filter(|&&t| t > last - period + 1e-9 * period)
+        .map(|&t| phase_deg(t, period))
+        .collect();
+    cycle.sort_by(f64::total_cmp);
+    cycle.dedup();
+    let smallest_gap = match cycle.len() {
+        0 | 1 => 360.0,
+        n => (0..n)
+            .map(|k| {
+                let next = if k + 1 < n {
+                    cycle[k + 1]
+                } else {
+                    cycle[0] + 360.0
+                };
+                next - cycle[k]
+            })
+            .fold(f64::INFINITY, f64::min),
+    };
+    let spacing = if spacing_deg.is_finite() && spacing_deg > 0.0 {
+        spacing_deg.min(360.0).max(smallest_gap)
+    } else {
+        smallest_gap
+    };
+    let half = 0.5 * spacing;
+    phases_deg
+        .iter()
+        .zip(picks)
+        .map(|(&want, pick)| {
+            let k = pick.ok_or(PostError::NoSnapshots)?;
+            let phase = phase_deg(times[k], period);
+            let off = phase_distance(phase, want);
+            if off > half * (1.0 + SPACING_SLACK) {
+                return Err(PostError::PhaseNotInLastCycle {
+                    want,
+                    nearest: phase,
+                    half_spacing: half,
+                });
+            }
+            Ok(PhasePick {
+                want_deg: want,
+                index: k,
+                time: times[k],
+                phase_deg: phase,
+            })
+        })
+        .collect()
+}
+
 /// The default window: 4 D either side of the body's mean position, from 2.5 D below it
 /// to 1 D above the still-water level.
 pub fn default_window(g: &RunGeometry) -> [f64; 4] {
@@ -211,11 +301,18 @@ pub struct VorticityOptions {
     pub phases_deg: Vec<f64>,
     pub window: Option<[f64; 4]>,
     pub out: PathBuf,
+    /// Leave out the phases without a snapshot of their own in the last cycle (a run
+    /// shorter than a period) instead of refusing; an error only if none is left.
+    pub skip_missing_phases: bool,
 }
 
 /// Vorticity at the requested phases of the last cycle of the run in `run_dir`, as one
-/// PNG (2 columns). Returns the snapshot times used.
-pub fn plot_vorticity(run_dir: &Path, opts: &VorticityOptions) -> Result<Vec<f64>, PostError> {
+/// PNG (2 columns). Returns the snapshot drawn for each phase ([`choose_snapshots`]:
+/// a phase without a snapshot of its own in the last cycle is refused).
+pub fn plot_vorticity(
+    run_dir: &Path,
+    opts: &VorticityOptions,
+) -> Result<Vec<PhasePick>, PostError> {
     let geo = read_geometry(run_dir)?;
     let pvd_path = run_dir.join("vtk").join("particles.pvd");
     let pvd = PvdSeries::load(&pvd_path).map_err(|e| io_err(&pvd_path, e))?;
@@ -231,25 +328,36 @@ pub fn plot_vorticity(run_dir: &Path, opts: &VorticityOptions) -> Result<Vec<f64
     let nx = (((window[1] - window[0]) / spacing).ceil() as usize).clamp(8, MAX_NODES);
     let ny = (((window[3] - window[2]) / spacing).ceil() as usize).clamp(8, MAX_NODES);
     let kernel = Wendland::new(geo.h);
-    let mut fields = Vec::new();
-    let mut used = Vec::new();
-    for (want, pick) in
-        opts.phases_deg
+    let spacing = 360.0 * geo.snapshot_every / geo.period;
+    let picks = if opts.skip_missing_phases {
+        let each: Vec<_> = opts
+            .phases_deg
             .iter()
-            .zip(pick_phases(&times, geo.period, &opts.phases_deg))
-    {
-        let k = pick.expect("times is not empty");
-        let path = run_dir.join("vtk").join(&pvd.entries()[k].1);
-        let s = read_snapshot(&path, times[k], geo.dx)?;
+            .map(|&p| choose_snapshots(&times, geo.period, spacing, &[p]))
+            .collect();
+        if each.iter().all(Result::is_err) {
+            return each
+                .into_iter()
+                .next()
+                .expect("phases are not empty")
+                .map(|_| vec![]);
+        }
+        each.into_iter().filter_map(Result::ok).flatten().collect()
+    } else {
+        choose_snapshots(&times, geo.period, spacing, &opts.phases_deg)?
+    };
+    let mut fields = Vec::new();
+    for pick in &picks {
+        let path = run_dir.join("vtk").join(&pvd.entries()[pick.index].1);
+        let s = read_snapshot(&path, pick.time, geo.dx)?;
         let g = interpolate(&s.x, &s.vorticity, &s.volume, &kernel, window, nx, ny);
-        used.push(times[k]);
-        fields.push((*want, s, g));
+        fields.push((pick.want_deg, s, g));
     }
     let limit = symmetric_limit(fields.iter().flat_map(|f| f.2.values.iter().copied()));
     let panels: Vec<FieldPanel> = fields
         .into_iter()
         .map(|(want, s, g)| {
-            let phase = 360.0 * (s.time / geo.period).rem_euclid(1.0);
+            let phase = phase_deg(s.time, geo.period);
             let mut lines = vec![surface_line(&g)];
             if let Some(c) = s.body_centroid {
                 lines.push(circle(c, 0.5 * geo.diameter));
@@ -278,7 +386,7 @@ pub fn plot_vorticity(run_dir: &Path, opts: &VorticityOptions) -> Result<Vec<f64
     let aspect = (window[3] - window[2]) / (window[1] - window[0]);
     let ph = (PLOT_WIDTH_PX * aspect + PANEL_OVERHEAD_PX).clamp(300.0, 1400.0) as u32;
     write_field_grid_png(&panels, cols, &opts.out, PANEL_WIDTH_PX, ph)?;
-    Ok(used)
+    Ok(picks)
 }
 
 /// Colour limit: the 99th percentile of |value| over the finite values (so a few spikes
@@ -368,6 +476,38 @@ mod tests {
         let t: Vec<f64> = p.iter().map(|k| times[k.unwrap()]).collect();
         assert_eq!(t, vec![8.01, 5.01, 6.01, 7.01, 8.01]);
         assert!(pick_phases(&[], period, &[0.0])[0].is_none());
+    }
+
+    #[test]
+    fn a_phase_between_snapshots_takes_the_nearest_and_one_without_its_own_is_refused() {
+        let period = 4.0;
+        // snapshots every T/4 over the last cycle, a little late
+        let times: Vec<f64> = (4..=8).map(|k| k as f64 + 0.01).collect();
+        let p = choose_snapshots(&times, period, 90.0, &[45.0, 50.0, 330.0]).unwrap();
+        let drawn: Vec<(f64, f64)> = p.iter().map(|p| (p.want_deg, p.time)).collect();
+        // 45 degrees lies 44.1 from the snapshot at 0.9 degrees and 45.9 from 90.9
+        assert_eq!(drawn, vec![(45.0, 8.01), (50.0, 5.01), (330.0, 8.01)]);
+        assert!((p[0].phase_deg - 0.9).abs() < 1e-9, "{p:?}");
+        // without the spacing from the case, the smallest gap between snapshots is used
+        let q = choose_snapshots(&times, period, f64::NAN, &[45.0]).unwrap();
+        assert_eq!(q[0].time, 8.01);
+        // the last cycle has snapshots at 0 and 90 degrees only: 180 and 270 are refused
+        let short = [8.0, 9.0];
+        let e = choose_snapshots(&short, period, 90.0, &[90.0, 180.0]).unwrap_err();
+        assert!(
+            matches!(e, PostError::PhaseNotInLastCycle { want, .. } if want == 180.0),
+            "{e}"
+        );
+        let msg = e.to_string();
+        assert!(
+            msg.starts_with("phase 180°:") && msg.contains("at 90.0°") && msg.contains("(45.0°)"),
+            "{msg}"
+        );
+        assert!(choose_snapshots(&short, period, 90.0, &[0.0, 90.0, 130.0]).is_ok());
+        assert!(matches!(
+            choose_snapshots(&[], period, 90.0, &[0.0]),
+            Err(PostError::NoSnapshots)
+        ));
     }
 
     #[test]

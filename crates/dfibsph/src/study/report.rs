@@ -85,6 +85,7 @@ fn case_figures(out: &Path, r: &CaseRow, done: &mut Outputs) {
             phases_deg: VORTICITY_PHASES.to_vec(),
             window: None,
             out: png.to_path_buf(),
+            skip_missing_phases: true,
         };
         plot_vorticity(run, &opts).map(|_| ())
     };
