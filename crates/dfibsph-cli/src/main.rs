@@ -7,6 +7,7 @@
 
 use clap::{Parser, Subcommand};
 use dfibsph::backend::BackendKind;
+use dfibsph::bench;
 use dfibsph::case::{self, Case};
 use dfibsph::checkpoint;
 use dfibsph::runner::{self, Progress, RunError, RunOptions};
@@ -49,8 +50,17 @@ enum Command {
         #[arg(long, default_value_t = BackendKind::Fast)]
         backend: BackendKind,
     },
-    /// Validate a case and print derived quantities, without running it.
-    Check { case: PathBuf },
+    /// Validate a case (or a study file: every case of it) and print derived quantities
+    /// and the cost, with a wall-time estimate from a short timing on this machine.
+    Check {
+        case: PathBuf,
+        /// Threads the estimate is for, as `run --threads` (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// The backend the estimate is for: fast or reference.
+        #[arg(long, default_value_t = BackendKind::Fast)]
+        backend: BackendKind,
+    },
     /// Figures from a finished run.
     Plot {
         #[command(subcommand)]
@@ -187,13 +197,16 @@ fn main() -> ExitCode {
             };
             run(&case, &case_path, out, resume, stop, backend)
         }
-        Command::Check { case } => match case::load(&case) {
-            Ok(c) => {
-                print_check(&c);
-                ExitCode::SUCCESS
+        Command::Check {
+            case,
+            threads,
+            backend,
+        } => {
+            if let Err(code) = set_threads(threads) {
+                return code;
             }
-            Err(e) => case_refused(&e),
-        },
+            check(&case, backend)
+        }
         Command::Plot { what } => match what {
             PlotCommand::Cycle {
                 run,
@@ -434,7 +447,149 @@ fn format_seconds(s: f64) -> String {
     format!("{}:{:02}:{:02}", s / 3600, (s / 60) % 60, s % 60)
 }
 
-fn print_check(c: &Case) {
+/// `dfibsph check FILE`: a case file, or a study file (told apart by its tables).
+fn check(path: &Path, backend: BackendKind) -> ExitCode {
+    let text = match case::read_text(path) {
+        Ok(t) => t,
+        Err(e) => return case_refused(&e),
+    };
+    let file = path.display().to_string();
+    if dfibsph::study::is_study_text(&text) {
+        let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        return match dfibsph::study::parse(&text, &file, &dir, None) {
+            Ok(s) => {
+                check_study(&s, backend);
+                ExitCode::SUCCESS
+            }
+            Err(e) => refuse(&e, e.is_io()),
+        };
+    }
+    let c = match case::parse(&text, &file) {
+        Ok(c) => c,
+        Err(e) => return case_refused(&e),
+    };
+    let particle_steps = print_check(&c);
+    match estimate(&c, &text, &file, backend) {
+        Ok(e) => print_estimate(&file, &e, particle_steps, None),
+        Err(e) => eprintln!("warning: no wall-time estimate: {e}"),
+    }
+    ExitCode::SUCCESS
+}
+
+/// Time `case` for a fraction of a second on the current pool.
+fn estimate(
+    case: &Case,
+    text: &str,
+    file: &str,
+    backend: BackendKind,
+) -> Result<bench::Estimate, bench::EstimateError> {
+    let opts = bench::EstimateOptions {
+        backend,
+        ..Default::default()
+    };
+    bench::estimate_rate(case, text, file, &opts)
+}
+
+/// The estimate line, and a warning when it is more than a day. `timed` names the case
+/// timed when it is not the one estimated (a study).
+fn print_estimate(what: &str, e: &bench::Estimate, particle_steps: f64, timed: Option<&str>) {
+    let seconds = e.seconds(particle_steps);
+    let threads = e.timing.threads;
+    let mut on = String::new();
+    if let Some(name) = timed {
+        on += &format!(" on {name}");
+    }
+    if e.coarsened {
+        on += &format!(
+            ", timing a copy at dx = {} with {} particles",
+            e.dx, e.timing.particles
+        );
+    }
+    println!(
+        "estimated wall time: {} on {threads} thread{} (measured {:.2e} particle-steps/s here{on})",
+        bench::format_duration(seconds),
+        if threads == 1 { "" } else { "s" },
+        e.timing.rate(),
+    );
+    if seconds > 86400.0 {
+        eprintln!(
+            "warning: {what} will take about {} on {threads} thread{}, more than a day: \
+             a larger numerics.dx, fewer periods or more threads shorten it",
+            bench::format_duration(seconds),
+            if threads == 1 { "" } else { "s" },
+        );
+    }
+}
+
+/// `dfibsph check STUDY`: every case with its particles and cost, the total, and the
+/// wall-time estimate (from timing the largest case) for running them one at a time.
+fn check_study(s: &dfibsph::study::Study, backend: BackendKind) {
+    println!(
+        "study: {} ({}): {} cases",
+        s.name,
+        s.description,
+        s.cases.len()
+    );
+    let counts: Vec<usize> = s
+        .cases
+        .iter()
+        .map(|c| dfibsph::setup::initial_state(&c.case).particles.len())
+        .collect();
+    let costs: Vec<f64> = s
+        .cases
+        .iter()
+        .zip(&counts)
+        .map(|(c, &n)| c.case.derived.steps_estimate * n as f64)
+        .collect();
+    let total: f64 = costs.iter().sum();
+    // the largest case is timed (the first of equals)
+    let Some(big) = (0..counts.len()).reduce(|a, k| if counts[k] > counts[a] { k } else { a })
+    else {
+        return;
+    };
+    let sc = &s.cases[big];
+    let timed = estimate(&sc.case, &sc.text, &sc.name, backend);
+    println!(
+        "{:<16} {:>6} {:>6} {:>10} {:>10} {:>10} {:>14} {:>10}",
+        "case", "KC", "H/D", "particles", "dt", "steps", "particle-steps", "wall time"
+    );
+    for ((c, &n), &cost) in s.cases.iter().zip(&counts).zip(&costs) {
+        let d = &c.case.derived;
+        let wall = match &timed {
+            Ok(e) => bench::format_duration(e.seconds(cost)),
+            Err(_) => "-".into(),
+        };
+        println!(
+            "{:<16} {:>6} {:>6} {:>10} {:>10.3e} {:>10.0} {:>14.3e} {:>10}",
+            c.name,
+            c.keulegan_carpenter,
+            c.submergence,
+            n,
+            d.dt_estimate,
+            d.steps_estimate,
+            cost,
+            wall
+        );
+    }
+    println!(
+        "total: {} cases, particle-steps ~ {total:.3e}; the largest case has {} particles, memory ~ {:.2} GiB",
+        s.cases.len(),
+        counts[big],
+        counts[big] as f64 * case::BYTES_PER_PARTICLE / (1024.0f64.powi(3))
+    );
+    match timed {
+        Ok(e) => print_estimate(
+            &format!("the study ({} cases, one at a time)", s.cases.len()),
+            &e,
+            total,
+            Some(&sc.name),
+        ),
+        Err(e) => eprintln!("warning: no wall-time estimate: {e}"),
+    }
+}
+
+/// Print the case's derived quantities; returns its particle-steps.
+fn print_check(c: &Case) -> f64 {
     let init = dfibsph::setup::initial_state(c);
     let p = &init.particles;
     use dfibsph::particles::Kind;
@@ -489,11 +644,12 @@ fn print_check(c: &Case) {
             );
         }
     }
+    let particle_steps = steps * p.len() as f64;
     println!(
-        "particle-steps ~ {:.3e}, memory ~ {:.2} GiB",
-        steps * p.len() as f64,
+        "particle-steps ~ {particle_steps:.3e}, memory ~ {:.2} GiB",
         p.len() as f64 * case::BYTES_PER_PARTICLE / (1024.0f64.powi(3))
     );
+    particle_steps
 }
 
 fn bench(dx: f64, steps: u64, file: Option<&std::path::Path>, backend: BackendKind) -> ExitCode {
@@ -517,23 +673,16 @@ fn bench(dx: f64, steps: u64, file: Option<&std::path::Path>, backend: BackendKi
         "bench: {what}: {n} particles, backend {backend}, {} threads, {steps} steps",
         rayon::current_num_threads()
     );
-    if let Err(e) = solver.step() {
-        eprintln!("error: {e}");
-        return ExitCode::from(3);
-    }
-    let t = Instant::now();
-    let mut particle_steps = 0.0;
-    for _ in 0..steps {
-        particle_steps += solver.len() as f64;
-        if let Err(e) = solver.step() {
+    let timing = match bench::time_steps(&mut solver, steps, None) {
+        Ok(t) => t,
+        Err(e) => {
             eprintln!("error: {e}");
             return ExitCode::from(3);
         }
-    }
-    let wall = t.elapsed().as_secs_f64();
+    };
     println!("bytes per particle: {:.0}", solver.bytes_per_particle());
-    println!("wall seconds: {wall:.3}");
-    println!("particle-steps/s: {:.0}", particle_steps / wall);
+    println!("wall seconds: {:.3}", timing.wall_seconds);
+    println!("particle-steps/s: {:.0}", timing.rate());
     ExitCode::SUCCESS
 }
 

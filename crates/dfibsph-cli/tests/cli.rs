@@ -151,6 +151,11 @@ fn missing_input_files_exit_1_with_one_line() {
         err.contains("no-such-base.toml: cannot read: study.base_case"),
         "{err}"
     );
+    let out = dfibsph().arg("check").arg(&study).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains("study.base_case"), "{err}");
     // a file that is read but is not text is bad input (exit 2), not an I/O error
     let garbage = dir.join("garbage.toml");
     std::fs::write(&garbage, b"\xff\xfe[case]\n").unwrap();
@@ -166,13 +171,125 @@ fn check_prints_derived_quantities() {
         .args([
             "check",
             concat!(env!("CARGO_MANIFEST_DIR"), "/../../cases/dutsch-kc5.toml"),
+            "--threads",
+            "2",
         ])
         .output()
         .unwrap();
-    assert!(out.status.success());
+    assert_success(&out);
     let s = String::from_utf8_lossy(&out.stdout);
     assert!(
         s.contains("particles: fluid") && s.contains("c0 = 10.0000") && s.contains("steps ~"),
+        "{s}"
+    );
+    // the wall-time estimate, from a timing on this machine with the threads asked for
+    let est = s
+        .lines()
+        .find(|l| l.starts_with("estimated wall time: "))
+        .unwrap_or_else(|| panic!("no estimate: {s}"));
+    assert!(
+        est.contains(" on 2 threads (measured ") && est.ends_with("particle-steps/s here)"),
+        "{est}"
+    );
+    // under a day: no warning
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("warning:"), "{err}");
+}
+
+/// A case that would take more than a day is warned about, on a line starting
+/// `warning:`; a case this large is timed on a coarser copy, so check stays quick.
+#[test]
+fn check_warns_of_a_case_longer_than_a_day() {
+    let dir = temp("long");
+    let path = dir.join("long.toml");
+    let text = include_str!("../../../cases/paper-kc10-h0.5.toml");
+    assert!(text.contains("\nperiods = 10\n"));
+    std::fs::write(
+        &path,
+        text.replace("\nperiods = 10\n", "\nperiods = 10000\n"),
+    )
+    .unwrap();
+    let out = dfibsph()
+        .arg("check")
+        .arg(&path)
+        .args(["--threads", "1"])
+        .output()
+        .unwrap();
+    assert_success(&out);
+    let s = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        s.lines().any(|l| l.starts_with("estimated wall time: ")
+            && l.contains(" days on 1 thread (measured ")
+            && l.contains(", timing a copy at dx = 0.")),
+        "{s}"
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    let warning: Vec<&str> = err.lines().filter(|l| l.starts_with("warning: ")).collect();
+    assert_eq!(warning.len(), 1, "{err}");
+    assert!(
+        warning[0].contains("long.toml will take about") && warning[0].contains("more than a day"),
+        "{err}"
+    );
+}
+
+/// `check STUDY` lists every case of the study with its particles and cost, the total
+/// and the estimate, instead of refusing the study's tables as unknown case keys.
+#[test]
+fn check_takes_a_study_file() {
+    let out = dfibsph()
+        .args([
+            "check",
+            concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../../cases/paper-study-coarse.toml"
+            ),
+            "--threads",
+            "1",
+        ])
+        .output()
+        .unwrap();
+    assert_success(&out);
+    let s = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        s.starts_with("study: paper-free-surface-study-coarse"),
+        "{s}"
+    );
+    let mut total = 0.0;
+    for kc in ["3", "7", "10"] {
+        for h in ["0.5", "0.75", "1", "1.5", "2"] {
+            let name = format!("kc{kc}-h{h} ");
+            let row: Vec<&str> = s
+                .lines()
+                .find(|l| l.starts_with(&name))
+                .unwrap_or_else(|| panic!("no row {name}: {s}"))
+                .split_whitespace()
+                .collect();
+            // case, KC, H/D, particles, dt, steps, particle-steps, wall time (number, unit)
+            assert_eq!(row.len(), 9, "{row:?}");
+            assert_eq!((row[1], row[2]), (kc, h));
+            let particles: f64 = row[3].parse().unwrap();
+            let steps: f64 = row[5].parse().unwrap();
+            let cost: f64 = row[6].parse().unwrap();
+            assert!(particles > 1000.0 && steps > 1000.0, "{row:?}");
+            assert!((cost / (particles * steps) - 1.0).abs() < 1e-3, "{row:?}");
+            total += cost;
+        }
+    }
+    let line = s
+        .lines()
+        .find(|l| l.starts_with("total: 15 cases, particle-steps ~ "))
+        .unwrap_or_else(|| panic!("{s}"));
+    let t: f64 = line["total: 15 cases, particle-steps ~ ".len()..]
+        .split(';')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!((t / total - 1.0).abs() < 1e-3, "{t} vs {total}");
+    assert!(
+        s.lines().any(
+            |l| l.starts_with("estimated wall time: ") && l.contains(" on 1 thread (measured ")
+        ),
         "{s}"
     );
 }

@@ -8,6 +8,7 @@
 
 pub mod analysis;
 pub mod backend;
+pub mod bench;
 pub mod body;
 pub mod boundary;
 pub mod case;

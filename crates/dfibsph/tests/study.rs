@@ -94,6 +94,22 @@ fn paper_study_expands_to_the_paper_grid() {
     assert!(s.cases.iter().all(|c| c.case.numerics.dx == 0.1));
 }
 
+#[test]
+fn study_files_are_told_from_case_files_by_their_tables() {
+    let cases = concat!(env!("CARGO_MANIFEST_DIR"), "/../../cases/");
+    let read = |f: &str| std::fs::read_to_string(format!("{cases}{f}")).unwrap();
+    for f in ["paper-study.toml", "paper-study-coarse.toml"] {
+        assert!(study::is_study_text(&read(f)), "{f}");
+    }
+    for f in ["paper-kc10-h0.5.toml", "dutsch-kc5-quick.toml"] {
+        assert!(!study::is_study_text(&read(f)), "{f}");
+    }
+    assert!(study::is_study_text("[grid]\nsubmergence = [1]\n"));
+    // not TOML, or a key named grid that is not a table: left to the case resolver
+    assert!(!study::is_study_text("[grid"));
+    assert!(!study::is_study_text("grid = 3\n"));
+}
+
 fn refused(study_text: &str, expect: &str) {
     let path = tiny("bad", study_text);
     let e = study::load(&path, None).unwrap_err().to_string();

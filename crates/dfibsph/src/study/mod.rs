@@ -14,4 +14,4 @@ pub mod table;
 
 pub use report::{write_outputs, Outputs};
 pub use run::{run_study, Event, StudyOptions};
-pub use spec::{load, parse, Study, StudyCase, StudyError};
+pub use spec::{is_study_text, load, parse, Study, StudyCase, StudyError};

@@ -111,6 +111,18 @@ pub fn case_name(kc: f64, submergence: f64) -> String {
     format!("kc{kc}-h{submergence}")
 }
 
+/// Whether `text` is a study file rather than a case file: a TOML table with a `[grid]`
+/// or a `[study]` table, which case files never have.
+pub fn is_study_text(text: &str) -> bool {
+    toml::from_str::<Table>(text)
+        .map(|t| {
+            t.get("grid")
+                .or_else(|| t.get("study"))
+                .is_some_and(Value::is_table)
+        })
+        .unwrap_or(false)
+}
+
 /// Read a study file and expand it; `dx` (the `--dx` flag) overrides `numerics.dx`.
 pub fn load(path: &Path, dx: Option<f64>) -> Result<Study, StudyError> {
     let text = case::read_text(path).map_err(StudyError::Input)?;
