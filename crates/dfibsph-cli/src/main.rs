@@ -137,7 +137,13 @@ enum PlotCommand {
         window: Option<String>,
     },
     /// Regenerate study.csv, the figures and report.md of a study directory.
-    Study { dir: PathBuf },
+    Study {
+        dir: PathBuf,
+        /// Draw the spectra up to this f/f0 (default: the highest peak the report names,
+        /// at least 5).
+        #[arg(long)]
+        spectrum_max_f: Option<f64>,
+    },
 }
 
 const BENCH_CASE: &str = include_str!("../../../cases/paper-kc10-h0.5.toml");
@@ -220,7 +226,10 @@ fn main() -> ExitCode {
                 out,
                 window,
             } => study_cli::plot_vorticity(&run, phase, out, window),
-            PlotCommand::Study { dir } => study_cli::plot_study(&dir),
+            PlotCommand::Study {
+                dir,
+                spectrum_max_f,
+            } => study_cli::plot_study(&dir, spectrum_max_f),
         },
         Command::Study {
             study,

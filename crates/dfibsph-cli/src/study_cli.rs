@@ -54,7 +54,7 @@ pub fn study(
             return ExitCode::from(1);
         }
     };
-    if let Err(code) = regenerate(&out) {
+    if let Err(code) = regenerate(&out, &study::FigureOptions::default()) {
         return code;
     }
     if failed.is_empty() {
@@ -99,8 +99,8 @@ fn report_event(e: Event) {
 
 /// Rewrite study.csv, the figures and report.md, printing each file written (stdout);
 /// figure problems are warnings.
-fn regenerate(out: &Path) -> Result<(), ExitCode> {
-    match study::write_outputs(out) {
+fn regenerate(out: &Path, figures: &study::FigureOptions) -> Result<(), ExitCode> {
+    match study::write_outputs_with(out, figures) {
         Ok(done) => {
             for w in &done.warnings {
                 eprintln!("warning: {w}");
@@ -124,7 +124,10 @@ fn regenerate(out: &Path) -> Result<(), ExitCode> {
 }
 
 /// `dfibsph plot study DIR`.
-pub fn plot_study(dir: &Path) -> ExitCode {
+pub fn plot_study(dir: &Path, spectrum_max_f: Option<f64>) -> ExitCode {
+    if let Some(f) = spectrum_max_f.filter(|f| !(f.is_finite() && *f > 0.0)) {
+        return bad_input(&format!("--spectrum-max-f: must be positive, got {f}"));
+    }
     if let Err(e) = std::fs::read_dir(dir) {
         return refuse(&format!("{}: cannot read: {e}", dir.display()), true);
     }
@@ -134,7 +137,8 @@ pub fn plot_study(dir: &Path) -> ExitCode {
             dir.display()
         ));
     }
-    match regenerate(dir) {
+    let figures = study::FigureOptions { spectrum_max_f };
+    match regenerate(dir, &figures) {
         Ok(()) => ExitCode::SUCCESS,
         Err(code) => code,
     }

@@ -111,6 +111,28 @@ fn killed_study_restarted_finishes_every_case_once() {
     );
     assert!(text.contains("kept 6 case figure(s)"), "{text}");
 
+    // the spectra's frequency axis can be set; a bad value is refused in one line
+    let o = dfibsph()
+        .args(["plot", "study"])
+        .arg(&out)
+        .args(["--spectrum-max-f", "12"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = dfibsph()
+        .args(["plot", "study"])
+        .arg(&out)
+        .args(["--spectrum-max-f", "0"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert_eq!(
+        err.trim(),
+        "error: --spectrum-max-f: must be positive, got 0",
+        "{err}"
+    );
+
     // a study file that cannot be read: an I/O error, one line, exit 1
     let o = dfibsph()
         .args(["study", "/nonexistent/study.toml", "--out"])

@@ -205,7 +205,10 @@ pub fn plot_cycle(
     let (pc, pm) = phase_average(&forces.t, &forces.cd, period, t0, t1, 40);
     let mut series = vec![
         LineSeries {
-            label: format!("DFIB-SPH raw samples, last {cycles} cycles"),
+            label: format!(
+                "DFIB-SPH raw samples, last {cycles} {}",
+                if cycles == 1.0 { "cycle" } else { "cycles" }
+            ),
             x: fx,
             y: fy,
             style: SeriesStyle::Markers,
@@ -232,7 +235,8 @@ pub fn plot_cycle(
         series,
         x_range: Some((0.0, 1.0)),
         y_range: Some((-6.0, 6.0)),
-        log_y: false,
+        h_lines: vec![0.0],
+        ..Default::default()
     };
     write_png(&fig, out, 1000, 650)?;
     Ok(())

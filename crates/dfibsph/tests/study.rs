@@ -203,7 +203,8 @@ fn coarse_two_case_study_runs_resumes_and_reports() {
         png_size(&out.join("figures/cases/kc1-h0.5-gauges.png")),
         (1100, 500)
     );
-    assert_eq!(png_size(&out.join("figures/spectra-cl.png")), (420, 600));
+    // spectra: panels of 640 x 440 px, one column (H/D) by two rows (KC)
+    assert_eq!(png_size(&out.join("figures/spectra-cl.png")), (640, 880));
     assert_eq!(png_size(&out.join("figures/trend-cl-rms.png")), (900, 600));
     let (w, _) = png_size(&out.join("figures/cases/kc1.5-h0.5-vorticity.png"));
     assert_eq!(w, 1800);

@@ -10,8 +10,31 @@ use crate::plot::{write_grid_png, write_png, Figure, LineSeries, SeriesStyle};
 use crate::postprocess::{csv_err, io_err, read_err, read_forces, PostError};
 use std::path::Path;
 
-/// Spectra are drawn up to this f/f0.
+/// Spectra are drawn up to at least this f/f0 (further to cover the highest named peak,
+/// [`spectrum_axis_max`]).
 pub const SPECTRUM_MAX_F: f64 = 5.0;
+
+/// The f/f0 axis of spectra that must show peaks up to `highest` f/f0: at least
+/// [`SPECTRUM_MAX_F`], else the next whole f/f0 at least one above the peak.
+pub fn spectrum_axis_max(highest: f64) -> f64 {
+    if highest.is_finite() {
+        SPECTRUM_MAX_F.max((highest + 1.0).ceil())
+    } else {
+        SPECTRUM_MAX_F
+    }
+}
+
+#[cfg(test)]
+#[test]
+fn the_spectrum_axis_covers_the_highest_peak() {
+    assert_eq!(spectrum_axis_max(24.271911), 26.0);
+    assert_eq!(spectrum_axis_max(3.2), SPECTRUM_MAX_F);
+    assert_eq!(spectrum_axis_max(4.5), 6.0);
+    assert_eq!(spectrum_axis_max(f64::NAN), SPECTRUM_MAX_F);
+}
+
+/// Size of one panel of a spectra grid (pixels).
+pub const SPECTRUM_PANEL_PX: (u32, u32) = (640, 440);
 
 /// What the figures need from a run's `case.resolved.toml`.
 #[derive(Debug, Clone, PartialEq)]
@@ -220,12 +243,13 @@ impl Signal {
     }
 }
 
-/// Amplitude spectrum (f/f0, amplitude up to [`SPECTRUM_MAX_F`]) of one signal of a
-/// run over its analysed periods; `gauge` names the elevation gauge.
+/// Amplitude spectrum (f/f0, amplitude up to `max_f` f/f0) of one signal of a run over
+/// its analysed periods; `gauge` names the elevation gauge.
 pub fn run_spectrum(
     run_dir: &Path,
     signal: Signal,
     gauge: &str,
+    max_f: f64,
 ) -> Result<(Vec<f64>, Vec<f64>), PostError> {
     let geo = read_geometry(run_dir)?;
     let (t, y) = match signal {
@@ -250,7 +274,7 @@ pub fn run_spectrum(
     Ok(s.f_over_f0
         .iter()
         .zip(&s.amplitude)
-        .filter(|(f, _)| **f <= SPECTRUM_MAX_F)
+        .filter(|(f, _)| **f <= max_f)
         .map(|(f, a)| (*f, *a))
         .unzip())
 }
@@ -261,11 +285,13 @@ pub struct GridCell {
     pub data: Option<(Vec<f64>, Vec<f64>)>,
 }
 
-/// Spectra of one signal arranged in `cols` columns (H/D) by rows (KC).
+/// Spectra of one signal arranged in `cols` columns (H/D) by rows (KC), f/f0 from 0 to
+/// `max_f`; each spectral value is marked (their spacing is f0 over the analysed periods).
 pub fn plot_spectra_grid(
     cells: &[GridCell],
     cols: usize,
     signal: Signal,
+    max_f: f64,
     out: &Path,
 ) -> Result<(), PostError> {
     let panels: Vec<Figure> = cells
@@ -277,21 +303,29 @@ pub fn plot_spectra_grid(
             series: c
                 .data
                 .iter()
-                .map(|(f, a)| line("", f.clone(), a.clone()))
+                .map(|(f, a)| LineSeries {
+                    style: SeriesStyle::LineAndMarkers,
+                    ..line("", f.clone(), a.clone())
+                })
                 .collect(),
-            x_range: Some((0.0, SPECTRUM_MAX_F)),
+            x_range: Some((0.0, max_f)),
+            // amplitudes from 0
+            h_lines: vec![0.0],
             ..Default::default()
         })
         .collect();
-    write_grid_png(&panels, cols, out, 420, 300)?;
+    let (w, h) = SPECTRUM_PANEL_PX;
+    write_grid_png(&panels, cols, out, w, h)?;
     Ok(())
 }
 
-/// One quantity against H/D, one line per KC: `lines` are (KC, H/D values, values).
+/// One quantity against H/D, one line per KC: `lines` are (KC, H/D values, values);
+/// `zero_line` draws y = 0 (and brings it into the range), for a quantity with a sign.
 pub fn plot_trend(
     lines: &[(f64, Vec<f64>, Vec<f64>)],
     title: &str,
     y_label: &str,
+    zero_line: bool,
     out: &Path,
 ) -> Result<(), PostError> {
     let series = lines
@@ -308,6 +342,7 @@ pub fn plot_trend(
         x_label: "H/D".into(),
         y_label: y_label.to_string(),
         series,
+        h_lines: if zero_line { vec![0.0] } else { vec![] },
         ..Default::default()
     };
     write_png(&fig, out, 900, 600)?;

@@ -4,9 +4,10 @@
 //! The particles' vorticity (fluid particles only) is interpolated to a regular grid by
 //! the Shepard-normalised SPH interpolation  w(x) = sum_j w_j V_j W / sum_j V_j W,
 //! V_j = m_j / rho_j = dx^2 / rho_j. Grid nodes where the kernel sum sum_j V_j W is below
-//! [`MIN_SUPPORT`] (outside the liquid, inside the body) are left blank. The free surface
-//! is the top-most level where that sum crosses [`MIN_SUPPORT`] in each grid column; the
-//! body is drawn as a circle at the centroid of its particles.
+//! [`MIN_SUPPORT`] (outside the liquid, inside the body) are left blank. In a case with a
+//! free surface, the surface is drawn at the top-most level where that sum crosses
+//! [`MIN_SUPPORT`] in each grid column; the body is drawn as a circle at the centroid of
+//! its particles. Particles near a periodic side are repeated beyond it first.
 
 use super::{read_geometry, RunGeometry};
 use crate::kernel::Wendland;
@@ -170,6 +171,19 @@ pub fn circle(center: DVec2, radius: f64) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// The lines drawn over a panel: the free surface (only in a case that has one) and the
+/// body's outline at `body` (its particles' centroid).
+pub fn outlines(geo: &RunGeometry, g: &GridField, body: Option<DVec2>) -> Vec<Vec<(f64, f64)>> {
+    let mut lines = Vec::new();
+    if geo.free_surface {
+        lines.push(surface_line(g));
+    }
+    if let Some(c) = body {
+        lines.push(circle(c, 0.5 * geo.diameter));
+    }
+    lines
+}
+
 /// For each requested phase (degrees), the index of the snapshot of the last cycle
 /// (times within one period of the last) whose phase (t mod T)/T is nearest.
 pub fn pick_phases(times: &[f64], period: f64, phases_deg: &[f64]) -> Vec<Option<usize>> {
@@ -282,17 +296,78 @@ pub fn choose_snapshots(
         .collect()
 }
 
-/// The default window: 4 D either side of the body's mean position, from 2.5 D below it
-/// to 1 D above the still-water level.
+/// The default window: the body's path with 2.5 D around it (at least 4 D either side of
+/// its mean position), from 2.5 D below the body up to 1 D above the still-water level
+/// with a free surface, 2.5 D above the body without one; kept inside the tank, and a
+/// tank side at most twice the window's is shown whole (a periodic cell: the whole cell).
 pub fn default_window(g: &RunGeometry) -> [f64; 4] {
     let d = g.diameter;
     let c = g.body_center;
-    [
-        c[0] - 4.0 * d,
-        c[0] + 4.0 * d,
-        c[1] - 2.5 * d,
-        g.water_depth.max(c[1]) + d,
-    ]
+    let half = (4.0 * d).max(g.amplitude.abs() + 2.5 * d);
+    let top = if g.free_surface {
+        g.water_depth.max(c[1]) + d
+    } else {
+        c[1] + 2.5 * d
+    };
+    // the liquid's extent: [0, length] x [0, height] (no top without a free surface)
+    let y_extent = if g.free_surface {
+        f64::INFINITY
+    } else {
+        g.tank_height
+    };
+    let fit = |lo: f64, hi: f64, extent: f64| -> (f64, f64) {
+        if !(extent.is_finite() && extent > 0.0) {
+            return (lo.max(0.0), hi);
+        }
+        if extent <= 2.0 * (hi - lo) {
+            (0.0, extent)
+        } else {
+            let (lo, hi) = (lo.max(0.0), hi.min(extent));
+            (lo, hi)
+        }
+    };
+    let (x0, x1) = fit(c[0] - half, c[0] + half, g.tank_length);
+    let (y0, y1) = fit(c[1] - 2.5 * d, top, y_extent);
+    [x0, x1, y0, y1]
+}
+
+/// The particles of `s` with their periodic images: copies shifted by the cell's length
+/// (height) of those within `margin` of a periodic side, so that the interpolation near
+/// that side sees the liquid beyond it, as the run did.
+pub fn with_periodic_images(s: &Snapshot, g: &RunGeometry, margin: f64) -> Snapshot {
+    let mut out = s.clone();
+    for (axis, &periodic) in g.periodic.iter().enumerate() {
+        let extent = if axis == 0 {
+            g.tank_length
+        } else {
+            g.tank_height
+        };
+        if !(periodic && extent.is_finite() && extent > 0.0) {
+            continue;
+        }
+        let n = out.x.len();
+        for i in 0..n {
+            let p = out.x[i];
+            let c = if axis == 0 { p.x } else { p.y };
+            let shift = if c < margin {
+                extent
+            } else if c > extent - margin {
+                -extent
+            } else {
+                continue;
+            };
+            let mut q = p;
+            if axis == 0 {
+                q.x += shift;
+            } else {
+                q.y += shift;
+            }
+            out.x.push(q);
+            out.vorticity.push(out.vorticity[i]);
+            out.volume.push(out.volume[i]);
+        }
+    }
+    out
 }
 
 /// Options of [`plot_vorticity`].
@@ -350,7 +425,8 @@ pub fn plot_vorticity(
     for pick in &picks {
         let path = run_dir.join("vtk").join(&pvd.entries()[pick.index].1);
         let s = read_snapshot(&path, pick.time, geo.dx)?;
-        let g = interpolate(&s.x, &s.vorticity, &s.volume, &kernel, window, nx, ny);
+        let all = with_periodic_images(&s, &geo, kernel.support());
+        let g = interpolate(&all.x, &all.vorticity, &all.volume, &kernel, window, nx, ny);
         fields.push((pick.want_deg, s, g));
     }
     let limit = symmetric_limit(fields.iter().flat_map(|f| f.2.values.iter().copied()));
@@ -358,10 +434,7 @@ pub fn plot_vorticity(
         .into_iter()
         .map(|(want, s, g)| {
             let phase = phase_deg(s.time, geo.period);
-            let mut lines = vec![surface_line(&g)];
-            if let Some(c) = s.body_centroid {
-                lines.push(circle(c, 0.5 * geo.diameter));
-            }
+            let lines = outlines(&geo, &g, s.body_centroid);
             FieldPanel {
                 title: format!(
                     "{}: phase {want:.0}° (t/T = {:.3}, at {phase:.0}°)",
@@ -508,6 +581,100 @@ mod tests {
             choose_snapshots(&[], period, 90.0, &[0.0]),
             Err(PostError::NoSnapshots)
         ));
+    }
+
+    fn geometry(free_surface: bool) -> RunGeometry {
+        RunGeometry {
+            name: "g".into(),
+            period: 5.0,
+            dx: 0.1,
+            h: 0.12,
+            periods: 2.0,
+            analysis_periods: 1.0,
+            body_center: [3.0, 3.0],
+            diameter: 1.0,
+            water_depth: 6.0,
+            gravity: 0.0,
+            tank_length: 6.0,
+            damping_length: 0.0,
+            tank_height: 6.0,
+            periodic: [true, true],
+            free_surface,
+            amplitude: 0.8,
+            snapshot_every: 1.25,
+        }
+    }
+
+    #[test]
+    fn the_default_window_shows_a_periodic_cell_whole_and_a_tank_around_the_body() {
+        // the 6 D periodic cell of the validation case: all of it, nothing beyond
+        assert_eq!(default_window(&geometry(false)), [0.0, 6.0, 0.0, 6.0]);
+        // a free-surface tank 40 D long, still water 7 D deep, KC = 10 (amplitude 1.59 D):
+        // the body's path and 2.5 D around it, up to 1 D above the still water
+        let mut g = geometry(true);
+        g.periodic = [false, false];
+        g.tank_length = 40.0;
+        g.tank_height = 10.0;
+        g.water_depth = 7.0;
+        g.body_center = [20.0, 6.0];
+        g.amplitude = 10.0 / std::f64::consts::TAU;
+        let w = default_window(&g);
+        let half = g.amplitude + 2.5;
+        assert_eq!(w, [20.0 - half, 20.0 + half, 3.5, 8.0]);
+        // a body near the bottom of a long closed tank without a free surface: the window
+        // stops at the tank's bottom and its top is 2.5 D above the body
+        let mut g = geometry(false);
+        g.periodic = [false, false];
+        g.tank_length = 30.0;
+        g.tank_height = 20.0;
+        g.body_center = [15.0, 1.5];
+        assert_eq!(default_window(&g), [11.0, 19.0, 0.0, 4.0]);
+    }
+
+    #[test]
+    fn periodic_images_fill_the_kernel_support_at_the_sides_of_a_cell() {
+        // a 1 x 1 periodic cell of particles, spacing 0.05: without images the kernel sum
+        // falls below MIN_SUPPORT at the sides; with them it is whole everywhere
+        let dx = 0.05;
+        let n = 20;
+        let mut s = Snapshot::default();
+        for j in 0..n {
+            for i in 0..n {
+                s.x.push(DVec2::new((i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx));
+                s.vorticity.push(1.0);
+                s.volume.push(dx * dx);
+            }
+        }
+        let mut g = geometry(false);
+        g.tank_length = 1.0;
+        g.tank_height = 1.0;
+        let kernel = Wendland::new(1.2 * dx);
+        let win = [0.0, 1.0, 0.0, 1.0];
+        let bare = interpolate(&s.x, &s.vorticity, &s.volume, &kernel, win, 40, 40);
+        assert!(bare.values.iter().any(|v| v.is_nan()));
+        let all = with_periodic_images(&s, &g, kernel.support());
+        assert!(all.x.len() > s.x.len());
+        let full = interpolate(&all.x, &all.vorticity, &all.volume, &kernel, win, 40, 40);
+        let off = full
+            .values
+            .iter()
+            .filter(|v| v.is_nan() || (*v - 1.0).abs() >= 1e-9);
+        assert_eq!(off.count(), 0, "nodes not at the field's value");
+        // without a free surface only the body is outlined (no line along the cell's top)
+        let centre = DVec2::new(0.5, 0.5);
+        let body = Some(centre);
+        assert_eq!(outlines(&g, &full, body), vec![circle(centre, 0.5)]);
+        g.free_surface = true;
+        let lines = outlines(&g, &full, body);
+        assert_eq!(lines.len(), 2);
+        assert_eq!(lines[0], surface_line(&full));
+        g.free_surface = false;
+        // not periodic: nothing added
+        g.periodic = [false, false];
+        assert_eq!(
+            with_periodic_images(&s, &g, kernel.support()).x.len(),
+            s.x.len()
+        );
     }
 
     #[test]

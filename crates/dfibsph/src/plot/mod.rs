@@ -84,7 +84,8 @@ pub struct LineSeries {
 }
 
 /// A figure: one pair of axes. Ranges left `None` are fitted to the data (with a small
-/// margin); `log_y` makes the y axis logarithmic.
+/// margin); `log_y` makes the y axis logarithmic. The legend (the series with a label)
+/// is drawn between the title and the axes, never over the data.
 #[derive(Debug, Clone, PartialEq, Default)]
 pub struct Figure {
     pub title: String,
@@ -94,6 +95,9 @@ pub struct Figure {
     pub x_range: Option<(f64, f64)>,
     pub y_range: Option<(f64, f64)>,
     pub log_y: bool,
+    /// Horizontal reference lines (e.g. 0), drawn in grey under the data; an automatic
+    /// y range includes them.
+    pub h_lines: Vec<f64>,
 }
 
 /// Why a figure could not be written. Every message names the file.
@@ -262,6 +266,11 @@ fn layout(fig: &Figure) -> Result<Layout, Invalid> {
     if by.0 > by.1 {
         by = bounds(&mut points().map(|p| p.1));
     }
+    for &v in &fig.h_lines {
+        if drawable(fig.log_y, 0.0, v) {
+            by = (by.0.min(v), by.1.max(v));
+        }
+    }
     let y = match fig.y_range {
         Some(r) => check_range(r, fig.log_y, "y")?,
         None if fig.log_y => pad_log(by.0, by.1),
@@ -292,7 +301,12 @@ pub(crate) struct Sizes {
 }
 
 pub(crate) fn sizes(w: u32, h: u32) -> Sizes {
-    let s = (f64::from(w.min(h)) / 500.0).clamp(0.5, 3.0);
+    scaled_sizes(w, h, 1.0)
+}
+
+/// [`sizes`] with text and lines `scale` times larger (panels of a grid, seen smaller).
+pub(crate) fn scaled_sizes(w: u32, h: u32, scale: f64) -> Sizes {
+    let s = (f64::from(w.min(h)) / 500.0 * scale).clamp(0.5, 3.0);
     Sizes {
         title: (22.0 * s).max(10.0),
         label: (14.0 * s).max(9.0),
@@ -302,22 +316,128 @@ pub(crate) fn sizes(w: u32, h: u32) -> Sizes {
     }
 }
 
-/// Draw one figure filling `area`.
+/// One legend entry laid out: its series, its left edge (pixels) and its row.
+struct LegendEntry {
+    series: usize,
+    x: i32,
+    row: usize,
+}
+
+/// Legend entries in rows that fit `width` pixels (each row centred), and the row height.
+fn legend_rows<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    fig: &Figure,
+    sz: &Sizes,
+    width: u32,
+) -> Result<(Vec<LegendEntry>, usize, i32), String> {
+    let font = TextStyle::from((FONT_FAMILY, sz.label).into_font());
+    let stub = (sz.label * 2.0) as i32;
+    let gap = (sz.label * 0.5) as i32;
+    let spacing = (sz.label * 1.8) as i32;
+    let mut rows: Vec<Vec<(usize, i32)>> = vec![vec![]];
+    let mut used = 0;
+    let mut text_h = sz.label as i32;
+    for (i, s) in fig.series.iter().enumerate() {
+        if s.label.is_empty() {
+            continue;
+        }
+        let (tw, th) = area
+            .estimate_text_size(&s.label, &font)
+            .map_err(|e| e.to_string())?;
+        text_h = text_h.max(th as i32);
+        let w = stub + gap + tw as i32;
+        let row = rows.last_mut().expect("one row");
+        if !row.is_empty() && used + spacing + w > width as i32 {
+            rows.push(vec![(i, w)]);
+            used = w;
+        } else {
+            used += if row.is_empty() { w } else { spacing + w };
+            row.push((i, w));
+        }
+    }
+    let mut entries = Vec::new();
+    for (r, row) in rows.iter().enumerate() {
+        let total: i32 = row.iter().map(|e| e.1).sum::<i32>() + spacing * (row.len() as i32 - 1);
+        let mut x = (width as i32 - total) / 2;
+        for &(i, w) in row {
+            entries.push(LegendEntry {
+                series: i,
+                x,
+                row: r,
+            });
+            x += w + spacing;
+        }
+    }
+    let n = if entries.is_empty() { 0 } else { rows.len() };
+    Ok((entries, n, (f64::from(text_h) * 1.5) as i32))
+}
+
+/// Draw the legend entries in `area` (one strip, above the axes).
+fn draw_legend<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    fig: &Figure,
+    sz: &Sizes,
+    entries: &[LegendEntry],
+    row_h: i32,
+) -> Result<(), String> {
+    let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let font = TextStyle::from((FONT_FAMILY, sz.label).into_font())
+        .pos(Pos::new(HPos::Left, VPos::Center));
+    let stub = (sz.label * 2.0) as i32;
+    let gap = (sz.label * 0.5) as i32;
+    for e in entries {
+        let s = &fig.series[e.series];
+        let (r, g, b) = palette(e.series);
+        let color = RGBColor(r, g, b);
+        let y = row_h / 2 + e.row as i32 * row_h;
+        if matches!(s.style, SeriesStyle::Line | SeriesStyle::LineAndMarkers) {
+            area.draw(&PathElement::new(
+                vec![(e.x, y), (e.x + stub, y)],
+                color.stroke_width(sz.line),
+            ))
+            .map_err(err)?;
+        }
+        if matches!(s.style, SeriesStyle::Markers | SeriesStyle::LineAndMarkers) {
+            area.draw(&Circle::new((e.x + stub / 2, y), sz.marker, color.filled()))
+                .map_err(err)?;
+        }
+        area.draw(&Text::new(
+            s.label.as_str(),
+            (e.x + stub + gap, y),
+            font.clone(),
+        ))
+        .map_err(err)?;
+    }
+    Ok(())
+}
+
+/// Draw one figure filling `area`, text at `scale` times the size for its pixels.
 fn draw_figure<'a, DB: DrawingBackend + 'a>(
     area: &'a DrawingArea<DB, Shift>,
     fig: &Figure,
     lay: &Layout,
+    scale: f64,
 ) -> Result<(), String> {
     let (w, h) = area.dim_in_pixel();
-    let sz = sizes(w, h);
-    let mut builder = ChartBuilder::on(area);
+    let sz = scaled_sizes(w, h, scale);
+    let (entries, rows, row_h) = legend_rows(area, fig, &sz, (f64::from(w) * 0.92) as u32)?;
+    // title, then the legend strip, then the axes
+    let mut rest = area.margin((sz.label * 0.6) as i32, 0, 0, 0);
+    if !fig.title.is_empty() {
+        rest = rest
+            .titled(&fig.title, (FONT_FAMILY, sz.title))
+            .map_err(|e| e.to_string())?;
+    }
+    if rows > 0 {
+        let (strip, below) = rest.split_vertically(rows as i32 * row_h + (sz.label * 0.3) as i32);
+        draw_legend(&strip, fig, &sz, &entries, row_h)?;
+        rest = below;
+    }
+    let mut builder = ChartBuilder::on(&rest);
     builder
         .margin((sz.label * 0.8) as u32)
         .x_label_area_size((sz.label * 2.0 + sz.desc * 1.6) as u32)
         .y_label_area_size((sz.label * 4.0 + sz.desc * 1.6) as u32);
-    if !fig.title.is_empty() {
-        builder.caption(&fig.title, (FONT_FAMILY, sz.title));
-    }
     let xr = lay.x.0..lay.x.1;
     let yr = lay.y.0..lay.y.1;
     if fig.log_y {
@@ -439,7 +559,17 @@ where
         mesh.draw().map_err(err)?;
     }
 
-    let mut any_label = false;
+    for &v in &fig.h_lines {
+        if !(lay.y.0..=lay.y.1).contains(&v) {
+            continue;
+        }
+        chart
+            .draw_series(std::iter::once(PathElement::new(
+                vec![(lay.x.0, v), (lay.x.1, v)],
+                BLACK.mix(0.55).stroke_width(sz.line.div_ceil(2)),
+            )))
+            .map_err(err)?;
+    }
     for (i, s) in fig.series.iter().enumerate() {
         let (r, g, b) = palette(i);
         let color = RGBColor(r, g, b);
@@ -448,21 +578,6 @@ where
         let marker = sz.marker;
         let lines = matches!(s.style, SeriesStyle::Line | SeriesStyle::LineAndMarkers);
         let markers = matches!(s.style, SeriesStyle::Markers | SeriesStyle::LineAndMarkers);
-
-        // An empty anchor series carries the legend entry, even if nothing is visible.
-        let anno = chart
-            .draw_series(std::iter::empty::<Circle<(f64, f64), i32>>())
-            .map_err(err)?;
-        if !s.label.is_empty() {
-            any_label = true;
-            let stub = if lines { vec![(0, 0), (20, 0)] } else { vec![] };
-            let radius = if markers { marker } else { 0 };
-            anno.label(s.label.as_str()).legend(move |(x, y)| {
-                EmptyElement::at((x, y))
-                    + PathElement::new(stub.clone(), line)
-                    + Circle::new((10, 0), radius, dot)
-            });
-        }
         let runs = runs(s, log_y);
         if lines {
             for piece in runs.iter().flat_map(|r| clip_polyline(r, lay, log_y)) {
@@ -481,16 +596,6 @@ where
                 .map_err(err)?;
         }
     }
-    if any_label {
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::UpperRight)
-            .label_font((FONT_FAMILY, sz.label))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK.mix(0.5))
-            .draw()
-            .map_err(err)?;
-    }
     Ok(())
 }
 
@@ -500,7 +605,7 @@ fn draw_empty_panel<DB: DrawingBackend>(
     fig: &Figure,
 ) -> Result<(), String> {
     let (w, h) = area.dim_in_pixel();
-    let sz = sizes(w, h);
+    let sz = scaled_sizes(w, h, GRID_TEXT_SCALE);
     let err = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     let center = Pos::new(HPos::Center, VPos::Center);
     let title = TextStyle::from((FONT_FAMILY, sz.title).into_font()).pos(center);
@@ -597,8 +702,14 @@ fn encode_png(rgb: &[u8], width: u32, height: u32) -> Result<Vec<u8>, png::Encod
 pub fn write_png(fig: &Figure, path: &Path, width: u32, height: u32) -> Result<(), PlotError> {
     check_size(path, width, height, width, height)?;
     let lay = layout(fig).map_err(|e| e.at(path))?;
-    render(path, width, height, |root| draw_figure(root, fig, &lay))
+    render(path, width, height, |root| {
+        draw_figure(root, fig, &lay, 1.0)
+    })
 }
+
+/// Text in the panels of a grid is this much larger than in a single figure of the
+/// panel's size: a grid is looked at whole, each panel smaller than it is.
+pub const GRID_TEXT_SCALE: f64 = 1.3;
 
 /// Draw `panels` in a grid of `cols` columns (rows as needed, filled row by row), each
 /// `panel_w` x `panel_h` pixels, as one PNG at `path` (written atomically).
@@ -606,6 +717,7 @@ pub fn write_png(fig: &Figure, path: &Path, width: u32, height: u32) -> Result<(
 /// A panel with no series or no drawable point is shown as its title and "no data" (a
 /// missing case in a parameter sweep); it is an error only if no panel has data. Other
 /// problems in any panel (length mismatch, invalid range) are errors as in [`write_png`].
+/// Text is [`GRID_TEXT_SCALE`] times the size of a single figure's.
 pub fn write_grid_png(
     panels: &[Figure],
     cols: usize,
@@ -655,7 +767,7 @@ pub fn write_grid_png(
         let areas = root.split_evenly((rows, cols));
         for ((fig, lay), area) in panels.iter().zip(&layouts).zip(&areas) {
             match lay {
-                Some(lay) => draw_figure(area, fig, lay)?,
+                Some(lay) => draw_figure(area, fig, lay, GRID_TEXT_SCALE)?,
                 None => draw_empty_panel(area, fig)?,
             }
         }
@@ -903,6 +1015,100 @@ mod tests {
             inside.is_empty(),
             "line drawn across the gap at columns {inside:?}"
         );
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// A block of data filling the axes, with a labelled series: the legend is drawn
+    /// outside the data (its colour stub above the block), and every pixel inside the
+    /// block is the series' colour (a legend box inside would blank a corner of it).
+    #[test]
+    fn the_legend_never_covers_the_data() {
+        let dir = test_dir("legend");
+        let n = 150;
+        let (x, y): (Vec<f64>, Vec<f64>) = (0..n * n)
+            .map(|k| {
+                (
+                    (k % n) as f64 / (n - 1) as f64,
+                    (k / n) as f64 / (n - 1) as f64,
+                )
+            })
+            .unzip();
+        let fig = Figure {
+            series: vec![LineSeries {
+                label: "a series with a long label".into(),
+                x,
+                y,
+                style: SeriesStyle::Markers,
+            }],
+            ..Default::default()
+        };
+        let (w, h) = (500usize, 400usize);
+        let path = dir.join("l.png");
+        write_png(&fig, &path, w as u32, h as u32).unwrap();
+        let (_, _, rgb) = decode(&path);
+        let is = |r: usize, c: usize| {
+            let i = (r * w + c) * 3;
+            (rgb[i], rgb[i + 1], rgb[i + 2]) == palette(0)
+        };
+        // rows mostly of the series colour make the block
+        let block: Vec<usize> = (0..h)
+            .filter(|&r| (0..w).filter(|&c| is(r, c)).count() > w / 2)
+            .collect();
+        let (r0, r1) = (block[0], *block.last().unwrap());
+        let cols: Vec<usize> = (0..w).filter(|&c| is((r0 + r1) / 2, c)).collect();
+        let (c0, c1) = (cols[0], *cols.last().unwrap());
+        assert!(
+            r1 - r0 > h / 2 && c1 - c0 > w / 2,
+            "{r0}..{r1} x {c0}..{c1}"
+        );
+        let m = 6;
+        let holes = (r0 + m..r1 - m)
+            .flat_map(|r| (c0 + m..c1 - m).map(move |c| (r, c)))
+            .filter(|&(r, c)| !is(r, c))
+            .count();
+        assert_eq!(holes, 0, "pixels inside the data are not the data's");
+        // the legend's stub, in the series colour, lies above the block
+        assert!(
+            (0..r0.saturating_sub(m)).any(|r| (0..w).any(|c| is(r, c))),
+            "no legend above the data"
+        );
+        fs::remove_dir_all(&dir).unwrap();
+    }
+
+    /// A reference line at y = 0 brings 0 into an automatic range and is drawn across
+    /// the axes in grey.
+    #[test]
+    fn a_zero_line_is_in_range_and_drawn() {
+        let mut fig = Figure {
+            series: vec![LineSeries {
+                x: vec![0.5, 1.0, 2.0],
+                y: vec![0.2, 0.1, 0.12],
+                style: SeriesStyle::LineAndMarkers,
+                ..Default::default()
+            }],
+            ..Default::default()
+        };
+        let lay = layout(&fig).ok().unwrap();
+        assert!(lay.y.0 > 0.0, "{lay:?}");
+        fig.h_lines = vec![0.0];
+        let lay = layout(&fig).ok().unwrap();
+        assert!(lay.y.0 < 0.0 && lay.y.1 > 0.2, "{lay:?}");
+        let dir = test_dir("zero");
+        let path = dir.join("z.png");
+        let (w, h) = (600usize, 400usize);
+        write_png(&fig, &path, w as u32, h as u32).unwrap();
+        let (_, _, rgb) = decode(&path);
+        let grey = |p: &[u8]| p[0] == p[1] && p[1] == p[2] && (90..140).contains(&p[0]);
+        let longest = (0..h)
+            .map(|r| {
+                rgb[r * w * 3..(r + 1) * w * 3]
+                    .chunks_exact(3)
+                    .filter(|p| grey(p))
+                    .count()
+            })
+            .max()
+            .unwrap();
+        assert!(longest > w / 2, "no grey line across the axes: {longest}");
         fs::remove_dir_all(&dir).unwrap();
     }
 

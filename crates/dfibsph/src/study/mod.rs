@@ -12,6 +12,6 @@ pub mod run;
 pub mod spec;
 pub mod table;
 
-pub use report::{write_outputs, Outputs};
+pub use report::{write_outputs, write_outputs_with, FigureOptions, Outputs};
 pub use run::{run_study, Event, StudyOptions};
 pub use spec::{is_study_text, load, parse, Study, StudyCase, StudyError};

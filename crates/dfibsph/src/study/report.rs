@@ -2,13 +2,13 @@
 //! finished cases' outputs every time (so they never count a case twice).
 
 use super::findings::{evaluate, Finding};
-use super::run::read_manifest;
+use super::run::{read_manifest, Manifest};
 use super::spec::StudyError;
 use super::table::{fmt_num, read_rows, write_tables, CaseRow};
 use crate::figures::vorticity::{plot_vorticity, VorticityOptions};
 use crate::figures::{
     plot_force_history, plot_gauge_history, plot_spectra_grid, plot_trend, read_geometry,
-    run_spectrum, GridCell, RunGeometry, Signal,
+    run_spectrum, spectrum_axis_max, GridCell, RunGeometry, Signal,
 };
 use crate::output::atomic::write_bytes_atomic;
 use crate::postprocess::PostError;
@@ -28,10 +28,24 @@ pub struct Outputs {
     pub warnings: Vec<String>,
 }
 
+/// Choices in the study figures.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct FigureOptions {
+    /// The f/f0 axis of the spectra; None: up to the highest peak the report names for
+    /// that signal ([`spectrum_axis_max`]), at least
+    /// [`crate::figures::SPECTRUM_MAX_F`].
+    pub spectrum_max_f: Option<f64>,
+}
+
 /// Regenerate `study.csv`, `failures.txt`, the figures and `report.md` in `out`.
 /// Figures that cannot be drawn are reported (returned and listed in the report), not
 /// fatal.
 pub fn write_outputs(out: &Path) -> Result<Outputs, StudyError> {
+    write_outputs_with(out, &FigureOptions::default())
+}
+
+/// [`write_outputs`] with the given figure options.
+pub fn write_outputs_with(out: &Path, opts: &FigureOptions) -> Result<Outputs, StudyError> {
     let m = read_manifest(out)?;
     let rows = read_rows(out, &m);
     write_tables(out, &rows)?;
@@ -44,7 +58,7 @@ pub fn write_outputs(out: &Path) -> Result<Outputs, StudyError> {
     for r in rows.iter().filter(|r| r.ok()) {
         case_figures(out, r, &mut done);
     }
-    study_figures(out, &m.keulegan_carpenter, &m.submergence, &rows, &mut done);
+    study_figures(out, &m, &rows, opts, &mut done);
     let findings = evaluate(&rows);
     let geo = rows
         .iter()
@@ -107,29 +121,54 @@ fn case_figures(out: &Path, r: &CaseRow, done: &mut Outputs) {
     }
 }
 
-/// A trend figure: file stem, title, y label, and the value of a row.
+/// A trend figure: file stem, title, y label, whether to draw y = 0, and the value of a
+/// row.
 type Trend = (
     &'static str,
     &'static str,
     &'static str,
+    bool,
     fn(&CaseRow) -> f64,
 );
 
-fn study_figures(out: &Path, kcs: &[f64], hs: &[f64], rows: &[CaseRow], done: &mut Outputs) {
+/// The f/f0 axis of a spectra figure: the option if given, else one that covers the
+/// highest peak (`peak` of the finished rows) the report names.
+fn spectrum_max_f(rows: &[CaseRow], peak: fn(&CaseRow) -> f64, opts: &FigureOptions) -> f64 {
+    let highest = rows
+        .iter()
+        .filter(|r| r.ok())
+        .map(peak)
+        .filter(|p| p.is_finite())
+        .fold(f64::NAN, f64::max);
+    opts.spectrum_max_f
+        .unwrap_or_else(|| spectrum_axis_max(highest))
+}
+
+fn study_figures(
+    out: &Path,
+    m: &Manifest,
+    rows: &[CaseRow],
+    opts: &FigureOptions,
+    done: &mut Outputs,
+) {
+    let (kcs, hs) = (&m.keulegan_carpenter, &m.submergence);
     let find = |k: f64, h: f64| {
         rows.iter()
             .find(|r| r.keulegan_carpenter == k && r.submergence == h && r.ok())
     };
-    for (signal, file) in [
-        (Signal::Drag, "spectra-cd"),
-        (Signal::Lift, "spectra-cl"),
-        (Signal::Elevation, "spectra-eta"),
-    ] {
+    type Peak = fn(&CaseRow) -> f64;
+    let spectra: [(Signal, &str, Peak); 3] = [
+        (Signal::Drag, "spectra-cd", |r| r.cd_peak),
+        (Signal::Lift, "spectra-cl", |r| r.cl_peak),
+        (Signal::Elevation, "spectra-eta", |r| r.eta_peak),
+    ];
+    for (signal, file, peak) in spectra {
+        let max_f = spectrum_max_f(rows, peak, opts);
         let mut cells = Vec::new();
         for &k in kcs {
             for &h in hs {
-                let data =
-                    find(k, h).and_then(|r| run_spectrum(&r.run_dir, signal, &r.main_gauge).ok());
+                let data = find(k, h)
+                    .and_then(|r| run_spectrum(&r.run_dir, signal, &r.main_gauge, max_f).ok());
                 cells.push(GridCell {
                     title: format!("KC = {k}, H/D = {h}"),
                     data,
@@ -137,7 +176,7 @@ fn study_figures(out: &Path, kcs: &[f64], hs: &[f64], rows: &[CaseRow], done: &m
             }
         }
         let png = out.join(format!("figures/{file}.png"));
-        match plot_spectra_grid(&cells, hs.len(), signal, &png) {
+        match plot_spectra_grid(&cells, hs.len(), signal, max_f, &png) {
             Ok(()) => done.written.push(png),
             Err(e) => done.warnings.push(format!("{file}: {e}")),
         }
@@ -147,22 +186,25 @@ fn study_figures(out: &Path, kcs: &[f64], hs: &[f64], rows: &[CaseRow], done: &m
             "trend-cl-rms",
             "C_l rms against H/D (Fig. 11)",
             "C_l rms",
+            false,
             |r| r.cl_rms,
         ),
         (
             "trend-cl-mean",
             "C_l mean against H/D (Fig. 12)",
             "C_l mean",
+            true,
             |r| r.cl_mean,
         ),
         (
             "trend-eta-rms",
             "Elevation rms above the cylinder against H/D (Fig. 13)",
             "elevation rms / D",
+            false,
             |r| r.eta_rms,
         ),
     ];
-    for (file, title, label, value) in trends {
+    for (file, title, label, zero, value) in trends {
         let lines: Vec<(f64, Vec<f64>, Vec<f64>)> = kcs
             .iter()
             .map(|&k| {
@@ -175,7 +217,7 @@ fn study_figures(out: &Path, kcs: &[f64], hs: &[f64], rows: &[CaseRow], done: &m
             })
             .collect();
         let png = out.join(format!("figures/{file}.png"));
-        match plot_trend(&lines, title, label, &png) {
+        match plot_trend(&lines, title, label, zero, &png) {
             Ok(()) => done.written.push(png),
             Err(e) => done.warnings.push(format!("{file}: {e}")),
         }
@@ -411,6 +453,35 @@ pub fn report_text(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn spectra_cover_the_highest_peak_the_report_names() {
+        let row = |status: &str, cl_peak: f64| {
+            let mut r = crate::study::table::read_row(Path::new("/nonexistent"), "a", 3.0, 1.0);
+            r.status = status.into();
+            r.cl_peak = cl_peak;
+            r
+        };
+        let rows = vec![
+            row("ok", 2.2),
+            row("ok", 24.271911),
+            row("ok", f64::NAN),
+            row("failed: unstable", 60.0),
+        ];
+        assert!(rows[1].ok() && !rows[3].ok());
+        let cl = |r: &CaseRow| r.cl_peak;
+        let f = spectrum_max_f(&rows, cl, &FigureOptions::default());
+        assert_eq!(f, 26.0);
+        // low peaks keep the axis at 5 f0; an explicit axis wins
+        assert_eq!(
+            spectrum_max_f(&rows[..1], cl, &FigureOptions::default()),
+            5.0
+        );
+        let opts = FigureOptions {
+            spectrum_max_f: Some(12.0),
+        };
+        assert_eq!(spectrum_max_f(&rows, cl, &opts), 12.0);
+    }
 
     #[test]
     fn linear_waves_have_the_deep_and_shallow_limits() {
