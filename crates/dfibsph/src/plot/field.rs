@@ -2,7 +2,7 @@
 //! diverging colour map (colorous RED_BLUE: positive red, negative blue, zero white),
 //! symmetric limits, a labelled colour bar and overlaid black lines (outlines, surfaces).
 
-use super::{check_size, render, sizes, PlotError, FONT_FAMILY};
+use super::{check_size, linear_tick, render, sizes, PlotError, FONT_FAMILY};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use std::path::Path;
@@ -128,11 +128,15 @@ fn draw_field<DB: DrawingBackend>(
         .y_label_area_size((sz.label * 3.0 + sz.desc * 1.6) as u32)
         .build_cartesian_2d(p.x.0..p.x.1, p.y.0..p.y.1)
         .map_err(|e| e.to_string())?;
+    let x_tick = |v: &f64| linear_tick(*v, p.x.1 - p.x.0);
+    let y_tick = |v: &f64| linear_tick(*v, p.y.1 - p.y.0);
     chart
         .configure_mesh()
         .disable_mesh()
         .x_desc(p.x_label.as_str())
         .y_desc(p.y_label.as_str())
+        .x_label_formatter(&x_tick)
+        .y_label_formatter(&y_tick)
         .label_style((FONT_FAMILY, sz.label))
         .axis_desc_style((FONT_FAMILY, sz.desc))
         .draw()
@@ -180,11 +184,13 @@ fn draw_colorbar<DB: DrawingBackend>(
         .y_label_area_size((sz.label * 3.0 + sz.desc * 1.6) as u32)
         .build_cartesian_2d(0.0..1.0, -lim..lim)
         .map_err(|e| e.to_string())?;
+    let tick = |v: &f64| linear_tick(*v, 2.0 * lim);
     chart
         .configure_mesh()
         .disable_mesh()
         .disable_x_axis()
         .y_labels(5)
+        .y_label_formatter(&tick)
         .y_desc(p.colorbar_label.as_str())
         .label_style((FONT_FAMILY, sz.label))
         .axis_desc_style((FONT_FAMILY, sz.desc))

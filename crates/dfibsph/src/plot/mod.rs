@@ -279,6 +279,17 @@ fn layout(fig: &Figure) -> Result<Layout, Invalid> {
     Ok(Layout { x, y })
 }
 
+/// Tick label for a linear axis spanning `width`: plotters' own format, with a tick that
+/// is zero up to rounding (as -1e-17 from summing steps) written as zero, not "-0.0".
+pub(crate) fn linear_tick(v: f64, width: f64) -> String {
+    let v = if v.abs() <= 1e-9 * width.abs() {
+        0.0
+    } else {
+        v
+    };
+    <RangedCoordf64 as ValueFormatter<f64>>::format(&v)
+}
+
 /// Tick label for a log axis: plain for moderate magnitudes, otherwise scientific.
 fn log_tick(v: &f64) -> String {
     let a = v.abs();
@@ -553,8 +564,13 @@ where
             .axis_desc_style((FONT_FAMILY, sz.desc))
             .light_line_style(BLACK.mix(0.05))
             .bold_line_style(BLACK.mix(0.15));
+        let x_tick = |v: &f64| linear_tick(*v, lay.x.1 - lay.x.0);
+        let y_tick = |v: &f64| linear_tick(*v, lay.y.1 - lay.y.0);
+        mesh.x_label_formatter(&x_tick);
         if log_y {
             mesh.y_label_formatter(&log_tick);
+        } else {
+            mesh.y_label_formatter(&y_tick);
         }
         mesh.draw().map_err(err)?;
     }
@@ -1110,6 +1126,16 @@ mod tests {
             .unwrap();
         assert!(longest > w / 2, "no grey line across the axes: {longest}");
         fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_tick_at_zero_up_to_rounding_reads_zero() {
+        assert_eq!(linear_tick(-5.551115123125783e-17, 0.55), "0.0");
+        assert_eq!(linear_tick(-0.0, 1.0), "0.0");
+        assert_eq!(linear_tick(-0.05, 0.55), "-0.05");
+        assert_eq!(linear_tick(2.5, 10.0), "2.5");
+        // small values on a small axis are kept
+        assert_eq!(linear_tick(1e-4, 1e-3), "0.0001");
     }
 
     #[test]
