@@ -1,11 +1,13 @@
 //! `dfibsph`: the command line. Argument parsing, progress display and exit codes only;
 //! the physics lives in the `dfibsph` library.
 //!
-//! Exit status: 0 done, 1 I/O failure, 2 bad input (a case or checkpoint refused),
+//! Exit status: 0 done, 1 I/O failure (an input file that cannot be read, an output that
+//! cannot be written), 2 bad input (a case, option or checkpoint refused),
 //! 3 the run went unstable, 130 / 143 interrupted by SIGINT / SIGTERM (with a checkpoint).
 
 use clap::{Parser, Subcommand};
 use dfibsph::backend::BackendKind;
+use dfibsph::bench;
 use dfibsph::case::{self, Case};
 use dfibsph::checkpoint;
 use dfibsph::runner::{self, Progress, RunError, RunOptions};
@@ -48,8 +50,17 @@ enum Command {
         #[arg(long, default_value_t = BackendKind::Fast)]
         backend: BackendKind,
     },
-    /// Validate a case and print derived quantities, without running it.
-    Check { case: PathBuf },
+    /// Validate a case (or a study file: every case of it) and print derived quantities
+    /// and the cost, with a wall-time estimate from a short timing on this machine.
+    Check {
+        case: PathBuf,
+        /// Threads the estimate is for, as `run --threads` (default: all cores).
+        #[arg(long)]
+        threads: Option<usize>,
+        /// The backend the estimate is for: fast or reference.
+        #[arg(long, default_value_t = BackendKind::Fast)]
+        backend: BackendKind,
+    },
     /// Figures from a finished run.
     Plot {
         #[command(subcommand)]
@@ -120,12 +131,19 @@ enum PlotCommand {
         /// Output PNG (default RUN/vorticity.png).
         #[arg(long)]
         out: Option<PathBuf>,
-        /// Window x0,x1,y0,y1 (default: around the body, up to above the surface).
-        #[arg(long, value_delimiter = ',', num_args = 4)]
-        window: Option<Vec<f64>>,
+        /// Window x0,x1,y0,y1 (also as four separate numbers; default: the body's path
+        /// and, with a free surface, up to above it, or the whole cell without one).
+        #[arg(long, allow_hyphen_values = true, value_name = "X0,X1,Y0,Y1")]
+        window: Option<String>,
     },
     /// Regenerate study.csv, the figures and report.md of a study directory.
-    Study { dir: PathBuf },
+    Study {
+        dir: PathBuf,
+        /// Draw the spectra up to this f/f0 (default: the highest peak the report names,
+        /// at least 5).
+        #[arg(long)]
+        spectrum_max_f: Option<f64>,
+    },
 }
 
 const BENCH_CASE: &str = include_str!("../../../cases/paper-kc10-h0.5.toml");
@@ -140,9 +158,27 @@ fn default_sigpipe() {
     }
 }
 
+/// `--window X0 X1 Y0 Y1` (four separate numbers) as `--window X0,X1,Y0,Y1`, the form
+/// the option takes: both are accepted.
+fn join_window_values(mut args: Vec<std::ffi::OsString>) -> Vec<std::ffi::OsString> {
+    let number = |a: &std::ffi::OsString| a.to_str().is_some_and(|s| s.parse::<f64>().is_ok());
+    let mut k = 0;
+    while k < args.len() {
+        if args[k] == "--window" && args.len() > k + 4 && args[k + 1..k + 5].iter().all(number) {
+            let joined: Vec<String> = args
+                .drain(k + 1..k + 5)
+                .map(|a| a.to_string_lossy().into_owned())
+                .collect();
+            args.insert(k + 1, joined.join(",").into());
+        }
+        k += 1;
+    }
+    args
+}
+
 fn main() -> ExitCode {
     default_sigpipe();
-    let cli = Cli::parse();
+    let cli = Cli::parse_from(join_window_values(std::env::args_os().collect()));
     match cli.command {
         Command::Run {
             case: case_path,
@@ -156,7 +192,7 @@ fn main() -> ExitCode {
             }
             let case = match case::load(&case_path) {
                 Ok(c) => c,
-                Err(e) => return bad_input(&e),
+                Err(e) => return case_refused(&e),
             };
             let stop = match install_stop_handlers() {
                 Ok(s) => s,
@@ -167,13 +203,16 @@ fn main() -> ExitCode {
             };
             run(&case, &case_path, out, resume, stop, backend)
         }
-        Command::Check { case } => match case::load(&case) {
-            Ok(c) => {
-                print_check(&c);
-                ExitCode::SUCCESS
+        Command::Check {
+            case,
+            threads,
+            backend,
+        } => {
+            if let Err(code) = set_threads(threads) {
+                return code;
             }
-            Err(e) => bad_input(&e),
-        },
+            check(&case, backend)
+        }
         Command::Plot { what } => match what {
             PlotCommand::Cycle {
                 run,
@@ -187,7 +226,10 @@ fn main() -> ExitCode {
                 out,
                 window,
             } => study_cli::plot_vorticity(&run, phase, out, window),
-            PlotCommand::Study { dir } => study_cli::plot_study(&dir),
+            PlotCommand::Study {
+                dir,
+                spectrum_max_f,
+            } => study_cli::plot_study(&dir, spectrum_max_f),
         },
         Command::Study {
             study,
@@ -216,6 +258,21 @@ fn main() -> ExitCode {
 pub(crate) fn bad_input(e: &dyn std::fmt::Display) -> ExitCode {
     eprintln!("error: {e}");
     ExitCode::from(2)
+}
+
+/// One line on stderr; exit status 1 for an I/O error (`io`), else 2 (bad input).
+pub(crate) fn refuse(e: &dyn std::fmt::Display, io: bool) -> ExitCode {
+    if io {
+        eprintln!("error: {e}");
+        ExitCode::from(1)
+    } else {
+        bad_input(e)
+    }
+}
+
+/// A case that could not be loaded: exit 1 if the file could not be read, else 2.
+fn case_refused(e: &case::CaseError) -> ExitCode {
+    refuse(e, e.is_io())
 }
 
 fn set_threads(threads: Option<usize>) -> Result<(), ExitCode> {
@@ -404,7 +461,149 @@ fn format_seconds(s: f64) -> String {
     format!("{}:{:02}:{:02}", s / 3600, (s / 60) % 60, s % 60)
 }
 
-fn print_check(c: &Case) {
+/// `dfibsph check FILE`: a case file, or a study file (told apart by its tables).
+fn check(path: &Path, backend: BackendKind) -> ExitCode {
+    let text = match case::read_text(path) {
+        Ok(t) => t,
+        Err(e) => return case_refused(&e),
+    };
+    let file = path.display().to_string();
+    if dfibsph::study::is_study_text(&text) {
+        let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        return match dfibsph::study::parse(&text, &file, &dir, None) {
+            Ok(s) => {
+                check_study(&s, backend);
+                ExitCode::SUCCESS
+            }
+            Err(e) => refuse(&e, e.is_io()),
+        };
+    }
+    let c = match case::parse(&text, &file) {
+        Ok(c) => c,
+        Err(e) => return case_refused(&e),
+    };
+    let particle_steps = print_check(&c);
+    match estimate(&c, &text, &file, backend) {
+        Ok(e) => print_estimate(&file, &e, particle_steps, None),
+        Err(e) => eprintln!("warning: no wall-time estimate: {e}"),
+    }
+    ExitCode::SUCCESS
+}
+
+/// Time `case` for a fraction of a second on the current pool.
+fn estimate(
+    case: &Case,
+    text: &str,
+    file: &str,
+    backend: BackendKind,
+) -> Result<bench::Estimate, bench::EstimateError> {
+    let opts = bench::EstimateOptions {
+        backend,
+        ..Default::default()
+    };
+    bench::estimate_rate(case, text, file, &opts)
+}
+
+/// The estimate line, and a warning when it is more than a day. `timed` names the case
+/// timed when it is not the one estimated (a study).
+fn print_estimate(what: &str, e: &bench::Estimate, particle_steps: f64, timed: Option<&str>) {
+    let seconds = e.seconds(particle_steps);
+    let threads = e.timing.threads;
+    let mut on = String::new();
+    if let Some(name) = timed {
+        on += &format!(" on {name}");
+    }
+    if e.coarsened {
+        on += &format!(
+            ", timing a copy at dx = {} with {} particles",
+            e.dx, e.timing.particles
+        );
+    }
+    println!(
+        "estimated wall time: {} on {threads} thread{} (measured {:.2e} particle-steps/s here{on})",
+        bench::format_duration(seconds),
+        if threads == 1 { "" } else { "s" },
+        e.timing.rate(),
+    );
+    if seconds > 86400.0 {
+        eprintln!(
+            "warning: {what} will take about {} on {threads} thread{}, more than a day: \
+             a larger numerics.dx, fewer periods or more threads shorten it",
+            bench::format_duration(seconds),
+            if threads == 1 { "" } else { "s" },
+        );
+    }
+}
+
+/// `dfibsph check STUDY`: every case with its particles and cost, the total, and the
+/// wall-time estimate (from timing the largest case) for running them one at a time.
+fn check_study(s: &dfibsph::study::Study, backend: BackendKind) {
+    println!(
+        "study: {} ({}): {} cases",
+        s.name,
+        s.description,
+        s.cases.len()
+    );
+    let counts: Vec<usize> = s
+        .cases
+        .iter()
+        .map(|c| dfibsph::setup::initial_state(&c.case).particles.len())
+        .collect();
+    let costs: Vec<f64> = s
+        .cases
+        .iter()
+        .zip(&counts)
+        .map(|(c, &n)| c.case.derived.steps_estimate * n as f64)
+        .collect();
+    let total: f64 = costs.iter().sum();
+    // the largest case is timed (the first of equals)
+    let Some(big) = (0..counts.len()).reduce(|a, k| if counts[k] > counts[a] { k } else { a })
+    else {
+        return;
+    };
+    let sc = &s.cases[big];
+    let timed = estimate(&sc.case, &sc.text, &sc.name, backend);
+    println!(
+        "{:<16} {:>6} {:>6} {:>10} {:>10} {:>10} {:>14} {:>10}",
+        "case", "KC", "H/D", "particles", "dt", "steps", "particle-steps", "wall time"
+    );
+    for ((c, &n), &cost) in s.cases.iter().zip(&counts).zip(&costs) {
+        let d = &c.case.derived;
+        let wall = match &timed {
+            Ok(e) => bench::format_duration(e.seconds(cost)),
+            Err(_) => "-".into(),
+        };
+        println!(
+            "{:<16} {:>6} {:>6} {:>10} {:>10.3e} {:>10.0} {:>14.3e} {:>10}",
+            c.name,
+            c.keulegan_carpenter,
+            c.submergence,
+            n,
+            d.dt_estimate,
+            d.steps_estimate,
+            cost,
+            wall
+        );
+    }
+    println!(
+        "total: {} cases, particle-steps ~ {total:.3e}; the largest case has {} particles, memory ~ {:.2} GiB",
+        s.cases.len(),
+        counts[big],
+        counts[big] as f64 * case::BYTES_PER_PARTICLE / (1024.0f64.powi(3))
+    );
+    match timed {
+        Ok(e) => print_estimate(
+            &format!("the study ({} cases, one at a time)", s.cases.len()),
+            &e,
+            total,
+            Some(&sc.name),
+        ),
+        Err(e) => eprintln!("warning: no wall-time estimate: {e}"),
+    }
+}
+
+/// Print the case's derived quantities; returns its particle-steps.
+fn print_check(c: &Case) -> f64 {
     let init = dfibsph::setup::initial_state(c);
     let p = &init.particles;
     use dfibsph::particles::Kind;
@@ -459,11 +658,15 @@ fn print_check(c: &Case) {
             );
         }
     }
+    let particle_steps = steps * p.len() as f64;
     println!(
-        "particle-steps ~ {:.3e}, memory ~ {:.2} GiB",
-        steps * p.len() as f64,
+        "particle-steps ~ {particle_steps:.3e}, memory ~ {:.2} GiB",
         p.len() as f64 * case::BYTES_PER_PARTICLE / (1024.0f64.powi(3))
     );
+    if let Some(w) = case::memory_warning(c) {
+        println!("warning: {w}");
+    }
+    particle_steps
 }
 
 fn bench(dx: f64, steps: u64, file: Option<&std::path::Path>, backend: BackendKind) -> ExitCode {
@@ -479,7 +682,7 @@ fn bench(dx: f64, steps: u64, file: Option<&std::path::Path>, backend: BackendKi
     };
     let case = match case {
         Ok(c) => c,
-        Err(e) => return bad_input(&e),
+        Err(e) => return case_refused(&e),
     };
     let mut solver = Solver::with_backend(&case, backend);
     let n = solver.len();
@@ -487,23 +690,16 @@ fn bench(dx: f64, steps: u64, file: Option<&std::path::Path>, backend: BackendKi
         "bench: {what}: {n} particles, backend {backend}, {} threads, {steps} steps",
         rayon::current_num_threads()
     );
-    if let Err(e) = solver.step() {
-        eprintln!("error: {e}");
-        return ExitCode::from(3);
-    }
-    let t = Instant::now();
-    let mut particle_steps = 0.0;
-    for _ in 0..steps {
-        particle_steps += solver.len() as f64;
-        if let Err(e) = solver.step() {
+    let timing = match bench::time_steps(&mut solver, steps, None) {
+        Ok(t) => t,
+        Err(e) => {
             eprintln!("error: {e}");
             return ExitCode::from(3);
         }
-    }
-    let wall = t.elapsed().as_secs_f64();
+    };
     println!("bytes per particle: {:.0}", solver.bytes_per_particle());
-    println!("wall seconds: {wall:.3}");
-    println!("particle-steps/s: {:.0}", particle_steps / wall);
+    println!("wall seconds: {:.3}", timing.wall_seconds);
+    println!("particle-steps/s: {:.0}", timing.rate());
     ExitCode::SUCCESS
 }
 
@@ -583,6 +779,44 @@ fn plot_cycle(
             eprintln!("wrote {}", out.display());
             ExitCode::SUCCESS
         }
-        Err(e) => bad_input(&e),
+        Err(e) => refuse(&e, e.is_io()),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::join_window_values;
+
+    fn args(a: &[&str]) -> Vec<std::ffi::OsString> {
+        a.iter().map(Into::into).collect()
+    }
+
+    #[test]
+    fn four_separate_window_numbers_are_joined() {
+        let run = ["dfibsph", "plot", "vorticity", "RUN"];
+        let with = |w: &[&str]| join_window_values(args(&[&run[..], w].concat()));
+        assert_eq!(
+            with(&["--window", "-1", "7", "0", "6.5"]),
+            args(&[&run[..], &["--window", "-1,7,0,6.5"]].concat())
+        );
+        // the comma form, and anything that is not four numbers, pass through as they are
+        for w in [&["--window", "-1,7,0,6"][..], &["--window", "1", "2", "3"]] {
+            assert_eq!(with(w), args(&[&run[..], w].concat()));
+        }
+        let before = args(&[
+            "dfibsph",
+            "plot",
+            "vorticity",
+            "--window",
+            "0",
+            "6",
+            "0",
+            "6",
+            "RUN",
+        ]);
+        assert_eq!(
+            join_window_values(before),
+            args(&["dfibsph", "plot", "vorticity", "--window", "0,6,0,6", "RUN"])
+        );
     }
 }

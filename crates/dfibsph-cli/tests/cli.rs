@@ -105,14 +105,64 @@ fn hostile_inputs_exit_2_with_one_line() {
     }
 }
 
+/// An input file or directory that cannot be read is an I/O error: exit status 1 (as the
+/// README says), one line naming the file, from every subcommand that reads one.
 #[test]
-fn missing_file_is_refused() {
+fn missing_input_files_exit_1_with_one_line() {
+    let dir = temp("missing");
+    let out_dir = dir.join("out");
+    let out_dir = out_dir.to_str().unwrap();
+    let runs: [&[&str]; 7] = [
+        &["check", "/nonexistent/case.toml"],
+        &["run", "/nonexistent/case.toml", "--out", out_dir],
+        &["bench", "--case", "/nonexistent/case.toml", "--steps", "1"],
+        &["study", "/nonexistent/study.toml", "--out", out_dir],
+        &["plot", "cycle", "/nonexistent/run"],
+        &["plot", "vorticity", "/nonexistent/run"],
+        &["plot", "study", "/nonexistent/study-dir"],
+    ];
+    for args in runs {
+        let out = dfibsph().args(args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(1), "{args:?}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
+        assert!(
+            err.starts_with("error: /nonexistent/") && err.contains("cannot read"),
+            "{args:?}: {err}"
+        );
+    }
+    // a study whose base case file is missing: the same, naming the key
+    let study = dir.join("study.toml");
+    std::fs::write(
+        &study,
+        "[study]\nbase_case = \"no-such-base.toml\"\n[grid]\nkeulegan_carpenter = [3]\nsubmergence = [1]\n",
+    )
+    .unwrap();
     let out = dfibsph()
-        .args(["check", "/nonexistent/case.toml"])
+        .arg("study")
+        .arg(&study)
+        .args(["--out", out_dir])
         .output()
         .unwrap();
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("cannot read"));
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("no-such-base.toml: cannot read: study.base_case"),
+        "{err}"
+    );
+    let out = dfibsph().arg("check").arg(&study).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains("study.base_case"), "{err}");
+    // a file that is read but is not text is bad input (exit 2), not an I/O error
+    let garbage = dir.join("garbage.toml");
+    std::fs::write(&garbage, b"\xff\xfe[case]\n").unwrap();
+    let out = dfibsph().arg("check").arg(&garbage).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert!(err.contains("garbage.toml:1: not UTF-8 text"), "{err}");
 }
 
 #[test]
@@ -121,13 +171,125 @@ fn check_prints_derived_quantities() {
         .args([
             "check",
             concat!(env!("CARGO_MANIFEST_DIR"), "/../../cases/dutsch-kc5.toml"),
+            "--threads",
+            "2",
         ])
         .output()
         .unwrap();
-    assert!(out.status.success());
+    assert_success(&out);
     let s = String::from_utf8_lossy(&out.stdout);
     assert!(
         s.contains("particles: fluid") && s.contains("c0 = 10.0000") && s.contains("steps ~"),
+        "{s}"
+    );
+    // the wall-time estimate, from a timing on this machine with the threads asked for
+    let est = s
+        .lines()
+        .find(|l| l.starts_with("estimated wall time: "))
+        .unwrap_or_else(|| panic!("no estimate: {s}"));
+    assert!(
+        est.contains(" on 2 threads (measured ") && est.ends_with("particle-steps/s here)"),
+        "{est}"
+    );
+    // under a day: no warning
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("warning:"), "{err}");
+}
+
+/// A case that would take more than a day is warned about, on a line starting
+/// `warning:`; a case this large is timed on a coarser copy, so check stays quick.
+#[test]
+fn check_warns_of_a_case_longer_than_a_day() {
+    let dir = temp("long");
+    let path = dir.join("long.toml");
+    let text = include_str!("../../../cases/paper-kc10-h0.5.toml");
+    assert!(text.contains("\nperiods = 10\n"));
+    std::fs::write(
+        &path,
+        text.replace("\nperiods = 10\n", "\nperiods = 10000\n"),
+    )
+    .unwrap();
+    let out = dfibsph()
+        .arg("check")
+        .arg(&path)
+        .args(["--threads", "1"])
+        .output()
+        .unwrap();
+    assert_success(&out);
+    let s = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        s.lines().any(|l| l.starts_with("estimated wall time: ")
+            && l.contains(" days on 1 thread (measured ")
+            && l.contains(", timing a copy at dx = 0.")),
+        "{s}"
+    );
+    let err = String::from_utf8_lossy(&out.stderr);
+    let warning: Vec<&str> = err.lines().filter(|l| l.starts_with("warning: ")).collect();
+    assert_eq!(warning.len(), 1, "{err}");
+    assert!(
+        warning[0].contains("long.toml will take about") && warning[0].contains("more than a day"),
+        "{err}"
+    );
+}
+
+/// `check STUDY` lists every case of the study with its particles and cost, the total
+/// and the estimate, instead of refusing the study's tables as unknown case keys.
+#[test]
+fn check_takes_a_study_file() {
+    let out = dfibsph()
+        .args([
+            "check",
+            concat!(
+                env!("CARGO_MANIFEST_DIR"),
+                "/../../cases/paper-study-coarse.toml"
+            ),
+            "--threads",
+            "1",
+        ])
+        .output()
+        .unwrap();
+    assert_success(&out);
+    let s = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        s.starts_with("study: paper-free-surface-study-coarse"),
+        "{s}"
+    );
+    let mut total = 0.0;
+    for kc in ["3", "7", "10"] {
+        for h in ["0.5", "0.75", "1", "1.5", "2"] {
+            let name = format!("kc{kc}-h{h} ");
+            let row: Vec<&str> = s
+                .lines()
+                .find(|l| l.starts_with(&name))
+                .unwrap_or_else(|| panic!("no row {name}: {s}"))
+                .split_whitespace()
+                .collect();
+            // case, KC, H/D, particles, dt, steps, particle-steps, wall time (number, unit)
+            assert_eq!(row.len(), 9, "{row:?}");
+            assert_eq!((row[1], row[2]), (kc, h));
+            let particles: f64 = row[3].parse().unwrap();
+            let steps: f64 = row[5].parse().unwrap();
+            let cost: f64 = row[6].parse().unwrap();
+            assert!(particles > 1000.0 && steps > 1000.0, "{row:?}");
+            assert!((cost / (particles * steps) - 1.0).abs() < 1e-3, "{row:?}");
+            total += cost;
+        }
+    }
+    let line = s
+        .lines()
+        .find(|l| l.starts_with("total: 15 cases, particle-steps ~ "))
+        .unwrap_or_else(|| panic!("{s}"));
+    let t: f64 = line["total: 15 cases, particle-steps ~ ".len()..]
+        .split(';')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!((t / total - 1.0).abs() < 1e-3, "{t} vs {total}");
+    assert!(
+        s.lines().any(
+            |l| l.starts_with("estimated wall time: ") && l.contains(" on 1 thread (measured ")
+        ),
         "{s}"
     );
 }
@@ -193,6 +355,70 @@ fn short_run_writes_every_output() {
     assert!(
         s.contains("no comparison with reference: no sample of the run within"),
         "{s}"
+    );
+    // vorticity: the window in the documented form x0,x1,y0,y1 (negative numbers too)
+    // and as four numbers; each phase drawn is named on stdout
+    let vort = |extra: &[&str]| {
+        dfibsph()
+            .args(["plot", "vorticity"])
+            .arg(&out_dir)
+            .arg("--out")
+            .arg(dir.join("v.png"))
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    for w in [
+        &["--window", "-0.5,6.5,-0.5,6.5"][..],
+        &["--window", "1", "5", "1", "5"],
+        &["--window=0.5,5.5,0.5,5.5"],
+    ] {
+        let _ = std::fs::remove_file(dir.join("v.png"));
+        let out = vort(&[w, &["--phase", "4"]].concat());
+        assert_success(&out);
+        assert!(dir.join("v.png").is_file(), "{w:?}");
+        let s = String::from_utf8_lossy(&out.stdout);
+        // snapshots every 0.1 = 7.2 degrees: 4 degrees draws the one at t = 0.1
+        assert_eq!(s.lines().count(), 1, "{w:?}: {s}");
+        assert!(
+            s.starts_with("phase 4°: drew the snapshot at t = 0.10") && s.contains(", phase 7."),
+            "{w:?}: {s}"
+        );
+    }
+    for (args, expect) in [
+        (&["--window", "1,2,3"][..], "--window: need four numbers"),
+        (
+            &["--window", "5,1,0,1"],
+            "--window: need x0 < x1 and y0 < y1",
+        ),
+        // the run covers 0 to 21.6 degrees of its period: 90 degrees has no snapshot
+        (
+            &["--phase", "90"],
+            "--phase: phase 90°: the nearest snapshot",
+        ),
+    ] {
+        let out = vort(args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {err}");
+        assert_eq!(err.trim().lines().count(), 1, "{args:?}: {err}");
+        assert!(
+            err.starts_with(&format!("error: {expect}")),
+            "{args:?}: {err}"
+        );
+    }
+    // a reference curve that cannot be read is an I/O error: exit 1, one line
+    let out = dfibsph()
+        .args(["plot", "cycle"])
+        .arg(&out_dir)
+        .args(["--reference", "/nonexistent/curve.csv", "--out"])
+        .arg(dir.join("cd2.png"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{err}");
+    assert!(
+        err.trim().lines().count() == 1 && err.contains("/nonexistent/curve.csv: cannot read"),
+        "{err}"
     );
     // no temporary files left behind
     for e in std::fs::read_dir(&out_dir).unwrap() {

@@ -81,14 +81,66 @@ fn killed_study_restarted_finishes_every_case_once() {
         "{csv}"
     );
 
-    // bad input: one line, exit 2
+    // `plot study` names every file it writes, on stdout
+    let o = dfibsph()
+        .args(["plot", "study"])
+        .arg(&out)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = String::from_utf8_lossy(&o.stdout);
+    let wrote: Vec<&str> = text
+        .lines()
+        .filter_map(|l| l.strip_prefix("wrote "))
+        .collect();
+    for f in [
+        "study.csv",
+        "report.md",
+        "figures/spectra-cl.png",
+        "figures/trend-cl-rms.png",
+    ] {
+        let want = out.join(f);
+        assert!(
+            wrote.iter().any(|w| std::path::Path::new(w) == want),
+            "{f}: {text}"
+        );
+    }
+    assert!(
+        wrote.iter().all(|w| std::path::Path::new(w).is_file()),
+        "{text}"
+    );
+    assert!(text.contains("kept 6 case figure(s)"), "{text}");
+
+    // the spectra's frequency axis can be set; a bad value is refused in one line
+    let o = dfibsph()
+        .args(["plot", "study"])
+        .arg(&out)
+        .args(["--spectrum-max-f", "12"])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = dfibsph()
+        .args(["plot", "study"])
+        .arg(&out)
+        .args(["--spectrum-max-f", "0"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert_eq!(
+        err.trim(),
+        "error: --spectrum-max-f: must be positive, got 0",
+        "{err}"
+    );
+
+    // a study file that cannot be read: an I/O error, one line, exit 1
     let o = dfibsph()
         .args(["study", "/nonexistent/study.toml", "--out"])
         .arg(&out)
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
-    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert_eq!(o.status.code(), Some(1), "{err}");
     assert_eq!(err.trim().lines().count(), 1, "{err}");
     let o = dfibsph()
         .args(["plot", "vorticity"])

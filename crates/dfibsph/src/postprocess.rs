@@ -16,10 +16,66 @@ pub struct ForceSeries {
 /// Why post-processing failed.
 #[derive(Debug, thiserror::Error)]
 pub enum PostError {
+    /// The file could not be read at all (missing, no permission).
+    #[error("{path}: cannot read: {reason}")]
+    Io { path: String, reason: String },
+    /// The file was read but its contents are not what a run writes.
     #[error("{path}: {reason}")]
     Read { path: String, reason: String },
     #[error("{0}")]
     Plot(#[from] PlotError),
+    /// A run has no snapshots to draw.
+    #[error("no snapshots to draw")]
+    NoSnapshots,
+    /// A requested phase has no snapshot of its own in the last cycle.
+    #[error(
+        "phase {want}°: the nearest snapshot of the last cycle is at {nearest:.1}°, more \
+         than half the snapshot spacing ({half_spacing:.1}°) away"
+    )]
+    PhaseNotInLastCycle {
+        want: f64,
+        nearest: f64,
+        half_spacing: f64,
+    },
+}
+
+impl PostError {
+    /// Whether a file could not be read or written (an I/O error, where every other
+    /// failure is bad input).
+    pub fn is_io(&self) -> bool {
+        matches!(
+            self,
+            PostError::Io { .. } | PostError::Plot(PlotError::Io { .. })
+        )
+    }
+}
+
+/// An I/O error reading `path`: [`PostError::Io`], except for the kinds that report
+/// malformed contents (invalid data, unexpected end of file), which are [`PostError::Read`].
+pub(crate) fn io_err(path: &Path, e: std::io::Error) -> PostError {
+    use std::io::ErrorKind::{InvalidData, InvalidInput, UnexpectedEof};
+    match e.kind() {
+        InvalidData | InvalidInput | UnexpectedEof => read_err(path, e),
+        _ => PostError::Io {
+            path: path.display().to_string(),
+            reason: e.to_string(),
+        },
+    }
+}
+
+/// An error of the series readers (`records`): [`PostError::Io`] for a file that could
+/// not be read, [`PostError::Read`] for one read and found malformed.
+pub(crate) fn series_err(e: crate::records::SeriesError) -> PostError {
+    match e.unreadable {
+        true => PostError::Io {
+            path: e.path,
+            reason: e.reason,
+        },
+        false => PostError::Read {
+            path: e.path,
+            reason: e.reason,
+        },
+    }
 }
 
 /// A read error naming the file.
@@ -34,10 +90,7 @@ pub(crate) fn read_err(path: &Path, reason: impl std::fmt::Display) -> PostError
 /// typed rows that wrote them (`records::ForceRow`).
 pub fn read_forces(path: &Path, body: Option<&str>) -> Result<ForceSeries, PostError> {
     use crate::records::{read_rows, ForceRow, FORCE_HEADER};
-    let rows: Vec<ForceRow> = read_rows(path, FORCE_HEADER).map_err(|e| PostError::Read {
-        path: e.path,
-        reason: e.reason,
-    })?;
+    let rows: Vec<ForceRow> = read_rows(path, FORCE_HEADER).map_err(series_err)?;
     let Some(name) = body.or(rows.first().map(|r| r.body.as_str())) else {
         return Err(read_err(path, "no force samples"));
     };
@@ -62,7 +115,7 @@ pub fn read_forces(path: &Path, body: Option<&str>) -> Result<ForceSeries, PostE
 /// Read a reference curve: two numeric columns, lines starting with '#' and a header
 /// line skipped.
 pub fn read_curve(path: &Path) -> Result<(Vec<f64>, Vec<f64>), PostError> {
-    let text = std::fs::read_to_string(path).map_err(|e| read_err(path, e))?;
+    let text = std::fs::read_to_string(path).map_err(|e| io_err(path, e))?;
     let (mut x, mut y) = (Vec::new(), Vec::new());
     for line in text.lines().filter(|l| !l.trim_start().starts_with('#')) {
         let mut it = line.split(',').map(|v| v.trim().parse::<f64>());
@@ -130,7 +183,10 @@ pub fn plot_cycle(
     let (pc, pm) = phase_average(&forces.t, &forces.cd, period, t0, t1, 40);
     let mut series = vec![
         LineSeries {
-            label: format!("DFIB-SPH raw samples, last {cycles} cycles"),
+            label: format!(
+                "DFIB-SPH raw samples, last {cycles} {}",
+                if cycles == 1.0 { "cycle" } else { "cycles" }
+            ),
             x: fx,
             y: fy,
             style: SeriesStyle::Markers,
@@ -157,7 +213,8 @@ pub fn plot_cycle(
         series,
         x_range: Some((0.0, 1.0)),
         y_range: Some((-6.0, 6.0)),
-        log_y: false,
+        h_lines: vec![0.0],
+        ..Default::default()
     };
     write_png(&fig, out, 1000, 650)?;
     Ok(())
@@ -296,9 +353,9 @@ pub fn morison_fits_per_period(
 /// `case.resolved.toml`.
 pub fn run_info(run_dir: &Path) -> Result<(f64, String, f64), PostError> {
     let path = run_dir.join("case.resolved.toml");
-    let case = crate::case::read_resolved(&path).map_err(|e| PostError::Read {
-        path: path.display().to_string(),
-        reason: e.to_string(),
+    let case = crate::case::read_resolved(&path).map_err(|e| match e {
+        crate::case::CaseError::Io { file, reason } => PostError::Io { path: file, reason },
+        e => read_err(&path, e),
     })?;
     Ok((
         case.derived.period,

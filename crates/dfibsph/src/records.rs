@@ -135,12 +135,15 @@ pub const PROBES_FILE: &str = "probes.csv";
 pub struct SeriesError {
     pub path: String,
     pub reason: String,
+    /// The file could not be read at all (as against read and found malformed).
+    pub unreadable: bool,
 }
 
 fn series_err(path: &Path, reason: impl std::fmt::Display) -> SeriesError {
     SeriesError {
         path: path.display().to_string(),
         reason: reason.to_string(),
+        unreadable: false,
     }
 }
 
@@ -296,7 +299,10 @@ fn cut_back(path: &Path, bytes: u64) -> Result<(), SeriesError> {
 
 /// The whole lines of a file (up to its last newline).
 fn whole_lines(path: &Path) -> Result<Vec<u8>, SeriesError> {
-    let mut bytes = std::fs::read(path).map_err(|e| series_err(path, e))?;
+    let mut bytes = std::fs::read(path).map_err(|e| SeriesError {
+        unreadable: true,
+        ..series_err(path, e)
+    })?;
     let end = bytes.iter().rposition(|&b| b == b'\n').map_or(0, |i| i + 1);
     bytes.truncate(end);
     Ok(bytes)
@@ -321,6 +327,35 @@ pub fn read_rows<T: for<'de> Deserialize<'de>>(
         .enumerate()
         .map(|(n, r)| r.map_err(|e| series_err(path, format!("row {}: {e}", n + 2))))
         .collect()
+}
+
+/// The gauge names of a `gauges.csv` (its header after `t`) and its rows
+/// `[t, eta_0, eta_1, ...]`, whole lines only.
+pub fn read_gauge_file(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), SeriesError> {
+    let bytes = whole_lines(path)?;
+    let mut rdr = csv::Reader::from_reader(bytes.as_slice());
+    let header = rdr.headers().map_err(|e| series_err(path, e))?.clone();
+    if header.get(0) != Some("t") {
+        return Err(series_err(path, "the first column must be t"));
+    }
+    let names: Vec<String> = header.iter().skip(1).map(str::to_string).collect();
+    let rows: Vec<Vec<f64>> = rdr
+        .deserialize()
+        .enumerate()
+        .map(|(n, r)| r.map_err(|e| series_err(path, format!("row {}: {e}", n + 2))))
+        .collect::<Result<_, _>>()?;
+    if let Some(n) = rows.iter().position(|r| r.len() != names.len() + 1) {
+        return Err(series_err(
+            path,
+            format!(
+                "row {}: {} values, expected {}",
+                n + 2,
+                rows[n].len(),
+                names.len() + 1
+            ),
+        ));
+    }
+    Ok((names, rows))
 }
 
 /// The rows of `gauges.csv` for the gauges of `case`.

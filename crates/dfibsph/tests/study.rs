@@ -94,6 +94,22 @@ fn paper_study_expands_to_the_paper_grid() {
     assert!(s.cases.iter().all(|c| c.case.numerics.dx == 0.1));
 }
 
+#[test]
+fn study_files_are_told_from_case_files_by_their_tables() {
+    let cases = concat!(env!("CARGO_MANIFEST_DIR"), "/../../cases/");
+    let read = |f: &str| std::fs::read_to_string(format!("{cases}{f}")).unwrap();
+    for f in ["paper-study.toml", "paper-study-coarse.toml"] {
+        assert!(study::is_study_text(&read(f)), "{f}");
+    }
+    for f in ["paper-kc10-h0.5.toml", "dutsch-kc5-quick.toml"] {
+        assert!(!study::is_study_text(&read(f)), "{f}");
+    }
+    assert!(study::is_study_text("[grid]\nsubmergence = [1]\n"));
+    // not TOML, or a key named grid that is not a table: left to the case resolver
+    assert!(!study::is_study_text("[grid"));
+    assert!(!study::is_study_text("grid = 3\n"));
+}
+
 fn refused(study_text: &str, expect: &str) {
     let path = tiny("bad", study_text);
     let e = study::load(&path, None).unwrap_err().to_string();
@@ -149,7 +165,29 @@ fn coarse_two_case_study_runs_resumes_and_reports() {
     let log = |e: Event| events.lock().unwrap().push(format!("{e:?}"));
     let failed = run_study(&s, &opts(&out), &log).unwrap();
     assert!(failed.is_empty(), "{failed:?}");
-    study::write_outputs(&out).unwrap();
+    let done = study::write_outputs(&out).unwrap();
+    // every file written is named, once: the tables, 3 figures per case, 3 spectra,
+    // 3 trends and the report
+    let named = |list: &[PathBuf]| -> Vec<String> {
+        list.iter()
+            .map(|p| p.strip_prefix(&out).unwrap().display().to_string())
+            .collect()
+    };
+    let written = named(&done.written);
+    assert_eq!(written.len(), 15, "{written:?} {:?}", done.warnings);
+    for f in [
+        "study.csv",
+        "failures.txt",
+        "report.md",
+        "figures/cases/kc1-h0.5-forces.png",
+        "figures/cases/kc1.5-h0.5-vorticity.png",
+        "figures/spectra-eta.png",
+        "figures/trend-cl-mean.png",
+    ] {
+        assert!(written.iter().any(|w| w == f), "{f} not in {written:?}");
+    }
+    assert!(done.written.iter().all(|p| p.is_file()), "{written:?}");
+    assert!(done.kept.is_empty() && done.warnings.is_empty(), "{done:?}");
     let rows = csv_rows(&out);
     assert_eq!(rows.len(), 2);
     assert!(rows.iter().all(|r| r[6] == "ok"), "{rows:?}");
@@ -165,7 +203,8 @@ fn coarse_two_case_study_runs_resumes_and_reports() {
         png_size(&out.join("figures/cases/kc1-h0.5-gauges.png")),
         (1100, 500)
     );
-    assert_eq!(png_size(&out.join("figures/spectra-cl.png")), (420, 600));
+    // spectra: panels of 640 x 440 px, one column (H/D) by two rows (KC)
+    assert_eq!(png_size(&out.join("figures/spectra-cl.png")), (640, 880));
     assert_eq!(png_size(&out.join("figures/trend-cl-rms.png")), (900, 600));
     let (w, _) = png_size(&out.join("figures/cases/kc1.5-h0.5-vorticity.png"));
     assert_eq!(w, 1800);
@@ -187,7 +226,18 @@ fn coarse_two_case_study_runs_resumes_and_reports() {
     events.lock().unwrap().clear();
     let failed = run_study(&s, &opts(&out), &log).unwrap();
     assert!(failed.is_empty());
-    study::write_outputs(&out).unwrap();
+    let done = study::write_outputs(&out).unwrap();
+    // the figures of the finished case are kept, those of the rerun case redrawn
+    assert_eq!(
+        named(&done.kept),
+        [
+            "figures/cases/kc1-h0.5-forces.png",
+            "figures/cases/kc1-h0.5-gauges.png",
+            "figures/cases/kc1-h0.5-vorticity.png"
+        ]
+    );
+    assert!(named(&done.written).contains(&"figures/cases/kc1.5-h0.5-forces.png".to_string()));
+    assert_eq!(done.written.len(), 12);
     let ev = events.lock().unwrap().clone();
     assert_eq!(
         ev.iter().filter(|e| e.starts_with("Started")).count(),

@@ -7,11 +7,34 @@ pub mod vorticity;
 
 use crate::analysis::{spectrum, window};
 use crate::plot::{write_grid_png, write_png, Figure, LineSeries, SeriesStyle};
-use crate::postprocess::{read_err, read_forces, PostError};
+use crate::postprocess::{read_err, read_forces, series_err, PostError};
 use std::path::Path;
 
-/// Spectra are drawn up to this f/f0.
+/// Spectra are drawn up to at least this f/f0 (further to cover the highest named peak,
+/// [`spectrum_axis_max`]).
 pub const SPECTRUM_MAX_F: f64 = 5.0;
+
+/// The f/f0 axis of spectra that must show peaks up to `highest` f/f0: at least
+/// [`SPECTRUM_MAX_F`], else the next whole f/f0 at least one above the peak.
+pub fn spectrum_axis_max(highest: f64) -> f64 {
+    if highest.is_finite() {
+        SPECTRUM_MAX_F.max((highest + 1.0).ceil())
+    } else {
+        SPECTRUM_MAX_F
+    }
+}
+
+#[cfg(test)]
+#[test]
+fn the_spectrum_axis_covers_the_highest_peak() {
+    assert_eq!(spectrum_axis_max(24.271911), 26.0);
+    assert_eq!(spectrum_axis_max(3.2), SPECTRUM_MAX_F);
+    assert_eq!(spectrum_axis_max(4.5), 6.0);
+    assert_eq!(spectrum_axis_max(f64::NAN), SPECTRUM_MAX_F);
+}
+
+/// Size of one panel of a spectra grid (pixels).
+pub const SPECTRUM_PANEL_PX: (u32, u32) = (640, 440);
 
 /// What the figures need from a run's `case.resolved.toml`.
 #[derive(Debug, Clone, PartialEq)]
@@ -30,50 +53,48 @@ pub struct RunGeometry {
     pub gravity: f64,
     pub tank_length: f64,
     pub damping_length: f64,
+    /// Tank height, and whether the tank is periodic in x and in y.
+    pub tank_height: f64,
+    pub periodic: [bool; 2],
+    /// Whether the case has a free surface (`derived.free_surface`; gravity > 0 in files
+    /// without it).
+    pub free_surface: bool,
+    /// Amplitude of the body's motion (`derived.amplitude`; 0 if absent).
+    pub amplitude: f64,
+    /// Interval of the VTU snapshots (`run.snapshot_every`; NaN if absent).
+    pub snapshot_every: f64,
 }
 
 /// Read [`RunGeometry`] from `RUN/case.resolved.toml`.
 pub fn read_geometry(run_dir: &Path) -> Result<RunGeometry, PostError> {
     let path = run_dir.join("case.resolved.toml");
-    let text = std::fs::read_to_string(&path).map_err(|e| read_err(&path, e))?;
-    let t: toml::Table = toml::from_str(&text).map_err(|e| read_err(&path, e.message()))?;
-    let num = |v: Option<&toml::Value>| {
-        v.and_then(|v| v.as_float().or_else(|| v.as_integer().map(|i| i as f64)))
-    };
-    let get = |sec: &str, key: &str| -> Result<f64, PostError> {
-        num(t.get(sec).and_then(|s| s.get(key)))
-            .ok_or_else(|| read_err(&path, format!("no {sec}.{key}")))
-    };
-    let body = t
-        .get("bodies")
-        .and_then(|b| b.as_array())
-        .and_then(|b| b.first())
+    let case = crate::case::read_resolved(&path).map_err(|e| match e {
+        crate::case::CaseError::Io { file, reason } => PostError::Io { path: file, reason },
+        e => read_err(&path, e),
+    })?;
+    let body = case
+        .bodies
+        .first()
         .ok_or_else(|| read_err(&path, "no bodies"))?;
-    let center = body.get("center").and_then(|c| c.as_array());
-    let c = |i: usize| num(center.and_then(|c| c.get(i))).unwrap_or(f64::NAN);
+    let (d, t) = (&case.derived, &case.tank);
     Ok(RunGeometry {
-        name: t
-            .get("case")
-            .and_then(|c| c.get("name"))
-            .and_then(|n| n.as_str())
-            .unwrap_or("")
-            .to_string(),
-        period: get("derived", "period")?,
-        dx: get("numerics", "dx")?,
-        h: get("derived", "h")?,
-        periods: get("run", "periods")?,
-        analysis_periods: get("run", "analysis_periods")?,
-        body_center: [c(0), c(1)],
-        diameter: num(body.get("diameter")).unwrap_or(1.0),
-        water_depth: get("tank", "water_depth")?,
-        gravity: -num(t
-            .get("derived")
-            .and_then(|d| d.get("gravity"))
-            .and_then(|g| g.as_array())
-            .and_then(|g| g.get(1)))
-        .unwrap_or(0.0),
-        tank_length: get("tank", "length")?,
-        damping_length: get("tank", "damping_length").unwrap_or(0.0),
+        name: case.case.name.clone(),
+        period: d.period,
+        dx: case.numerics.dx,
+        h: d.h,
+        periods: case.run.periods,
+        analysis_periods: case.run.analysis_periods,
+        body_center: body.center,
+        diameter: body.diameter,
+        water_depth: t.water_depth,
+        gravity: -d.gravity[1],
+        tank_length: t.length,
+        damping_length: t.damping_length,
+        tank_height: t.height,
+        periodic: [t.periodic_x, t.periodic_y],
+        free_surface: d.free_surface,
+        amplitude: d.amplitude,
+        snapshot_every: case.run.snapshot_every,
     })
 }
 
@@ -85,25 +106,19 @@ pub struct GaugeSeries {
     pub eta: Vec<Vec<f64>>,
 }
 
-/// Read `gauges.csv` (NaN where no surface was found).
+/// Read `gauges.csv` (NaN where no surface was found), as the rows that wrote it
+/// (`records`).
 pub fn read_gauges(path: &Path) -> Result<GaugeSeries, PostError> {
-    let mut rdr = csv::Reader::from_path(path).map_err(|e| read_err(path, e))?;
-    let headers = rdr.headers().map_err(|e| read_err(path, e))?.clone();
-    let names: Vec<String> = headers.iter().skip(1).map(str::to_string).collect();
+    let (names, rows) = crate::records::read_gauge_file(path).map_err(series_err)?;
     let mut g = GaugeSeries {
         eta: vec![Vec::new(); names.len()],
         names,
         t: Vec::new(),
     };
-    for (n, rec) in rdr.records().enumerate() {
-        let rec = rec.map_err(|e| read_err(path, e))?;
-        let mut vals = rec.iter().map(|v| v.trim().parse::<f64>());
-        let row_err = |e: std::num::ParseFloatError| read_err(path, format!("row {}: {e}", n + 2));
-        let t = vals.next().ok_or_else(|| read_err(path, "empty row"))?;
-        g.t.push(t.map_err(row_err)?);
-        for series in g.eta.iter_mut() {
-            let v = vals.next().ok_or_else(|| read_err(path, "short row"))?;
-            series.push(v.map_err(row_err)?);
+    for row in rows {
+        g.t.push(row[0]);
+        for (series, v) in g.eta.iter_mut().zip(&row[1..]) {
+            series.push(*v);
         }
     }
     Ok(g)
@@ -194,12 +209,13 @@ impl Signal {
     }
 }
 
-/// Amplitude spectrum (f/f0, amplitude up to [`SPECTRUM_MAX_F`]) of one signal of a
-/// run over its analysed periods; `gauge` names the elevation gauge.
+/// Amplitude spectrum (f/f0, amplitude up to `max_f` f/f0) of one signal of a run over
+/// its analysed periods; `gauge` names the elevation gauge.
 pub fn run_spectrum(
     run_dir: &Path,
     signal: Signal,
     gauge: &str,
+    max_f: f64,
 ) -> Result<(Vec<f64>, Vec<f64>), PostError> {
     let geo = read_geometry(run_dir)?;
     let (t, y) = match signal {
@@ -224,7 +240,7 @@ pub fn run_spectrum(
     Ok(s.f_over_f0
         .iter()
         .zip(&s.amplitude)
-        .filter(|(f, _)| **f <= SPECTRUM_MAX_F)
+        .filter(|(f, _)| **f <= max_f)
         .map(|(f, a)| (*f, *a))
         .unzip())
 }
@@ -235,11 +251,13 @@ pub struct GridCell {
     pub data: Option<(Vec<f64>, Vec<f64>)>,
 }
 
-/// Spectra of one signal arranged in `cols` columns (H/D) by rows (KC).
+/// Spectra of one signal arranged in `cols` columns (H/D) by rows (KC), f/f0 from 0 to
+/// `max_f`; each spectral value is marked (their spacing is f0 over the analysed periods).
 pub fn plot_spectra_grid(
     cells: &[GridCell],
     cols: usize,
     signal: Signal,
+    max_f: f64,
     out: &Path,
 ) -> Result<(), PostError> {
     let panels: Vec<Figure> = cells
@@ -251,21 +269,29 @@ pub fn plot_spectra_grid(
             series: c
                 .data
                 .iter()
-                .map(|(f, a)| line("", f.clone(), a.clone()))
+                .map(|(f, a)| LineSeries {
+                    style: SeriesStyle::LineAndMarkers,
+                    ..line("", f.clone(), a.clone())
+                })
                 .collect(),
-            x_range: Some((0.0, SPECTRUM_MAX_F)),
+            x_range: Some((0.0, max_f)),
+            // amplitudes from 0
+            h_lines: vec![0.0],
             ..Default::default()
         })
         .collect();
-    write_grid_png(&panels, cols, out, 420, 300)?;
+    let (w, h) = SPECTRUM_PANEL_PX;
+    write_grid_png(&panels, cols, out, w, h)?;
     Ok(())
 }
 
-/// One quantity against H/D, one line per KC: `lines` are (KC, H/D values, values).
+/// One quantity against H/D, one line per KC: `lines` are (KC, H/D values, values);
+/// `zero_line` draws y = 0 (and brings it into the range), for a quantity with a sign.
 pub fn plot_trend(
     lines: &[(f64, Vec<f64>, Vec<f64>)],
     title: &str,
     y_label: &str,
+    zero_line: bool,
     out: &Path,
 ) -> Result<(), PostError> {
     let series = lines
@@ -282,6 +308,7 @@ pub fn plot_trend(
         x_label: "H/D".into(),
         y_label: y_label.to_string(),
         series,
+        h_lines: if zero_line { vec![0.0] } else { vec![] },
         ..Default::default()
     };
     write_png(&fig, out, 900, 600)?;

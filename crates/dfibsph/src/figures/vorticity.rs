@@ -5,16 +5,16 @@
 //! the Shepard-normalised SPH interpolation  w(x) = sum_j w_j V_j W / sum_j V_j W,
 //! V_j = m_j / rho_j = dx^2 / rho_j (`probes::interpolate`). Grid nodes where the kernel
 //! sum phi = sum_j V_j W is below [`IN_LIQUID`] (outside the liquid, inside the body) are
-//! left blank. The free surface is the top-most level where phi crosses [`IN_LIQUID`] in
-//! each grid column; the
-//! body is drawn as a circle at the centroid of its particles.
+//! left blank. In a case with a free surface, the surface is drawn at the top-most level
+//! where phi crosses [`IN_LIQUID`] in each grid column; the body is drawn as a circle at the centroid of
+//! its particles. Particles near a periodic side are repeated beyond it first.
 
 use super::{read_geometry, RunGeometry};
 use crate::kernel::Wendland;
 use crate::neighbours::{CellGrid, CellList};
 use crate::output::vtk::{read_vtu, PvdSeries};
 use crate::plot::{write_field_grid_png, FieldPanel};
-use crate::postprocess::{read_err, PostError};
+use crate::postprocess::{io_err, read_err, PostError};
 use glam::DVec2;
 use std::path::{Path, PathBuf};
 
@@ -41,7 +41,7 @@ pub struct Snapshot {
 
 /// Read the fluid particles of a VTU snapshot written by a run (particle spacing `dx`).
 pub fn read_snapshot(path: &Path, time: f64, dx: f64) -> Result<Snapshot, PostError> {
-    let vtu = read_vtu(path).map_err(|e| read_err(path, e))?;
+    let vtu = read_vtu(path).map_err(|e| io_err(path, e))?;
     let kind = vtu.scalar("kind").map_err(|e| read_err(path, e))?;
     let w = vtu.scalar("vorticity").map_err(|e| read_err(path, e))?;
     let rho = vtu.scalar("density").map_err(|e| read_err(path, e))?;
@@ -76,7 +76,7 @@ pub struct GridField {
     pub y: (f64, f64),
     pub nx: usize,
     pub ny: usize,
-    /// Interpolated values; NaN where the kernel sum is below [`MIN_SUPPORT`].
+    /// Interpolated values; NaN where the kernel sum is below [`IN_LIQUID`].
     pub values: Vec<f64>,
     pub support: Vec<f64>,
 }
@@ -166,6 +166,19 @@ pub fn circle(center: DVec2, radius: f64) -> Vec<(f64, f64)> {
         .collect()
 }
 
+/// The lines drawn over a panel: the free surface (only in a case that has one) and the
+/// body's outline at `body` (its particles' centroid).
+pub fn outlines(geo: &RunGeometry, g: &GridField, body: Option<DVec2>) -> Vec<Vec<(f64, f64)>> {
+    let mut lines = Vec::new();
+    if geo.free_surface {
+        lines.push(surface_line(g));
+    }
+    if let Some(c) = body {
+        lines.push(circle(c, 0.5 * geo.diameter));
+    }
+    lines
+}
+
 /// For each requested phase (degrees), the index of the snapshot of the last cycle
 /// (times within one period of the last) whose phase (t mod T)/T is nearest.
 pub fn pick_phases(times: &[f64], period: f64, phases_deg: &[f64]) -> Vec<Option<usize>> {
@@ -188,17 +201,168 @@ pub fn pick_phases(times: &[f64], period: f64, phases_deg: &[f64]) -> Vec<Option
         .collect()
 }
 
-/// The default window: 4 D either side of the body's mean position, from 2.5 D below it
-/// to 1 D above the still-water level.
+/// The phase of time `t` in degrees, 360 (t mod T)/T.
+pub fn phase_deg(t: f64, period: f64) -> f64 {
+    360.0 * (t / period).rem_euclid(1.0)
+}
+
+/// The angle between two phases, in degrees (0 to 180).
+fn phase_distance(a: f64, b: f64) -> f64 {
+    let d = (a - b).rem_euclid(360.0);
+    d.min(360.0 - d)
+}
+
+/// The snapshot drawn for a requested phase.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PhasePick {
+    /// The phase asked for (degrees).
+    pub want_deg: f64,
+    /// Index of the snapshot in the series, its time and its phase (degrees).
+    pub index: usize,
+    pub time: f64,
+    pub phase_deg: f64,
+}
+
+/// Relative slack on half the snapshot spacing: snapshots fall on the first step at or
+/// after their nominal time, so their phases are late by up to one time step.
+const SPACING_SLACK: f64 = 0.02;
+
+/// For each requested phase (degrees), the snapshot of the last cycle nearest to it
+/// ([`pick_phases`]). The snapshots are `spacing_deg` apart in phase (the run's
+/// `snapshot_every` as a phase; NaN if unknown: the smallest gap between the last
+/// cycle's snapshots is taken, as it is when that is larger). A phase whose nearest
+/// snapshot is farther than half that spacing has no snapshot of its own in the last
+/// cycle and is refused rather than drawn from another phase.
+pub fn choose_snapshots(
+    times: &[f64],
+    period: f64,
+    spacing_deg: f64,
+    phases_deg: &[f64],
+) -> Result<Vec<PhasePick>, PostError> {
+    let picks = pick_phases(times, period, phases_deg);
+    let last = times.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let mut cycle: Vec<f64> = times
+        .iter()
+        .filter(|&&t| t > last - period + 1e-9 * period)
+        .map(|&t| phase_deg(t, period))
+        .collect();
+    cycle.sort_by(f64::total_cmp);
+    cycle.dedup();
+    let smallest_gap = match cycle.len() {
+        0 | 1 => 360.0,
+        n => (0..n)
+            .map(|k| {
+                let next = if k + 1 < n {
+                    cycle[k + 1]
+                } else {
+                    cycle[0] + 360.0
+                };
+                next - cycle[k]
+            })
+            .fold(f64::INFINITY, f64::min),
+    };
+    let spacing = if spacing_deg.is_finite() && spacing_deg > 0.0 {
+        spacing_deg.min(360.0).max(smallest_gap)
+    } else {
+        smallest_gap
+    };
+    let half = 0.5 * spacing;
+    phases_deg
+        .iter()
+        .zip(picks)
+        .map(|(&want, pick)| {
+            let k = pick.ok_or(PostError::NoSnapshots)?;
+            let phase = phase_deg(times[k], period);
+            let off = phase_distance(phase, want);
+            if off > half * (1.0 + SPACING_SLACK) {
+                return Err(PostError::PhaseNotInLastCycle {
+                    want,
+                    nearest: phase,
+                    half_spacing: half,
+                });
+            }
+            Ok(PhasePick {
+                want_deg: want,
+                index: k,
+                time: times[k],
+                phase_deg: phase,
+            })
+        })
+        .collect()
+}
+
+/// The default window: the body's path with 2.5 D around it (at least 4 D either side of
+/// its mean position), from 2.5 D below the body up to 1 D above the still-water level
+/// with a free surface, 2.5 D above the body without one; kept inside the tank, and a
+/// tank side at most twice the window's is shown whole (a periodic cell: the whole cell).
 pub fn default_window(g: &RunGeometry) -> [f64; 4] {
     let d = g.diameter;
     let c = g.body_center;
-    [
-        c[0] - 4.0 * d,
-        c[0] + 4.0 * d,
-        c[1] - 2.5 * d,
-        g.water_depth.max(c[1]) + d,
-    ]
+    let half = (4.0 * d).max(g.amplitude.abs() + 2.5 * d);
+    let top = if g.free_surface {
+        g.water_depth.max(c[1]) + d
+    } else {
+        c[1] + 2.5 * d
+    };
+    // the liquid's extent: [0, length] x [0, height] (no top without a free surface)
+    let y_extent = if g.free_surface {
+        f64::INFINITY
+    } else {
+        g.tank_height
+    };
+    let fit = |lo: f64, hi: f64, extent: f64| -> (f64, f64) {
+        if !(extent.is_finite() && extent > 0.0) {
+            return (lo.max(0.0), hi);
+        }
+        if extent <= 2.0 * (hi - lo) {
+            (0.0, extent)
+        } else {
+            let (lo, hi) = (lo.max(0.0), hi.min(extent));
+            (lo, hi)
+        }
+    };
+    let (x0, x1) = fit(c[0] - half, c[0] + half, g.tank_length);
+    let (y0, y1) = fit(c[1] - 2.5 * d, top, y_extent);
+    [x0, x1, y0, y1]
+}
+
+/// The particles of `s` with their periodic images: copies shifted by the cell's length
+/// (height) of those within `margin` of a periodic side, so that the interpolation near
+/// that side sees the liquid beyond it, as the run did.
+pub fn with_periodic_images(s: &Snapshot, g: &RunGeometry, margin: f64) -> Snapshot {
+    let mut out = s.clone();
+    for (axis, &periodic) in g.periodic.iter().enumerate() {
+        let extent = if axis == 0 {
+            g.tank_length
+        } else {
+            g.tank_height
+        };
+        if !(periodic && extent.is_finite() && extent > 0.0) {
+            continue;
+        }
+        let n = out.x.len();
+        for i in 0..n {
+            let p = out.x[i];
+            let c = if axis == 0 { p.x } else { p.y };
+            let shift = if c < margin {
+                extent
+            } else if c > extent - margin {
+                -extent
+            } else {
+                continue;
+            };
+            let mut q = p;
+            if axis == 0 {
+                q.x += shift;
+            } else {
+                q.y += shift;
+            }
+            out.x.push(q);
+            out.vorticity.push(out.vorticity[i]);
+            out.volume.push(out.volume[i]);
+        }
+    }
+    out
 }
 
 /// Options of [`plot_vorticity`].
@@ -207,14 +371,21 @@ pub struct VorticityOptions {
     pub phases_deg: Vec<f64>,
     pub window: Option<[f64; 4]>,
     pub out: PathBuf,
+    /// Leave out the phases without a snapshot of their own in the last cycle (a run
+    /// shorter than a period) instead of refusing; an error only if none is left.
+    pub skip_missing_phases: bool,
 }
 
 /// Vorticity at the requested phases of the last cycle of the run in `run_dir`, as one
-/// PNG (2 columns). Returns the snapshot times used.
-pub fn plot_vorticity(run_dir: &Path, opts: &VorticityOptions) -> Result<Vec<f64>, PostError> {
+/// PNG (2 columns). Returns the snapshot drawn for each phase ([`choose_snapshots`]:
+/// a phase without a snapshot of its own in the last cycle is refused).
+pub fn plot_vorticity(
+    run_dir: &Path,
+    opts: &VorticityOptions,
+) -> Result<Vec<PhasePick>, PostError> {
     let geo = read_geometry(run_dir)?;
     let pvd_path = run_dir.join("vtk").join("particles.pvd");
-    let pvd = PvdSeries::load(&pvd_path).map_err(|e| read_err(&pvd_path, e))?;
+    let pvd = PvdSeries::load(&pvd_path).map_err(|e| io_err(&pvd_path, e))?;
     let times: Vec<f64> = pvd.entries().iter().map(|e| e.0).collect();
     if times.is_empty() || opts.phases_deg.is_empty() {
         return Err(read_err(&pvd_path, "no snapshots (or no phases) to plot"));
@@ -227,29 +398,38 @@ pub fn plot_vorticity(run_dir: &Path, opts: &VorticityOptions) -> Result<Vec<f64
     let nx = (((window[1] - window[0]) / spacing).ceil() as usize).clamp(8, MAX_NODES);
     let ny = (((window[3] - window[2]) / spacing).ceil() as usize).clamp(8, MAX_NODES);
     let kernel = Wendland::new(geo.h);
-    let mut fields = Vec::new();
-    let mut used = Vec::new();
-    for (want, pick) in
-        opts.phases_deg
+    let spacing = 360.0 * geo.snapshot_every / geo.period;
+    let picks = if opts.skip_missing_phases {
+        let each: Vec<_> = opts
+            .phases_deg
             .iter()
-            .zip(pick_phases(&times, geo.period, &opts.phases_deg))
-    {
-        let k = pick.expect("times is not empty");
-        let path = run_dir.join("vtk").join(&pvd.entries()[k].1);
-        let s = read_snapshot(&path, times[k], geo.dx)?;
-        let g = interpolate(&s.x, &s.vorticity, &s.volume, &kernel, window, nx, ny);
-        used.push(times[k]);
-        fields.push((*want, s, g));
+            .map(|&p| choose_snapshots(&times, geo.period, spacing, &[p]))
+            .collect();
+        if each.iter().all(Result::is_err) {
+            return each
+                .into_iter()
+                .next()
+                .expect("phases are not empty")
+                .map(|_| vec![]);
+        }
+        each.into_iter().filter_map(Result::ok).flatten().collect()
+    } else {
+        choose_snapshots(&times, geo.period, spacing, &opts.phases_deg)?
+    };
+    let mut fields = Vec::new();
+    for pick in &picks {
+        let path = run_dir.join("vtk").join(&pvd.entries()[pick.index].1);
+        let s = read_snapshot(&path, pick.time, geo.dx)?;
+        let all = with_periodic_images(&s, &geo, kernel.support());
+        let g = interpolate(&all.x, &all.vorticity, &all.volume, &kernel, window, nx, ny);
+        fields.push((pick.want_deg, s, g));
     }
     let limit = symmetric_limit(fields.iter().flat_map(|f| f.2.values.iter().copied()));
     let panels: Vec<FieldPanel> = fields
         .into_iter()
         .map(|(want, s, g)| {
-            let phase = 360.0 * (s.time / geo.period).rem_euclid(1.0);
-            let mut lines = vec![surface_line(&g)];
-            if let Some(c) = s.body_centroid {
-                lines.push(circle(c, 0.5 * geo.diameter));
-            }
+            let phase = phase_deg(s.time, geo.period);
+            let lines = outlines(&geo, &g, s.body_centroid);
             FieldPanel {
                 title: format!(
                     "{}: phase {want:.0}° (t/T = {:.3}, at {phase:.0}°)",
@@ -274,7 +454,7 @@ pub fn plot_vorticity(run_dir: &Path, opts: &VorticityOptions) -> Result<Vec<f64
     let aspect = (window[3] - window[2]) / (window[1] - window[0]);
     let ph = (PLOT_WIDTH_PX * aspect + PANEL_OVERHEAD_PX).clamp(300.0, 1400.0) as u32;
     write_field_grid_png(&panels, cols, &opts.out, PANEL_WIDTH_PX, ph)?;
-    Ok(used)
+    Ok(picks)
 }
 
 /// Colour limit: the 99th percentile of |value| over the finite values (so a few spikes
@@ -364,6 +544,132 @@ mod tests {
         let t: Vec<f64> = p.iter().map(|k| times[k.unwrap()]).collect();
         assert_eq!(t, vec![8.01, 5.01, 6.01, 7.01, 8.01]);
         assert!(pick_phases(&[], period, &[0.0])[0].is_none());
+    }
+
+    #[test]
+    fn a_phase_between_snapshots_takes_the_nearest_and_one_without_its_own_is_refused() {
+        let period = 4.0;
+        // snapshots every T/4 over the last cycle, a little late
+        let times: Vec<f64> = (4..=8).map(|k| k as f64 + 0.01).collect();
+        let p = choose_snapshots(&times, period, 90.0, &[45.0, 50.0, 330.0]).unwrap();
+        let drawn: Vec<(f64, f64)> = p.iter().map(|p| (p.want_deg, p.time)).collect();
+        // 45 degrees lies 44.1 from the snapshot at 0.9 degrees and 45.9 from 90.9
+        assert_eq!(drawn, vec![(45.0, 8.01), (50.0, 5.01), (330.0, 8.01)]);
+        assert!((p[0].phase_deg - 0.9).abs() < 1e-9, "{p:?}");
+        // without the spacing from the case, the smallest gap between snapshots is used
+        let q = choose_snapshots(&times, period, f64::NAN, &[45.0]).unwrap();
+        assert_eq!(q[0].time, 8.01);
+        // the last cycle has snapshots at 0 and 90 degrees only: 180 and 270 are refused
+        let short = [8.0, 9.0];
+        let e = choose_snapshots(&short, period, 90.0, &[90.0, 180.0]).unwrap_err();
+        assert!(
+            matches!(e, PostError::PhaseNotInLastCycle { want, .. } if want == 180.0),
+            "{e}"
+        );
+        let msg = e.to_string();
+        assert!(
+            msg.starts_with("phase 180°:") && msg.contains("at 90.0°") && msg.contains("(45.0°)"),
+            "{msg}"
+        );
+        assert!(choose_snapshots(&short, period, 90.0, &[0.0, 90.0, 130.0]).is_ok());
+        assert!(matches!(
+            choose_snapshots(&[], period, 90.0, &[0.0]),
+            Err(PostError::NoSnapshots)
+        ));
+    }
+
+    fn geometry(free_surface: bool) -> RunGeometry {
+        RunGeometry {
+            name: "g".into(),
+            period: 5.0,
+            dx: 0.1,
+            h: 0.12,
+            periods: 2.0,
+            analysis_periods: 1.0,
+            body_center: [3.0, 3.0],
+            diameter: 1.0,
+            water_depth: 6.0,
+            gravity: 0.0,
+            tank_length: 6.0,
+            damping_length: 0.0,
+            tank_height: 6.0,
+            periodic: [true, true],
+            free_surface,
+            amplitude: 0.8,
+            snapshot_every: 1.25,
+        }
+    }
+
+    #[test]
+    fn the_default_window_shows_a_periodic_cell_whole_and_a_tank_around_the_body() {
+        // the 6 D periodic cell of the validation case: all of it, nothing beyond
+        assert_eq!(default_window(&geometry(false)), [0.0, 6.0, 0.0, 6.0]);
+        // a free-surface tank 40 D long, still water 7 D deep, KC = 10 (amplitude 1.59 D):
+        // the body's path and 2.5 D around it, up to 1 D above the still water
+        let mut g = geometry(true);
+        g.periodic = [false, false];
+        g.tank_length = 40.0;
+        g.tank_height = 10.0;
+        g.water_depth = 7.0;
+        g.body_center = [20.0, 6.0];
+        g.amplitude = 10.0 / std::f64::consts::TAU;
+        let w = default_window(&g);
+        let half = g.amplitude + 2.5;
+        assert_eq!(w, [20.0 - half, 20.0 + half, 3.5, 8.0]);
+        // a body near the bottom of a long closed tank without a free surface: the window
+        // stops at the tank's bottom and its top is 2.5 D above the body
+        let mut g = geometry(false);
+        g.periodic = [false, false];
+        g.tank_length = 30.0;
+        g.tank_height = 20.0;
+        g.body_center = [15.0, 1.5];
+        assert_eq!(default_window(&g), [11.0, 19.0, 0.0, 4.0]);
+    }
+
+    #[test]
+    fn periodic_images_fill_the_kernel_support_at_the_sides_of_a_cell() {
+        // a 1 x 1 periodic cell of particles, spacing 0.05: without images the kernel sum
+        // falls below IN_LIQUID at the sides; with them it is whole everywhere
+        let dx = 0.05;
+        let n = 20;
+        let mut s = Snapshot::default();
+        for j in 0..n {
+            for i in 0..n {
+                s.x.push(DVec2::new((i as f64 + 0.5) * dx, (j as f64 + 0.5) * dx));
+                s.vorticity.push(1.0);
+                s.volume.push(dx * dx);
+            }
+        }
+        let mut g = geometry(false);
+        g.tank_length = 1.0;
+        g.tank_height = 1.0;
+        let kernel = Wendland::new(1.2 * dx);
+        let win = [0.0, 1.0, 0.0, 1.0];
+        let bare = interpolate(&s.x, &s.vorticity, &s.volume, &kernel, win, 40, 40);
+        assert!(bare.values.iter().any(|v| v.is_nan()));
+        let all = with_periodic_images(&s, &g, kernel.support());
+        assert!(all.x.len() > s.x.len());
+        let full = interpolate(&all.x, &all.vorticity, &all.volume, &kernel, win, 40, 40);
+        let off = full
+            .values
+            .iter()
+            .filter(|v| v.is_nan() || (*v - 1.0).abs() >= 1e-9);
+        assert_eq!(off.count(), 0, "nodes not at the field's value");
+        // without a free surface only the body is outlined (no line along the cell's top)
+        let centre = DVec2::new(0.5, 0.5);
+        let body = Some(centre);
+        assert_eq!(outlines(&g, &full, body), vec![circle(centre, 0.5)]);
+        g.free_surface = true;
+        let lines = outlines(&g, &full, body);
+        assert_eq!(lines.len(), 2);
+        assert_eq!(lines[0], surface_line(&full));
+        g.free_surface = false;
+        // not periodic: nothing added
+        g.periodic = [false, false];
+        assert_eq!(
+            with_periodic_images(&s, &g, kernel.support()).x.len(),
+            s.x.len()
+        );
     }
 
     #[test]
