@@ -144,6 +144,24 @@ fn spectrum_max_f(rows: &[CaseRow], peak: fn(&CaseRow) -> f64, opts: &FigureOpti
         .unwrap_or_else(|| spectrum_axis_max(highest))
 }
 
+/// The points of one KC's trend line: every H/D of the grid, NaN where the case has not
+/// finished, so that the line breaks there instead of bridging the missing case.
+fn trend_points(
+    rows: &[CaseRow],
+    kc: f64,
+    hs: &[f64],
+    value: fn(&CaseRow) -> f64,
+) -> (Vec<f64>, Vec<f64>) {
+    hs.iter()
+        .map(|&h| {
+            let row = rows
+                .iter()
+                .find(|r| r.keulegan_carpenter == kc && r.submergence == h && r.ok());
+            (h, row.map_or(f64::NAN, value))
+        })
+        .unzip()
+}
+
 fn study_figures(
     out: &Path,
     m: &Manifest,
@@ -208,11 +226,7 @@ fn study_figures(
         let lines: Vec<(f64, Vec<f64>, Vec<f64>)> = kcs
             .iter()
             .map(|&k| {
-                let pts: Vec<(f64, f64)> = hs
-                    .iter()
-                    .filter_map(|&h| find(k, h).map(|r| (h, value(r))))
-                    .collect();
-                let (x, y) = pts.into_iter().unzip();
+                let (x, y) = trend_points(rows, k, hs, value);
                 (k, x, y)
             })
             .collect();
@@ -481,6 +495,27 @@ mod tests {
             spectrum_max_f: Some(12.0),
         };
         assert_eq!(spectrum_max_f(&rows, cl, &opts), 12.0);
+    }
+
+    #[test]
+    fn a_trend_line_breaks_at_a_case_that_did_not_finish() {
+        let row = |h: f64, status: &str, v: f64| {
+            let mut r = crate::study::table::read_row(Path::new("/nonexistent"), "a", 7.0, h);
+            r.status = status.into();
+            r.cl_mean = v;
+            r
+        };
+        let rows = vec![
+            row(0.5, "ok", -1.5),
+            row(1.0, "failed: unstable", -2.4),
+            row(2.0, "ok", -2.0),
+        ];
+        let (x, y) = trend_points(&rows, 7.0, &[0.5, 1.0, 2.0], |r| r.cl_mean);
+        assert_eq!(x, vec![0.5, 1.0, 2.0]);
+        assert_eq!((y[0], y[2]), (-1.5, -2.0));
+        assert!(y[1].is_nan(), "{y:?}");
+        let (_, y) = trend_points(&rows, 3.0, &[0.5], |r| r.cl_mean);
+        assert!(y[0].is_nan());
     }
 
     #[test]
