@@ -360,20 +360,20 @@ pub fn read_gauge_file(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), Seri
 
 /// The rows of `gauges.csv` for the gauges of `case`.
 pub fn read_gauges(path: &Path, case: &Case) -> Result<Records, SeriesError> {
-    let rows: Vec<Vec<f64>> = read_rows(path, &gauge_header(case))?;
+    let (names, rows) = read_gauge_file(path)?;
+    let header = gauge_header(case);
+    let found = std::iter::once("t".to_string())
+        .chain(names)
+        .collect::<Vec<_>>()
+        .join(",");
+    if found != header {
+        return Err(series_err(
+            path,
+            format!("header {found:?}, expected {header:?}"),
+        ));
+    }
     let mut rec = Records::for_case(case);
-    for (n, row) in rows.into_iter().enumerate() {
-        if row.len() != case.gauges.len() + 1 {
-            return Err(series_err(
-                path,
-                format!(
-                    "row {}: {} values, expected {}",
-                    n + 2,
-                    row.len(),
-                    case.gauges.len() + 1
-                ),
-            ));
-        }
+    for row in rows {
         rec.gauge_t.push(row[0]);
         for (g, y) in rec.gauge_eta.iter_mut().zip(&row[1..]) {
             g.push(*y);
