@@ -20,6 +20,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
 
+mod slurm;
 mod study_cli;
 
 #[derive(Parser)]
@@ -67,27 +68,9 @@ enum Command {
         what: PlotCommand,
     },
     /// Run a parameter study (one case per KC x H/D grid point) into DIR, resumably, and
-    /// write DIR/study.csv, DIR/report.md and DIR/figures/.
-    Study {
-        study: PathBuf,
-        #[arg(long)]
-        out: PathBuf,
-        /// Cases run at the same time.
-        #[arg(long, default_value_t = 1)]
-        jobs: usize,
-        /// Particle spacing for every case (overrides the study and base case).
-        #[arg(long)]
-        dx: Option<f64>,
-        /// Threads shared among the jobs (default: all cores).
-        #[arg(long)]
-        threads: Option<usize>,
-        /// Rerun cases that failed in an earlier invocation.
-        #[arg(long)]
-        retry_failed: bool,
-        /// The backend that runs the particle loops: fast or reference.
-        #[arg(long, default_value_t = BackendKind::Fast)]
-        backend: BackendKind,
-    },
+    /// write DIR/study.csv, DIR/report.md and DIR/figures/; or write a Slurm job array
+    /// for it (--slurm) and collect its results (--collect).
+    Study(study_cli::StudyArgs),
     /// Time a fixed number of steps of the paper's free-surface case (KC = 10, H/D = 0.5).
     Bench {
         /// Particle spacing in diameters.
@@ -194,7 +177,7 @@ fn main() -> ExitCode {
                 Ok(c) => c,
                 Err(e) => return case_refused(&e),
             };
-            let stop = match install_stop_handlers() {
+            let stop = match install_stop_handlers(true) {
                 Ok(s) => s,
                 Err(e) => {
                     eprintln!("error: cannot install signal handlers: {e}");
@@ -231,15 +214,7 @@ fn main() -> ExitCode {
                 spectrum_max_f,
             } => study_cli::plot_study(&dir, spectrum_max_f),
         },
-        Command::Study {
-            study,
-            out,
-            jobs,
-            dx,
-            threads,
-            retry_failed,
-            backend,
-        } => study_cli::study(&study, out, jobs, dx, threads, retry_failed, backend),
+        Command::Study(args) => study_cli::study(args),
         Command::Bench {
             dx,
             threads,
@@ -289,15 +264,22 @@ fn set_threads(threads: Option<usize>) -> Result<(), ExitCode> {
 }
 
 /// SIGINT and SIGTERM set the stop flag to the exit status they ask for (130, 143): the
-/// run stops after its step with a checkpoint. A second signal exits at once.
-fn install_stop_handlers() -> std::io::Result<Arc<AtomicUsize>> {
+/// run stops after its step with a checkpoint. A second signal exits at once; with
+/// `second_term_exits` false, only a second SIGINT does (a batch system may send SIGTERM
+/// to every process of a job, and a job script passes it on too: the checkpoint must not
+/// be cut short by the copy).
+pub(crate) fn install_stop_handlers(
+    second_term_exits: bool,
+) -> std::io::Result<Arc<AtomicUsize>> {
     use signal_hook::consts::{SIGINT, SIGTERM};
     use signal_hook::flag;
     let stop = Arc::new(AtomicUsize::new(0));
     let raised = Arc::new(AtomicBool::new(false));
     for (sig, code) in [(SIGINT, 130), (SIGTERM, 143)] {
         // handlers run in the order registered: exit if a signal came before
-        flag::register_conditional_shutdown(sig, code as i32, Arc::clone(&raised))?;
+        if sig == SIGINT || second_term_exits {
+            flag::register_conditional_shutdown(sig, code as i32, Arc::clone(&raised))?;
+        }
         flag::register(sig, Arc::clone(&raised))?;
         flag::register_usize(sig, Arc::clone(&stop), code)?;
     }

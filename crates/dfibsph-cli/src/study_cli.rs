@@ -1,60 +1,201 @@
 //! The `study`, `plot vorticity` and `plot study` subcommands.
 
+use crate::slurm;
 use crate::{bad_input, refuse};
+use dfibsph::backend::BackendKind;
 use dfibsph::figures::vorticity::{self, VorticityOptions};
 use dfibsph::postprocess::PostError;
 use dfibsph::study::{self, Event, StudyOptions};
 use std::path::{Path, PathBuf};
 use std::process::ExitCode;
+use std::sync::atomic::Ordering;
+use std::sync::Mutex;
+
+/// The options of `dfibsph study`.
+#[derive(clap::Args, Debug)]
+pub struct StudyArgs {
+    pub study: PathBuf,
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Cases run at the same time.
+    #[arg(long, default_value_t = 1)]
+    pub jobs: usize,
+    /// Particle spacing for every case (overrides the study and base case).
+    #[arg(long)]
+    pub dx: Option<f64>,
+    /// Threads shared among the jobs (default: all cores; with --slurm, 1): each case
+    /// gets threads / jobs.
+    #[arg(long)]
+    pub threads: Option<usize>,
+    /// Rerun cases that failed in an earlier invocation.
+    #[arg(long)]
+    pub retry_failed: bool,
+    /// The backend that runs the particle loops: fast or reference.
+    #[arg(long, default_value_t = BackendKind::Fast)]
+    pub backend: BackendKind,
+    /// Continue the study in DIR: finished cases are kept, unfinished ones continue from
+    /// their newest checkpoint.
+    #[arg(long, conflicts_with = "force")]
+    pub resume: bool,
+    /// Clear DIR (a study directory) first and run the study from the start.
+    #[arg(long)]
+    pub force: bool,
+    /// Run only this case of the study (resuming it with --resume); study.csv and the
+    /// report are left to --collect.
+    #[arg(long, value_name = "NAME", conflicts_with = "slurm")]
+    pub case: Option<String>,
+    /// Write DIR/slurm/study.sbatch, a Slurm job array with one task per unfinished case,
+    /// instead of running the cases here.
+    #[arg(long)]
+    pub slurm: bool,
+    /// With --slurm: submit the job array with sbatch and print its job id.
+    #[arg(long, requires = "slurm")]
+    pub submit: bool,
+    /// Build study.csv, report.md and the figures from the finished cases in DIR (run
+    /// nothing).
+    #[arg(long, conflicts_with_all = ["slurm", "case", "force"])]
+    pub collect: bool,
+    /// With --slurm: the partition (overrides slurm.partition).
+    #[arg(long, requires = "slurm")]
+    pub partition: Option<String>,
+    /// With --slurm: the account (overrides slurm.account).
+    #[arg(long, requires = "slurm")]
+    pub account: Option<String>,
+    /// With --slurm: the time limit of each task, in Slurm's format (overrides slurm.time).
+    #[arg(long, requires = "slurm")]
+    pub time: Option<String>,
+}
 
 /// `dfibsph study STUDY --out DIR`: exit 0 when every case finished, 2 for bad input,
-/// 1 for an I/O error of the study directory, 3 when some case failed (the others ran).
-pub fn study(
-    file: &Path,
-    out: PathBuf,
-    jobs: usize,
-    dx: Option<f64>,
-    threads: Option<usize>,
-    retry_failed: bool,
-    backend: dfibsph::backend::BackendKind,
-) -> ExitCode {
-    if jobs == 0 {
+/// 1 for an I/O error of the study directory, 3 when some case failed (the others ran)
+/// or, with --collect, has not finished; 130 / 143 when stopped by SIGINT / SIGTERM.
+pub fn study(a: StudyArgs) -> ExitCode {
+    if a.jobs == 0 {
         return bad_input(&"--jobs: must be at least 1");
     }
-    if threads == Some(0) {
+    if a.threads == Some(0) {
         return bad_input(&"--threads: must be at least 1");
     }
-    let s = match study::load(file, dx) {
+    let s = match study::load(&a.study, a.dx) {
         Ok(s) => s,
         Err(e) => return refuse(&e, e.is_io()),
     };
-    let threads = threads.unwrap_or_else(|| {
-        std::thread::available_parallelism()
-            .map(|n| n.get())
-            .unwrap_or(1)
-    });
-    eprintln!(
-        "dfibsph {}: study {} ({} cases) -> {}, {jobs} at a time, {threads} thread(s) each",
-        env!("CARGO_PKG_VERSION"),
-        s.name,
-        s.cases.len(),
-        out.display()
-    );
-    let opts = StudyOptions {
-        out: out.clone(),
-        jobs,
-        threads,
-        retry_failed,
-        backend,
+    let flags = slurm::Flags {
+        partition: a.partition.clone(),
+        account: a.account.clone(),
+        time: a.time.clone(),
     };
-    let failed = match study::run_study(&s, &opts, &report_event) {
-        Ok(f) => f,
+    let cluster = match slurm::config(s.slurm.as_ref(), &flags) {
+        Ok(c) => c,
+        Err(e) => return bad_input(&format!("{}: {e}", a.study.display())),
+    };
+    let cores = std::thread::available_parallelism()
+        .map(|n| n.get())
+        .unwrap_or(1);
+    let threads = a
+        .threads
+        .unwrap_or(if a.slurm || a.collect { 1 } else { cores });
+    let opts = StudyOptions {
+        jobs: a.jobs,
+        threads,
+        retry_failed: a.retry_failed,
+        backend: a.backend,
+        resume: a.resume,
+        only: a.case.clone(),
+        ..StudyOptions::new(&a.out)
+    };
+    if a.collect {
+        return collect(&s, &opts);
+    }
+    if let Err(code) = check_out_dir(&a.out, a.resume, a.force) {
+        return code;
+    }
+    if a.slurm {
+        return write_slurm(&s, &a, &opts, &cluster);
+    }
+    let stop = match crate::install_stop_handlers(false) {
+        Ok(s) => s,
         Err(e) => {
-            eprintln!("error: {e}");
+            eprintln!("error: cannot install signal handlers: {e}");
             return ExitCode::from(1);
         }
     };
-    if let Err(code) = regenerate(&out, &study::FigureOptions::default()) {
+    let opts = StudyOptions {
+        stop: Some(stop.clone()),
+        ..opts
+    };
+    let plan = match study::plan(&s, &opts) {
+        Ok(p) => p,
+        Err(e) => return refuse(&e, e.is_io()),
+    };
+    let why = match (a.threads, plan.jobs) {
+        (Some(t), 1) => format!("--threads {t}"),
+        (Some(t), j) => format!("--threads {t} / {j} at a time"),
+        (None, 1) => format!("{cores} core(s) available"),
+        (None, j) => format!("{cores} core(s) available / {j} at a time"),
+    };
+    let unused = threads.saturating_sub(plan.jobs * plan.threads_per_case);
+    let unused = match unused {
+        0 => String::new(),
+        n => format!("; {n} left unused"),
+    };
+    let what = match &a.case {
+        Some(c) => format!("case {c} of {} cases", s.cases.len()),
+        None => format!("{} cases, {} to run", s.cases.len(), plan.to_run.len()),
+    };
+    eprintln!(
+        "dfibsph {}: study {} ({what}) -> {}, {} at a time on {} thread(s) each ({why}{unused})",
+        env!("CARGO_PKG_VERSION"),
+        s.name,
+        a.out.display(),
+        plan.jobs,
+        plan.threads_per_case,
+    );
+    let stopped = Mutex::new(Vec::new());
+    let on_event = |e: Event| {
+        if let Event::Interrupted { case, time, .. } = &e {
+            if let Ok(mut v) = stopped.lock() {
+                v.push(format!("{case} (t = {time:.6})"));
+            }
+        }
+        report_event(e);
+    };
+    let failed = match study::run_study(&s, &opts, &on_event) {
+        Ok(f) => f,
+        Err(e) => return refuse(&e, e.is_io()),
+    };
+    let code = stop.load(Ordering::SeqCst);
+    if code != 0 {
+        let signal = if code == 143 { "SIGTERM" } else { "SIGINT" };
+        let stopped = stopped.into_inner().unwrap_or_default();
+        let running = match stopped.len() {
+            0 => "no case was running".to_string(),
+            n => format!(
+                "{n} running case(s) stopped with a checkpoint: {}",
+                stopped.join(", ")
+            ),
+        };
+        eprintln!(
+            "{signal}: {running}; continue with: {}",
+            resume_command()
+        );
+        return ExitCode::from(code.clamp(1, 255) as u8);
+    }
+    if let Some(c) = &a.case {
+        let ok = !failed.contains(c);
+        eprintln!(
+            "case {c} {}; when every case has finished: dfibsph study {} --out {} --collect",
+            if ok { "finished" } else { "failed" },
+            slurm::shell_quote(&a.study.to_string_lossy()),
+            slurm::shell_quote(&a.out.to_string_lossy())
+        );
+        return if ok {
+            ExitCode::SUCCESS
+        } else {
+            ExitCode::from(3)
+        };
+    }
+    if let Err(code) = regenerate(&a.out, &study::FigureOptions::default()) {
         return code;
     }
     if failed.is_empty() {
@@ -64,10 +205,232 @@ pub fn study(
             "{} case(s) failed: {} (see {}/failures.txt)",
             failed.len(),
             failed.join(", "),
-            out.display()
+            a.out.display()
         );
         ExitCode::from(3)
     }
+}
+
+/// This command as typed, with `--resume` (and without `--force`): what continues it.
+fn resume_command() -> String {
+    let mut words = vec!["dfibsph".to_string()];
+    let mut resume = false;
+    for a in std::env::args_os().skip(1) {
+        let a = a.to_string_lossy().into_owned();
+        resume |= a == "--resume";
+        if a != "--force" {
+            words.push(slurm::shell_quote(&a));
+        }
+    }
+    if !resume {
+        words.push("--resume".into());
+    }
+    words.join(" ")
+}
+
+/// What `--out DIR` holds before a study runs into it.
+#[derive(Debug, PartialEq)]
+enum OutDir {
+    /// Missing, empty, or only a `slurm/` folder (a job script written before).
+    Empty,
+    /// A study's files (study.json, cases/ or runs/).
+    Study,
+    /// Other files only: never cleared.
+    Other,
+}
+
+fn out_dir_state(out: &Path) -> Result<OutDir, std::io::Error> {
+    let entries = match std::fs::read_dir(out) {
+        Ok(e) => e,
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(OutDir::Empty),
+        Err(e) => return Err(e),
+    };
+    let mut state = OutDir::Empty;
+    for e in entries {
+        let name = e?.file_name();
+        match name.to_str() {
+            Some("study.json" | "cases" | "runs") => return Ok(OutDir::Study),
+            Some("slurm") => {}
+            _ => state = OutDir::Other,
+        }
+    }
+    Ok(state)
+}
+
+/// Refuse to run into a directory holding a run unless `--resume` (continue it) or
+/// `--force` (clear it first) says what to do; never clear a directory that is not a
+/// study's.
+fn check_out_dir(out: &Path, resume: bool, force: bool) -> Result<(), ExitCode> {
+    let state = out_dir_state(out).map_err(|e| {
+        refuse(&format!("{}: cannot read: {e}", out.display()), true)
+    })?;
+    match state {
+        OutDir::Empty => Ok(()),
+        OutDir::Other => Err(bad_input(&format!(
+            "--out {}: holds files that are not a study's; choose a new or empty directory",
+            out.display()
+        ))),
+        OutDir::Study if resume => Ok(()),
+        OutDir::Study if force => std::fs::remove_dir_all(out).map_err(|e| {
+            refuse(&format!("{}: cannot clear: {e}", out.display()), true)
+        }),
+        OutDir::Study => Err(bad_input(&format!(
+            "--out {}: holds a study run already; add --resume to continue it or --force to clear it and start again",
+            out.display()
+        ))),
+    }
+}
+
+/// `--collect`: study.csv, report.md and the figures from the finished cases in DIR.
+fn collect(s: &study::Study, opts: &StudyOptions) -> ExitCode {
+    let out = &opts.out;
+    if !out.join("study.json").is_file() {
+        return bad_input(&format!(
+            "--out {}: not a study directory (no study.json): nothing to collect",
+            out.display()
+        ));
+    }
+    let plan = match study::plan(s, opts) {
+        Ok(p) => p,
+        Err(e) => return refuse(&e, e.is_io()),
+    };
+    if let Err(code) = regenerate(out, &study::FigureOptions::default()) {
+        return code;
+    }
+    let mut code = ExitCode::SUCCESS;
+    if !plan.to_run.is_empty() {
+        eprintln!(
+            "warning: {} case(s) have not finished: {}",
+            plan.to_run.len(),
+            plan.to_run.join(", ")
+        );
+        code = ExitCode::from(3);
+    }
+    if !plan.failed.is_empty() {
+        eprintln!(
+            "{} case(s) failed: {} (see {}/failures.txt)",
+            plan.failed.len(),
+            plan.failed.join(", "),
+            out.display()
+        );
+        code = ExitCode::from(3);
+    }
+    code
+}
+
+/// `--slurm [--submit]`: the job script for the unfinished cases, and its submission.
+fn write_slurm(
+    s: &study::Study,
+    a: &StudyArgs,
+    opts: &StudyOptions,
+    cluster: &slurm::Config,
+) -> ExitCode {
+    let absolute = |flag: &str, p: &Path| -> Result<PathBuf, ExitCode> {
+        std::path::absolute(p)
+            .map_err(|e| refuse(&format!("{flag} {}: {e}", p.display()), true))
+    };
+    let (study_file, out) = match (absolute("STUDY", &a.study), absolute("--out", &a.out)) {
+        (Ok(f), Ok(o)) => (f, o),
+        (Err(c), _) | (_, Err(c)) => return c,
+    };
+    if let Err(e) = slurm::check_sbatch_path("--out", &out) {
+        return bad_input(&e);
+    }
+    let bin = match std::env::current_exe() {
+        Ok(b) => b,
+        Err(e) => return refuse(&format!("cannot find this program's path: {e}"), true),
+    };
+    let plan = match study::plan(s, opts) {
+        Ok(p) => p,
+        Err(e) => return refuse(&e, e.is_io()),
+    };
+    let path = slurm::script_path(&out);
+    if plan.to_run.is_empty() {
+        let _ = std::fs::remove_file(&path);
+        eprintln!(
+            "every case of the study is finished{}: nothing to submit; collect with: dfibsph study {} --out {} --collect",
+            if plan.failed.is_empty() { "" } else { " or failed (--retry-failed reruns those)" },
+            slurm::shell_quote(&study_file.to_string_lossy()),
+            slurm::shell_quote(&out.to_string_lossy())
+        );
+        return ExitCode::SUCCESS;
+    }
+    let mut extra = Vec::new();
+    if let Some(dx) = a.dx {
+        extra.extend(["--dx".to_string(), dx.to_string()]);
+    }
+    if a.backend != BackendKind::Fast {
+        extra.extend(["--backend".to_string(), a.backend.to_string()]);
+    }
+    if a.retry_failed {
+        extra.push("--retry-failed".into());
+    }
+    let job = slurm::Job {
+        bin: &bin,
+        study_file: &study_file,
+        out: &out,
+        study_name: &s.name,
+        cases: &plan.to_run,
+        threads: opts.threads,
+        extra_args: &extra,
+    };
+    let text = slurm::script(&job, cluster);
+    let logs = slurm::log_dir(&out);
+    if let Err(e) = std::fs::create_dir_all(&logs) {
+        return refuse(&format!("{}: cannot create: {e}", logs.display()), true);
+    }
+    if let Err(e) = dfibsph::output::atomic::write_bytes_atomic(&path, text.as_bytes()) {
+        return refuse(&format!("{}: {e}", path.display()), true);
+    }
+    eprintln!(
+        "dfibsph {}: study {} ({} cases, {} to run) -> {}, a Slurm job array of {} task(s) on {} thread(s) each (--cpus-per-task)",
+        env!("CARGO_PKG_VERSION"),
+        s.name,
+        s.cases.len(),
+        plan.to_run.len(),
+        out.display(),
+        plan.to_run.len(),
+        opts.threads
+    );
+    println!("wrote {}", path.display());
+    if !a.submit {
+        eprintln!(
+            "submit with: sbatch {}; when the array has ended: dfibsph study {} --out {} --collect",
+            slurm::shell_quote(&path.to_string_lossy()),
+            slurm::shell_quote(&study_file.to_string_lossy()),
+            slurm::shell_quote(&out.to_string_lossy())
+        );
+        return ExitCode::SUCCESS;
+    }
+    let o = match std::process::Command::new("sbatch")
+        .arg("--parsable")
+        .arg(&path)
+        .output()
+    {
+        Ok(o) => o,
+        Err(e) => return refuse(&format!("--submit: cannot run sbatch: {e}"), true),
+    };
+    if !o.status.success() {
+        let err = String::from_utf8_lossy(&o.stderr);
+        return refuse(
+            &format!(
+                "--submit: sbatch failed ({}): {}",
+                o.status,
+                err.trim().replace('\n', "; ")
+            ),
+            true,
+        );
+    }
+    let id = String::from_utf8_lossy(&o.stdout);
+    let id = id.trim().split(';').next().unwrap_or_default();
+    println!("submitted job {id}");
+    eprintln!(
+        "job array {id}: {} task(s); when it has ended: dfibsph study {} --out {} --collect",
+        plan.to_run.len(),
+        slurm::shell_quote(&study_file.to_string_lossy()),
+        slurm::shell_quote(&out.to_string_lossy())
+    );
+    ExitCode::SUCCESS
 }
 
 fn report_event(e: Event) {
@@ -85,7 +448,25 @@ fn report_event(e: Event) {
             index,
             total,
             threads,
-        } => eprintln!("[{index}/{total}] {case}: started on {threads} thread(s)"),
+            resumed_from,
+        } => match resumed_from {
+            Some((step, time)) => eprintln!(
+                "[{index}/{total}] {case}: resumed from its checkpoint at step {step}, t = {time:.6}, on {threads} thread(s)"
+            ),
+            None => eprintln!("[{index}/{total}] {case}: started on {threads} thread(s)"),
+        },
+        Event::Restarted { case, reason } => {
+            eprintln!("{case}: not resumed ({reason}): starting it again from t = 0")
+        }
+        Event::Interrupted {
+            case,
+            step,
+            time,
+            checkpoint,
+        } => eprintln!(
+            "{case}: stopped at step {step}, t = {time:.6}; checkpoint written to {}",
+            checkpoint.display()
+        ),
         Event::Finished { case, wall_seconds } => {
             eprintln!("{case}: finished in {wall_seconds:.1} s")
         }

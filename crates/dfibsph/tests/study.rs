@@ -35,11 +35,9 @@ fn tiny(name: &str, study: &str) -> PathBuf {
 
 fn opts(out: &Path) -> StudyOptions {
     StudyOptions {
-        out: out.to_path_buf(),
         jobs: 2,
         threads: 2,
-        retry_failed: false,
-        backend: Default::default(),
+        ..StudyOptions::new(out)
     }
 }
 
@@ -217,12 +215,12 @@ fn coarse_two_case_study_runs_resumes_and_reports() {
     }
     assert!(report.contains("dx = 0.125 D"));
 
-    // interrupt: case 2 loses its summary (killed before the end), case 1 is untouched
+    // interrupt: case 2 loses its summary (killed before the end), case 1 is untouched;
+    // case 2 continues from its newest checkpoint (the one written at its end)
     let keep = out.join("runs/kc1-h0.5/summary.json");
     let stamp = std::fs::metadata(&keep).unwrap().modified().unwrap();
     let keep_text = std::fs::read_to_string(&keep).unwrap();
     std::fs::remove_file(out.join("runs/kc1.5-h0.5/summary.json")).unwrap();
-    std::fs::write(out.join("runs/kc1.5-h0.5/junk.partial"), "half").unwrap();
     events.lock().unwrap().clear();
     let failed = run_study(&s, &opts(&out), &log).unwrap();
     assert!(failed.is_empty());
@@ -247,9 +245,13 @@ fn coarse_two_case_study_runs_resumes_and_reports() {
     assert!(ev
         .iter()
         .any(|e| e.contains("Kept") && e.contains("kc1-h0.5")));
+    assert!(
+        ev.iter()
+            .any(|e| e.starts_with("Started") && e.contains("resumed_from: Some")),
+        "{ev:?}"
+    );
     assert_eq!(std::fs::metadata(&keep).unwrap().modified().unwrap(), stamp);
     assert_eq!(std::fs::read_to_string(&keep).unwrap(), keep_text);
-    assert!(!out.join("runs/kc1.5-h0.5/junk.partial").exists());
     let again = csv_rows(&out);
     assert_eq!(again.len(), 2);
     assert_eq!(again[0], rows[0], "finished case changed");

@@ -13,5 +13,5 @@ pub mod spec;
 pub mod table;
 
 pub use report::{write_outputs, write_outputs_with, FigureOptions, Outputs};
-pub use run::{run_study, Event, StudyOptions};
+pub use run::{plan, run_study, Event, Plan, StudyOptions};
 pub use spec::{is_study_text, load, parse, Study, StudyCase, StudyError};

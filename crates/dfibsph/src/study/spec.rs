@@ -18,6 +18,8 @@ struct StudyInput {
     study: StudySection,
     grid: GridSection,
     overrides: Option<Table>,
+    /// How to run the study on a Slurm cluster; read by the command line (`--slurm`).
+    slurm: Option<Table>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -99,6 +101,8 @@ pub struct Study {
     pub submergence: Vec<f64>,
     /// Cases in grid order: KC outer, H/D inner.
     pub cases: Vec<StudyCase>,
+    /// The `[slurm]` table as written (checked by whoever writes the job script).
+    pub slurm: Option<Table>,
 }
 
 /// Default samples of forces and gauges per period.
@@ -191,6 +195,7 @@ pub fn parse(text: &str, file: &str, dir: &Path, dx: Option<f64>) -> Result<Stud
         keulegan_carpenter: input.grid.keulegan_carpenter,
         submergence: input.grid.submergence,
         cases,
+        slurm: input.slurm,
     })
 }
 
