@@ -306,15 +306,19 @@ pub fn script(job: &Job, cfg: &Config) -> String {
         s += &format!("#SBATCH {l}\n");
     }
     s += "\n";
-    for l in &cfg.setup {
-        s += l;
-        s += "\n";
-    }
     let names: Vec<String> = job.cases.iter().map(|c| shell_quote(c)).collect();
+    s += "# the case of this array task, and its log (appended to by every run of the task)\n";
     s += &format!("cases=({})\n", names.join(" "));
     s += "case=${cases[$SLURM_ARRAY_TASK_ID]}\n";
     s += &format!("exec >>{}/\"$case.log\" 2>&1\n", q(&logs));
     s += "echo \"slurm task ${SLURM_ARRAY_JOB_ID}_${SLURM_ARRAY_TASK_ID} (run $((${SLURM_RESTART_COUNT:-0} + 1))) on $(hostname): case $case\"\n";
+    if !cfg.setup.is_empty() {
+        s += "# setup (slurm.setup)\n";
+    }
+    for l in &cfg.setup {
+        s += l;
+        s += "\n";
+    }
     let mut cmd = vec![
         q(job.bin),
         "study".into(),
@@ -438,7 +442,7 @@ mod tests {
             "#SBATCH --account=proj\n",
             "#SBATCH --time=2:00:00\n",
             "#SBATCH --mem=2G\n",
-            "\nmodule load gcc\n",
+            "# setup (slurm.setup)\nmodule load gcc\n",
             "cases=(kc1-h0.5 kc2-h0.5)\n",
             "/opt/dfibsph study /s/study.toml --out /s/out --case \"$case\" --resume --threads 4 --dx 0.2 &\n",
         ] {
