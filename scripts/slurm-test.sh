@@ -76,7 +76,7 @@ case "$node" in NodeName=*) ;; *) die "slurmd -C printed no node line: $node" ;;
 node=$(echo "$node" | sed 's/ UpTime=.*//')
 cat >"$t/slurm.conf" <<EOF
 ClusterName=dfibsphtest
-SlurmctldHost=$host
+SlurmctldHost=$host(127.0.0.1)
 SlurmUser=root
 SlurmdUser=root
 SlurmctldPort=16817
@@ -103,7 +103,7 @@ KillWait=15
 JobAcctGatherType=jobacct_gather/none
 AccountingStorageType=accounting_storage/none
 JobCompType=jobcomp/none
-$node State=UNKNOWN
+$node NodeAddr=127.0.0.1 State=UNKNOWN
 PartitionName=debug Nodes=$host Default=YES MaxTime=INFINITE State=UP
 EOF
 export SLURM_CONF="$t/slurm.conf"
@@ -164,8 +164,8 @@ interrupt() {
         if [ -f "$dir/checkpoint.bin" ] && [ ! -f "$dir/summary.json" ]; then
             echo "slurm-test: $action ${job}_$task ($name) at $(date +%T)" >&2
             case $action in
-                requeue) scontrol requeue "${job}_$task" ;;
-                warn) scancel --batch --signal=TERM "${job}_$task" ;;
+                requeue) scontrol requeue "${job}_$task" || die "scontrol requeue ${job}_$task failed" ;;
+                warn) scancel --batch --signal=TERM "${job}_$task" || die "scancel --batch ${job}_$task failed" ;;
             esac
             return 0
         fi

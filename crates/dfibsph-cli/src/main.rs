@@ -268,9 +268,7 @@ fn set_threads(threads: Option<usize>) -> Result<(), ExitCode> {
 /// `second_term_exits` false, only a second SIGINT does (a batch system may send SIGTERM
 /// to every process of a job, and a job script passes it on too: the checkpoint must not
 /// be cut short by the copy).
-pub(crate) fn install_stop_handlers(
-    second_term_exits: bool,
-) -> std::io::Result<Arc<AtomicUsize>> {
+pub(crate) fn install_stop_handlers(second_term_exits: bool) -> std::io::Result<Arc<AtomicUsize>> {
     use signal_hook::consts::{SIGINT, SIGTERM};
     use signal_hook::flag;
     let stop = Arc::new(AtomicUsize::new(0));

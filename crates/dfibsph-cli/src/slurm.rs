@@ -387,8 +387,14 @@ mod tests {
             ("partition = 'a b'", "slurm.partition: must be a name"),
             ("time = 'soon'", "slurm.time: must be a Slurm time limit"),
             ("time = 1.5", "slurm.time: must be a Slurm time limit"),
-            ("signal_seconds = 0", "slurm.signal_seconds: must be a whole"),
-            ("time = 5\nsignal_seconds = 300", "slurm.signal_seconds: 300 s"),
+            (
+                "signal_seconds = 0",
+                "slurm.signal_seconds: must be a whole",
+            ),
+            (
+                "time = 5\nsignal_seconds = 300",
+                "slurm.signal_seconds: 300 s",
+            ),
             ("setup = 'module load x'", "slurm.setup: must be a list"),
             ("setup = ['a\\nb']", "slurm.setup: one line"),
             ("sbatch = ['mem=4G']", "slurm.sbatch: \"mem=4G\" is not"),

@@ -175,10 +175,7 @@ pub fn study(a: StudyArgs) -> ExitCode {
                 stopped.join(", ")
             ),
         };
-        eprintln!(
-            "{signal}: {running}; continue with: {}",
-            resume_command()
-        );
+        eprintln!("{signal}: {running}; continue with: {}", resume_command());
         return ExitCode::from(code.clamp(1, 255) as u8);
     }
     if let Some(c) = &a.case {
@@ -261,9 +258,8 @@ fn out_dir_state(out: &Path) -> Result<OutDir, std::io::Error> {
 /// `--force` (clear it first) says what to do; never clear a directory that is not a
 /// study's.
 fn check_out_dir(out: &Path, resume: bool, force: bool) -> Result<(), ExitCode> {
-    let state = out_dir_state(out).map_err(|e| {
-        refuse(&format!("{}: cannot read: {e}", out.display()), true)
-    })?;
+    let state = out_dir_state(out)
+        .map_err(|e| refuse(&format!("{}: cannot read: {e}", out.display()), true))?;
     match state {
         OutDir::Empty => Ok(()),
         OutDir::Other => Err(bad_input(&format!(
@@ -326,8 +322,7 @@ fn write_slurm(
     cluster: &slurm::Config,
 ) -> ExitCode {
     let absolute = |flag: &str, p: &Path| -> Result<PathBuf, ExitCode> {
-        std::path::absolute(p)
-            .map_err(|e| refuse(&format!("{flag} {}: {e}", p.display()), true))
+        std::path::absolute(p).map_err(|e| refuse(&format!("{flag} {}: {e}", p.display()), true))
     };
     let (study_file, out) = match (absolute("STUDY", &a.study), absolute("--out", &a.out)) {
         (Ok(f), Ok(o)) => (f, o),

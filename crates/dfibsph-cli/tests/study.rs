@@ -200,9 +200,14 @@ fn study_cmd(dir: &Path, out: &Path, more: &[&str]) -> Command {
 /// The outputs of a case compared byte for byte: the series, the PVD, every snapshot
 /// and summary.json without its timing fields.
 fn case_outputs(run: &Path) -> Vec<(String, Vec<u8>)> {
-    let mut names: Vec<String> = ["forces.csv", "gauges.csv", "probes.csv", "vtk/particles.pvd"]
-        .map(String::from)
-        .to_vec();
+    let mut names: Vec<String> = [
+        "forces.csv",
+        "gauges.csv",
+        "probes.csv",
+        "vtk/particles.pvd",
+    ]
+    .map(String::from)
+    .to_vec();
     let mut snaps: Vec<String> = std::fs::read_dir(run.join("vtk"))
         .unwrap()
         .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
@@ -231,7 +236,10 @@ fn case_outputs(run: &Path) -> Vec<(String, Vec<u8>)> {
 /// study.csv without its last column (wall_seconds).
 fn table_without_wall_time(out: &Path) -> Vec<String> {
     let csv = std::fs::read_to_string(out.join("study.csv")).unwrap();
-    assert!(csv.lines().next().unwrap().ends_with(",wall_seconds"), "{csv}");
+    assert!(
+        csv.lines().next().unwrap().ends_with(",wall_seconds"),
+        "{csv}"
+    );
     csv.lines()
         .map(|l| l.rsplit_once(',').unwrap().0.to_string())
         .collect()
@@ -255,7 +263,11 @@ fn spawn_lines(mut cmd: Command) -> (Child, std::sync::mpsc::Receiver<String>) {
 
 /// Lines from `rx` up to and including the first for which `until` holds (panics,
 /// with the lines so far, if the stream ends first).
-fn read_until(rx: &std::sync::mpsc::Receiver<String>, seen: &mut Vec<String>, until: impl Fn(&str) -> bool) {
+fn read_until(
+    rx: &std::sync::mpsc::Receiver<String>,
+    seen: &mut Vec<String>,
+    until: impl Fn(&str) -> bool,
+) {
     loop {
         match rx.recv_timeout(Duration::from_secs(120)) {
             Ok(l) => {
@@ -327,7 +339,10 @@ fn sigterm_checkpoints_every_running_case_and_resume_matches_an_uninterrupted_st
     }
 
     // --resume continues both from their checkpoints, to the same bytes
-    let o = study_cmd(&dir, &out, &two).arg("--resume").output().unwrap();
+    let o = study_cmd(&dir, &out, &two)
+        .arg("--resume")
+        .output()
+        .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
     for c in ["kc1-h0.5", "kc1.5-h0.5"] {
@@ -347,7 +362,10 @@ fn sigterm_checkpoints_every_running_case_and_resume_matches_an_uninterrupted_st
     }
     let o = study_cmd(&dir, &out, &["--collect"]).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    assert_eq!(table_without_wall_time(&out), table_without_wall_time(&want));
+    assert_eq!(
+        table_without_wall_time(&out),
+        table_without_wall_time(&want)
+    );
 
     // a case changed since its checkpoint starts again, and says so
     let mut child_cmd = study_cmd(&dir, &want, &["--case", "kc1.5-h0.5", "--resume"]);
@@ -396,13 +414,19 @@ fn out_dirs_holding_runs_are_refused_and_slurm_arrays_are_written() {
     let o = study_cmd(&dir, &other, &["--force"]).output().unwrap();
     one_line(&o, 2, &["not a study's"]);
     assert!(other.join("notes.txt").exists());
-    let o = study_cmd(&dir, &out, &["--resume", "--force"]).output().unwrap();
+    let o = study_cmd(&dir, &out, &["--resume", "--force"])
+        .output()
+        .unwrap();
     assert_eq!(o.status.code(), Some(2));
 
     // --slurm --force: cleared, then the job array of every case
-    let o = study_cmd(&dir, &out, &["--slurm", "--force", "--threads", "3", "--dx", "0.2"])
-        .output()
-        .unwrap();
+    let o = study_cmd(
+        &dir,
+        &out,
+        &["--slurm", "--force", "--threads", "3", "--dx", "0.2"],
+    )
+    .output()
+    .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert!(!out.join("runs").exists());
     let script = std::fs::read_to_string(out.join("slurm/study.sbatch")).unwrap();
@@ -427,9 +451,13 @@ fn out_dirs_holding_runs_are_refused_and_slurm_arrays_are_written() {
     assert!(!script.contains("--partition"), "{script}");
     assert!(out.join("slurm/logs").is_dir());
     // a directory holding only the job script is not a run
-    let o = study_cmd(&dir, &out, &["--slurm", "--partition", "short", "--time", "1:00:00"])
-        .output()
-        .unwrap();
+    let o = study_cmd(
+        &dir,
+        &out,
+        &["--slurm", "--partition", "short", "--time", "1:00:00"],
+    )
+    .output()
+    .unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let script = std::fs::read_to_string(out.join("slurm/study.sbatch")).unwrap();
     assert!(
@@ -440,11 +468,15 @@ fn out_dirs_holding_runs_are_refused_and_slurm_arrays_are_written() {
     );
 
     // bad input: one line naming the field or flag, exit 2
-    let o = study_cmd(&dir, &out, &["--case", "kc9-h9", "--resume"]).output().unwrap();
+    let o = study_cmd(&dir, &out, &["--case", "kc9-h9", "--resume"])
+        .output()
+        .unwrap();
     one_line(&o, 2, &["--case", "kc9-h9", "kc1-h0.5, kc1.5-h0.5"]);
     let o = study_cmd(&dir, &out, &["--collect"]).output().unwrap();
     one_line(&o, 2, &["no study.json"]);
-    let o = study_cmd(&dir, &out, &["--slurm", "--time", "soon"]).output().unwrap();
+    let o = study_cmd(&dir, &out, &["--slurm", "--time", "soon"])
+        .output()
+        .unwrap();
     one_line(&o, 2, &["--time: must be a Slurm time limit"]);
     let o = study_cmd(&dir, &out, &["--submit"]).output().unwrap();
     assert_eq!(o.status.code(), Some(2));

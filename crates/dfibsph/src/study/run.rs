@@ -19,8 +19,8 @@
 //! ([`Event::Interrupted`]) and no further case starts.
 
 use super::spec::{Study, StudyCase, StudyError};
-use crate::output::atomic::write_bytes_atomic;
 use crate::checkpoint::{self, Checkpoint};
+use crate::output::atomic::write_bytes_atomic;
 use crate::runner::{self, RunError, RunOptions};
 use serde::{Deserialize, Serialize};
 use std::panic::{catch_unwind, AssertUnwindSafe};
