@@ -396,7 +396,7 @@ mod tests {
                 "slurm.signal_seconds: 300 s",
             ),
             ("setup = 'module load x'", "slurm.setup: must be a list"),
-            ("setup = ['a\\nb']", "slurm.setup: one line"),
+            ("setup = [\"a\\nb\"]", "slurm.setup: one line"),
             ("sbatch = ['mem=4G']", "slurm.sbatch: \"mem=4G\" is not"),
             ("sbatch = ['--array=1-3']", "slurm.sbatch: --array is set"),
         ] {
