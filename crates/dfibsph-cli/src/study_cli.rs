@@ -450,6 +450,9 @@ fn report_event(e: Event) {
             ),
             None => eprintln!("[{index}/{total}] {case}: started on {threads} thread(s)"),
         },
+        Event::CheckpointSkipped { case, reason } => {
+            eprintln!("warning: {case}: {reason}; using the other checkpoint")
+        }
         Event::Restarted { case, reason } => {
             eprintln!("{case}: not resumed ({reason}): starting it again from t = 0")
         }

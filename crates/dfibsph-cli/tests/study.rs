@@ -338,13 +338,26 @@ fn sigterm_checkpoints_every_running_case_and_resume_matches_an_uninterrupted_st
         assert!(ck.solver.progress.time > 0.0);
     }
 
-    // --resume continues both from their checkpoints, to the same bytes
+    // --resume continues both from their checkpoints, to the same bytes; a damaged
+    // newest checkpoint is passed over, with a warning, for the one before it
+    let newest = runs[0].join("checkpoint.bin");
+    let mut bytes = std::fs::read(&newest).unwrap();
+    let k = bytes.len() / 2;
+    bytes[k] ^= 0x10;
+    std::fs::write(&newest, bytes).unwrap();
+    assert!(runs[0].join("checkpoint.prev.bin").exists());
     let o = study_cmd(&dir, &out, &two)
         .arg("--resume")
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(o.status.success(), "{err}");
+    assert!(
+        err.lines().any(|l| l.starts_with("warning: kc1-h0.5: ")
+            && l.contains("checksum mismatch")
+            && l.ends_with("using the other checkpoint")),
+        "{err}"
+    );
     for c in ["kc1-h0.5", "kc1.5-h0.5"] {
         assert!(
             err.lines()

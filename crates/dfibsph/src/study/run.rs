@@ -97,6 +97,12 @@ pub enum Event {
         case: String,
         reason: String,
     },
+    /// A checkpoint passed over (truncated, corrupted, or a stale one of another case)
+    /// for the other one, which the case resumes from.
+    CheckpointSkipped {
+        case: String,
+        reason: String,
+    },
     /// Stopped by the stop flag after a step, with a checkpoint: the case continues
     /// from it next time (with `resume`).
     Interrupted {
@@ -382,7 +388,15 @@ fn start_point(
             restart("the case changed since its checkpoint was written".into());
         } else {
             match checkpoint::find_latest(&dir, &c.case) {
-                Ok(Some(found)) => return Ok(Some(found.checkpoint)),
+                Ok(Some(found)) => {
+                    for e in &found.skipped {
+                        on_event(Event::CheckpointSkipped {
+                            case: c.name.clone(),
+                            reason: e.to_string(),
+                        });
+                    }
+                    return Ok(Some(found.checkpoint));
+                }
                 Ok(None) => {}
                 Err(e) => restart(e.to_string()),
             }
