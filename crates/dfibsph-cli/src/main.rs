@@ -698,6 +698,7 @@ fn bench(dx: f64, steps: u64, file: Option<&std::path::Path>, backend: BackendKi
         }
     };
     println!("bytes per particle: {:.0}", solver.bytes_per_particle());
+    println!("profile: {}", timing.profile.shares());
     println!("wall seconds: {:.3}", timing.wall_seconds);
     println!("particle-steps/s: {:.0}", timing.rate());
     ExitCode::SUCCESS

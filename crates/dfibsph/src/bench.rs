@@ -8,6 +8,7 @@
 //! periodic cells stay whole), since the rate per particle barely depends on the count
 //! and building a large case would take longer than the estimate is worth.
 
+use crate::backend::profile::Profile;
 use crate::backend::BackendKind;
 use crate::case::{self, Case, CaseError};
 use crate::solver::{Instability, Solver};
@@ -25,6 +26,8 @@ pub struct Timing {
     pub wall_seconds: f64,
     /// Threads of the rayon pool the steps ran on.
     pub threads: usize,
+    /// Wall time per phase of the timed steps.
+    pub profile: Profile,
 }
 
 impl Timing {
@@ -42,6 +45,7 @@ pub fn time_steps(
     budget: Option<Duration>,
 ) -> Result<Timing, Instability> {
     solver.step()?;
+    let before = solver.profile();
     let start = Instant::now();
     let mut timing = Timing {
         particles: solver.len(),
@@ -49,6 +53,7 @@ pub fn time_steps(
         particle_steps: 0.0,
         wall_seconds: 0.0,
         threads: rayon::current_num_threads(),
+        profile: Profile::default(),
     };
     while timing.steps < steps.max(1) {
         timing.particle_steps += solver.len() as f64;
@@ -60,6 +65,7 @@ pub fn time_steps(
     }
     timing.wall_seconds = start.elapsed().as_secs_f64().max(1e-9);
     timing.particles = solver.len();
+    timing.profile = solver.profile().since(&before);
     Ok(timing)
 }
 
@@ -206,6 +212,10 @@ mod tests {
         assert_eq!(t.steps, 3);
         assert_eq!(t.particle_steps, 3.0 * t.particles as f64);
         assert!(t.rate() > 0.0 && t.threads >= 1, "{t:?}");
+        // the phases account for the timed steps and for nothing before them
+        let phases = t.profile.total().as_secs_f64();
+        assert!(phases > 0.0 && phases <= t.wall_seconds, "{t:?}");
+        assert!(t.profile.shares().contains("rates "), "{t:?}");
         // with a budget the timing stops once it is spent
         let t = time_steps(&mut solver, 1_000_000, Some(Duration::ZERO)).unwrap();
         assert_eq!(t.steps, 1);

@@ -260,6 +260,11 @@ impl Solver {
         self.backend_kind
     }
 
+    /// Wall time per phase of the backend's work since the state was uploaded.
+    pub fn profile(&self) -> crate::backend::profile::Profile {
+        self.backend.profile()
+    }
+
     /// Bytes held per particle by the backend.
     pub fn bytes_per_particle(&self) -> f64 {
         self.backend.bytes_per_particle()

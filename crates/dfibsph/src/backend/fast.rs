@@ -25,6 +25,7 @@
 //!   correction) are type parameters of the sweeps, fixed before the loops.
 
 use super::host::{Evaluator, Reorder};
+use super::profile::{Phase, Profile};
 use super::Setting;
 use crate::equations::continuity::{diffusion_term, divergence_term, psi};
 use crate::equations::correction::{
@@ -39,6 +40,7 @@ use crate::particles::{Kind, Particles};
 use crate::scheme::{Rates, Scheme};
 use glam::{DMat2, DVec2};
 use rayon::prelude::*;
+use std::time::Instant;
 
 /// Number of interleaved partial sums over a particle's non-wall neighbours.
 const LANES: usize = F4::LANES;
@@ -110,10 +112,13 @@ pub struct FastEvaluator {
     candidates: Lists,
     /// The pairs within the support at this evaluation, non-wall part padded to LANES.
     pairs: Lists,
+    /// Each pair's kernel factor (dW/dr)/r at this evaluation, beside `pairs.j`.
+    factor: Vec<f64>,
     /// Whether a particle has a fluid-body pair that the no-slip continuation changes.
     continued: Vec<bool>,
     payload: Vec<Payload>,
     builds: u64,
+    profile: Profile,
 }
 
 impl FastEvaluator {
@@ -144,9 +149,11 @@ impl FastEvaluator {
                 ..Lists::default()
             },
             pairs: Lists::default(),
+            factor: Vec::new(),
             continued: Vec::new(),
             payload: Vec::new(),
             builds: 0,
+            profile: Profile::default(),
         }
     }
 
@@ -264,83 +271,158 @@ impl FastEvaluator {
             });
     }
 
-    /// Keep the candidates within the support, in order; pad the non-wall part to a
-    /// multiple of LANES with the particle itself; flag the particles with a pair the
-    /// no-slip continuation changes.
-    fn filter<const PERIODIC: bool>(&mut self, kind: &[Kind], continuation: bool) {
+    /// The pairs within the support and sweep 1, in one pass over the particles: for
+    /// each particle i, keep its candidates within the support, in order (non-wall part
+    /// padded to a multiple of LANES with i itself), store each pair's kernel factor
+    /// (dW/dr)/r for sweep 2, flag a pair the no-slip continuation changes, and sum the
+    /// moment matrix A_i and Schwaiger sum G_i (Eq. 8) and the raw density gradient
+    /// (Eq. 6), corrected by L_i after the sum.
+    fn pairs_and_moments<const PERIODIC: bool>(
+        &mut self,
+        kind: &[Kind],
+        continuation: bool,
+        out: &mut Rates,
+    ) {
         let n = self.payload.len();
         self.pairs.resize(n);
+        self.factor.resize(n * self.pairs.stride, 0.0);
         self.continued.resize(n, false);
-        let support2 = self.scheme.kernel.support().powi(2);
-        let (cand, payload, period) = (&self.candidates, &self.payload, self.period);
+        out.corrections.resize(n, IDENTITY_CORRECTION);
+        out.grad_rho.resize(n, DVec2::ZERO);
         let stride = self.pairs.stride;
-        let pairs = &mut self.pairs;
+        // the outputs move out of self while the sweep reads the rest of it
+        let (mut pairs, mut factor, mut continued) = (
+            std::mem::take(&mut self.pairs),
+            std::mem::take(&mut self.factor),
+            std::mem::take(&mut self.continued),
+        );
+        let this = &*self;
         pairs
             .j
             .par_chunks_mut(stride)
+            .zip(factor.par_chunks_mut(stride))
             .zip(pairs.nonwall.par_iter_mut().zip(pairs.wall.par_iter_mut()))
-            .zip(self.continued.par_iter_mut())
+            .zip(continued.par_iter_mut())
+            .zip(out.corrections.par_iter_mut().zip(out.grad_rho.par_iter_mut()))
             .enumerate()
             .with_min_len(MIN_LEN)
-            .for_each(|(i, ((slot, (n_nonwall, n_wall)), cont))| {
-                let xi = payload[i].x;
-                let within = |j: u32| {
-                    separation::<PERIODIC>(xi, payload[j as usize].x, period).length_squared()
-                        < support2
-                };
-                let mut k = 0;
-                let mut other_kind = false;
-                for &j in cand.nonwall_of(i) {
-                    if within(j) {
-                        slot[k] = j;
-                        k += 1;
-                        other_kind |= continuation && crosses_outline(kind[i], kind[j as usize]);
-                    }
-                }
-                while k % LANES != 0 {
-                    slot[k] = i as u32;
-                    k += 1;
-                }
-                *n_nonwall = k as u32;
-                for &j in cand.wall_of(i) {
-                    if within(j) {
-                        slot[k] = j;
-                        k += 1;
-                    }
-                }
-                *n_wall = k as u32 - *n_nonwall;
-                *cont = other_kind;
+            .for_each(|(i, ((((slot, f), (n_nonwall, n_wall)), cont), (c, grad)))| {
+                let (k_nonwall, k_wall) = this.keep_within::<PERIODIC>(i, slot);
+                let mine = &slot[..k_nonwall + k_wall];
+                *n_nonwall = k_nonwall as u32;
+                *n_wall = k_wall as u32;
+                *cont = continuation
+                    && mine[..k_nonwall]
+                        .iter()
+                        .any(|&j| crosses_outline(kind[i], kind[j as usize]));
+                let (a, g, raw) = this.moment_sums::<PERIODIC>(i, mine, k_nonwall, f);
+                let s = &this.scheme;
+                let mode = s.correction_mode;
+                let near = mode.needs_body_neighbours()
+                    && (kind[i] == Kind::Body
+                        || mine[..k_nonwall]
+                            .iter()
+                            .any(|&j| kind[j as usize] == Kind::Body));
+                *c = correction_of(a, g, kind[i], near, mode, s.correction_min_eigenvalue);
+                *grad = c.l_rho * raw;
             });
+        (self.pairs, self.factor, self.continued) = (pairs, factor, continued);
     }
 
-    /// Sweep 1: corrections L_i (Eq. 8), density gradients (Eq. 6) and, for fluid
-    /// particles within a support of a body outline, the wall curvature.
-    fn sweep_moments<const PERIODIC: bool>(
+    /// Write into `slot` the candidates of particle i within the support, in order:
+    /// the non-wall ones padded with i to a multiple of LANES, then the wall ones.
+    /// Returns how many of each (padding included).
+    #[inline(always)]
+    fn keep_within<const PERIODIC: bool>(&self, i: usize, slot: &mut [u32]) -> (usize, usize) {
+        let support2 = self.scheme.kernel.support().powi(2);
+        let (pl, period) = (&self.payload, self.period);
+        let xi = pl[i].x;
+        let within = |j: u32| {
+            separation::<PERIODIC>(xi, pl[j as usize].x, period).length_squared() < support2
+        };
+        // branch-free: every candidate is written, only those within advance k
+        let mut k = 0;
+        for &j in self.candidates.nonwall_of(i) {
+            slot[k] = j;
+            k += usize::from(within(j));
+        }
+        while k % LANES != 0 {
+            slot[k] = i as u32;
+            k += 1;
+        }
+        let k_nonwall = k;
+        for &j in self.candidates.wall_of(i) {
+            slot[k] = j;
+            k += usize::from(within(j));
+        }
+        (k_nonwall, k - k_nonwall)
+    }
+
+    /// A_i, G_i and the raw density-gradient sum of particle i over its pairs `js`
+    /// (the first `k_nonwall` in lanes); stores each pair's kernel factor in `f`.
+    #[inline(always)]
+    fn moment_sums<const PERIODIC: bool>(
+        &self,
+        i: usize,
+        js: &[u32],
+        k_nonwall: usize,
+        f: &mut [f64],
+    ) -> (DMat2, DVec2, DVec2) {
+        let k = &self.scheme.kernel;
+        let pl = &self.payload;
+        let me = &pl[i];
+        let (xi, rho_i) = (me.x, me.rho);
+        let (xi4, rho_i4) = (V4::splat(xi), F4::splat(rho_i));
+        let (mut c0, mut c1, mut g, mut raw) =
+            (V4::default(), V4::default(), V4::default(), V4::default());
+        let (nonwall, wall) = js.split_at(k_nonwall);
+        let (f_nonwall, f_wall) = f.split_at_mut(k_nonwall);
+        for (chunk, f4) in nonwall
+            .chunks_exact(LANES)
+            .zip(f_nonwall.chunks_exact_mut(LANES))
+        {
+            let q = gather(pl, chunk);
+            let x_ij = self.separation4::<PERIODIC>(xi4, lanes(&q, |p| p.x));
+            let factor = k.dwdr_over_r_within(x_ij.dot(x_ij).sqrt());
+            f4.copy_from_slice(&factor.to_array());
+            let gw = kernel_gradient(factor, x_ij);
+            let vol = lane(&q, |p| p.volume);
+            let gw_v = gw * vol;
+            let (m0, m1) = moment_columns(gw_v, x_ij);
+            c0 += m0;
+            c1 += m1;
+            g += gw_v;
+            raw += density_gradient_term(lane(&q, |p| p.rho) - rho_i4, vol, gw);
+        }
+        let mut a = DMat2::from_cols(c0.sum(), c1.sum());
+        let (mut g, mut raw) = (g.sum(), raw.sum());
+        for (&j, fj) in wall.iter().zip(f_wall.iter_mut()) {
+            let q = &pl[j as usize];
+            let x_ij = self.separation::<PERIODIC>(xi, q.x);
+            *fj = k.dwdr_over_r_within(x_ij.length());
+            let gw = kernel_gradient(*fj, x_ij);
+            let gw_v = gw * q.volume;
+            a += moment_term(gw_v, x_ij);
+            g += gw_v;
+            raw += density_gradient_term(q.rho - rho_i, q.volume, gw);
+        }
+        (a, g, raw)
+    }
+
+    /// The wall curvature of every fluid particle within a support of a body outline
+    /// (`wall_curvature_at`), once the corrections are known.
+    fn sweep_curvature<const PERIODIC: bool>(
         &self,
         kind: &[Kind],
         v: &[DVec2],
         near_body: &[NearBody],
         out: &mut Rates,
     ) {
-        let s = &self.scheme;
         let n = self.payload.len();
-        let mode = s.correction_mode;
-        let with_curvature = s.body_no_slip.uses_wall_curvature() && !near_body.is_empty();
-        out.corrections.resize(n, IDENTITY_CORRECTION);
-        out.grad_rho.resize(n, DVec2::ZERO);
-        out.corrections
-            .par_iter_mut()
-            .zip(out.grad_rho.par_iter_mut())
-            .enumerate()
-            .with_min_len(MIN_LEN)
-            .for_each(|(i, (c, grad))| {
-                let (a, g, raw) = self.moment_sums::<PERIODIC>(i);
-                let near = mode.needs_body_neighbours() && self.touches_body(kind, i);
-                *c = correction_of(a, g, kind[i], near, mode, s.correction_min_eigenvalue);
-                *grad = c.l_rho * raw;
-            });
+        let with_curvature =
+            self.scheme.body_no_slip.uses_wall_curvature() && !near_body.is_empty();
         // the curvature's pressure sum visits only fluid particles within a support of
-        // an outline (a few hundred), so it runs apart from the sweep above
+        // an outline (a few hundred), so it runs apart from sweep 1
         out.wall_curvature
             .resize(if with_curvature { n } else { 0 }, DVec2::ZERO);
         let corr = &out.corrections;
@@ -353,51 +435,17 @@ impl FastEvaluator {
             });
     }
 
-    /// A_i, G_i and the raw density-gradient sum of particle i.
+    /// The pairs of particle i with their stored kernel factors: non-wall, then wall.
     #[inline(always)]
-    /// Whether particle i is a body particle or has one within its support (its
-    /// non-wall pairs of this evaluation).
-    fn touches_body(&self, kind: &[Kind], i: usize) -> bool {
-        kind[i] == Kind::Body
-            || self
-                .pairs
-                .nonwall_of(i)
-                .iter()
-                .any(|&j| kind[j as usize] == Kind::Body)
-    }
-
-    fn moment_sums<const PERIODIC: bool>(&self, i: usize) -> (DMat2, DVec2, DVec2) {
-        let k = &self.scheme.kernel;
-        let pl = &self.payload;
-        let me = &pl[i];
-        let (xi, rho_i) = (me.x, me.rho);
-        let (xi4, rho_i4) = (V4::splat(xi), F4::splat(rho_i));
-        let (mut c0, mut c1, mut g, mut raw) =
-            (V4::default(), V4::default(), V4::default(), V4::default());
-        for chunk in self.pairs.nonwall_of(i).chunks_exact(LANES) {
-            let q = gather(pl, chunk);
-            let x_ij = self.separation4::<PERIODIC>(xi4, lanes(&q, |p| p.x));
-            let gw = kernel_gradient(k.dwdr_over_r_within(x_ij.dot(x_ij).sqrt()), x_ij);
-            let vol = lane(&q, |p| p.volume);
-            let gw_v = gw * vol;
-            let (m0, m1) = moment_columns(gw_v, x_ij);
-            c0 += m0;
-            c1 += m1;
-            g += gw_v;
-            raw += density_gradient_term(lane(&q, |p| p.rho) - rho_i4, vol, gw);
-        }
-        let mut a = DMat2::from_cols(c0.sum(), c1.sum());
-        let (mut g, mut raw) = (g.sum(), raw.sum());
-        for &j in self.pairs.wall_of(i) {
-            let q = &pl[j as usize];
-            let x_ij = self.separation::<PERIODIC>(xi, q.x);
-            let gw = kernel_gradient(k.dwdr_over_r_within(x_ij.length()), x_ij);
-            let gw_v = gw * q.volume;
-            a += moment_term(gw_v, x_ij);
-            g += gw_v;
-            raw += density_gradient_term(q.rho - rho_i, q.volume, gw);
-        }
-        (a, g, raw)
+    fn pairs_of(&self, i: usize) -> (&[u32], &[f64], &[u32], &[f64]) {
+        let s = i * self.pairs.stride;
+        let (nw, w) = (self.pairs.nonwall[i] as usize, self.pairs.wall[i] as usize);
+        (
+            &self.pairs.j[s..s + nw],
+            &self.factor[s..s + nw],
+            &self.pairs.j[s + nw..s + nw + w],
+            &self.factor[s + nw..s + nw + w],
+        )
     }
 
     /// Wall curvature b_i (`momentum::wall_curvature`) of a fluid particle within a
@@ -474,19 +522,20 @@ impl FastEvaluator {
             .reduce(|| 0.0, f64::max)
     }
 
-    /// The pair geometry: x_ij, the (corrected) kernel gradient, x_ij/(|x_ij|^2 + eps)
-    /// and the Monaghan-Kos denominator's reciprocal.
+    /// The pair geometry from the pair's kernel factor: x_ij, the (corrected) kernel
+    /// gradient, x_ij/(|x_ij|^2 + eps) and the Monaghan-Kos denominator.
     #[inline(always)]
     fn pair<const PERIODIC: bool, const CORRECTED: bool>(
         &self,
         xi: DVec2,
         l: &DMat2,
         q: &Payload,
+        factor: f64,
     ) -> (DVec2, DVec2, DVec2, f64) {
         let h = self.scheme.kernel.h();
         let x_ij = self.separation::<PERIODIC>(xi, q.x);
         let r2 = x_ij.length_squared();
-        let raw = kernel_gradient(self.scheme.kernel.dwdr_over_r_within(r2.sqrt()), x_ij);
+        let raw = kernel_gradient(factor, x_ij);
         let gw = if CORRECTED { *l * raw } else { raw };
         let x_over_r2 = x_ij * (1.0 / (r2 + R2_EPS * h * h));
         (x_ij, gw, x_over_r2, r2 + 0.01 * h * h)
@@ -520,11 +569,15 @@ impl FastEvaluator {
         let mut acc = V4::default();
         let mut drho = F4::default();
         let mut mu = F4::default();
-        for chunk in self.pairs.nonwall_of(i).chunks_exact(LANES) {
+        let (nonwall, f_nonwall, wall, f_wall) = self.pairs_of(i);
+        for (chunk, f4) in nonwall
+            .chunks_exact(LANES)
+            .zip(f_nonwall.chunks_exact(LANES))
+        {
             let q = gather(pl, chunk);
             let x_ij = self.separation4::<PERIODIC>(xi4, lanes(&q, |p| p.x));
             let r2 = x_ij.dot(x_ij);
-            let raw = kernel_gradient(s.kernel.dwdr_over_r_within(r2.sqrt()), x_ij);
+            let raw = kernel_gradient(F4::new([f4[0], f4[1], f4[2], f4[3]]), x_ij);
             let gw = if CORRECTED { mat_vec4(&l, raw) } else { raw };
             let x_over_r2 = x_ij * (F4::splat(1.0) / (r2 + F4::splat(eps2)));
             let u_ji = lanes(&q, |p| p.v) - ui4;
@@ -543,9 +596,9 @@ impl FastEvaluator {
         let mut acc = acc.sum();
         let mut drho = drho.sum();
         let mut mu_max = mu.max_lane();
-        for &j in self.pairs.wall_of(i) {
+        for (&j, &f) in wall.iter().zip(f_wall) {
             let q = &pl[j as usize];
-            let (x_ij, gw, x_over_r2, mk) = self.pair::<PERIODIC, CORRECTED>(xi, &l, q);
+            let (x_ij, gw, x_over_r2, mk) = self.pair::<PERIODIC, CORRECTED>(xi, &l, q, f);
             let u_ji = q.v - ui;
             drho += divergence_term(rho_i, u_ji, gw, q.volume);
             acc += pressure_term(q.mass, pr_i, q.p_rho2, gw)
@@ -564,9 +617,11 @@ impl FastEvaluator {
     ) -> f64 {
         let me = &self.payload[i];
         let mut drho = 0.0;
-        for &j in self.pairs.nonwall_of(i).iter().chain(self.pairs.wall_of(i)) {
+        let (nonwall, f_nonwall, wall, f_wall) = self.pairs_of(i);
+        let pairs = nonwall.iter().zip(f_nonwall).chain(wall.iter().zip(f_wall));
+        for (&j, &f) in pairs {
             let q = &self.payload[j as usize];
-            let (_, gw, _, _) = self.pair::<PERIODIC, CORRECTED>(me.x, &c.l, q);
+            let (_, gw, _, _) = self.pair::<PERIODIC, CORRECTED>(me.x, &c.l, q, f);
             drho += divergence_term(me.rho, q.v - me.v, gw, q.volume);
         }
         drho
@@ -577,7 +632,7 @@ impl FastEvaluator {
     #[inline(never)]
     fn continued_rates<const PERIODIC: bool, const CORRECTED: bool>(
         &self,
-        f: &Fields,
+        fields: &Fields,
         i: usize,
         corr: &[Correction],
         grad: &[DVec2],
@@ -593,19 +648,20 @@ impl FastEvaluator {
         let mut acc = DVec2::ZERO;
         let mut drho = 0.0;
         let mut mu_max: f64 = 0.0;
-        let nonwall = self.pairs.nonwall_of(i).iter().map(|&j| (j, false));
-        let wall = self.pairs.wall_of(i).iter().map(|&j| (j, true));
-        for (j, is_wall) in nonwall.chain(wall) {
+        let (nonwall, f_nonwall, wall, f_wall) = self.pairs_of(i);
+        let nonwall = nonwall.iter().zip(f_nonwall).map(|(&j, &f)| (j, f, false));
+        let wall = wall.iter().zip(f_wall).map(|(&j, &f)| (j, f, true));
+        for (j, f, is_wall) in nonwall.chain(wall) {
             let j = j as usize;
             let q = &self.payload[j];
-            let (x_ij, gw, x_over_r2, mk) = self.pair::<PERIODIC, CORRECTED>(xi, &l, q);
+            let (x_ij, gw, x_over_r2, mk) = self.pair::<PERIODIC, CORRECTED>(xi, &l, q, f);
             let u_ji = q.v - ui;
             drho += divergence_term(rho_i, u_ji, gw, q.volume);
             if !is_wall {
                 let ps = psi(q.rho - rho_i, x_over_r2, grad_i, grad[j]);
                 drho += diffusion_term(delta_h_c0, ps, gw, q.volume);
             }
-            let (beta, extra) = s.viscous_continuation(f, curv, i, j);
+            let (beta, extra) = s.viscous_continuation(fields, curv, i, j);
             acc += pressure_term(q.mass, pr_i, q.p_rho2, gw)
                 + viscous_term(two_nu, u_ji * beta + extra, x_over_r2, g_i, gw, q.volume);
             mu_max = mu_max.max((h * u_ji.dot(x_ij) / mk).abs());
@@ -619,15 +675,18 @@ impl FastEvaluator {
         near_body: &[NearBody],
         out: &mut Rates,
     ) {
+        let t = Instant::now();
         let continuation =
             self.scheme.body_no_slip.factor_cap(1.0).is_some() && !near_body.is_empty();
-        self.filter::<PERIODIC>(&p.kind, continuation);
-        self.sweep_moments::<PERIODIC>(&p.kind, &p.v, near_body, out);
+        self.pairs_and_moments::<PERIODIC>(&p.kind, continuation, out);
+        self.sweep_curvature::<PERIODIC>(&p.kind, &p.v, near_body, out);
+        let t = self.profile.lap(Phase::Moments, t);
         let fields = Fields::of(p, near_body, self.period);
         out.mu_max = match self.scheme.correction_mode {
             CorrectionMode::None => self.sweep_rates::<PERIODIC, false>(&fields, out),
             _ => self.sweep_rates::<PERIODIC, true>(&fields, out),
         };
+        self.profile.lap(Phase::Rates, t);
     }
 
     /// Pairs within the support that the lists of the last evaluation do not hold,
@@ -751,10 +810,13 @@ impl Evaluator for FastEvaluator {
     const DOWNLOAD_IN_ID_ORDER: bool = true;
 
     fn evaluate(&mut self, p: &Particles, near_body: &[NearBody], out: &mut Rates) {
+        let t = Instant::now();
         if self.lists_expired(&p.x) {
             self.build(p);
         }
+        let t = self.profile.lap(Phase::Lists, t);
         self.fill_payload(p);
+        self.profile.lap(Phase::Pairs, t);
         out.p_over_rho2.clear();
         if self.period == DVec2::ZERO {
             self.evaluate_with::<false>(p, near_body, out);
@@ -773,10 +835,15 @@ impl Evaluator for FastEvaluator {
         self.build(p);
     }
 
+    fn profile(&self) -> Profile {
+        self.profile
+    }
+
     fn bytes(&self) -> usize {
         self.x_built.capacity() * 16
             + self.candidates.bytes()
             + self.pairs.bytes()
+            + self.factor.capacity() * 8
             + self.continued.capacity()
             + self.payload.capacity() * std::mem::size_of::<Payload>()
     }

@@ -3,6 +3,7 @@
 //! volume of solid, checks). They differ only in how a force evaluation finds and sums
 //! neighbours: their `Evaluator`.
 
+use super::profile::{Phase, Profile};
 use super::{Backend, BadParticle, BodyKinematics, FastestParticle, Reductions, Setting, Stage};
 use crate::body::forcing::{
     apply_virtual_force, assign_volume_of_solid, capture_inside_fluid, impose_body_velocity,
@@ -16,6 +17,8 @@ use crate::particles::{Kind, Particles};
 use crate::scheme::Rates;
 use glam::DVec2;
 use rayon::prelude::*;
+use std::cell::Cell;
+use std::time::Instant;
 
 /// How a host backend finds neighbours and sums the terms of one force evaluation.
 pub trait Evaluator: Send {
@@ -30,6 +33,8 @@ pub trait Evaluator: Send {
     fn reorder(&mut self, p: &mut Particles, when: Reorder);
     /// Bytes the evaluator holds, for the per-particle memory figure.
     fn bytes(&self) -> usize;
+    /// Wall time of the evaluator's own phases (lists, pairs, sweeps).
+    fn profile(&self) -> Profile;
 }
 
 /// When `Evaluator::reorder` is called.
@@ -53,6 +58,8 @@ pub struct HostBackend<E: Evaluator> {
     near_body: Vec<NearBody>,
     forced: Vec<(u32, u32)>,
     evaluator: E,
+    /// Wall time of the stages the backend runs itself (the evaluator times its own).
+    profile: Cell<Profile>,
 }
 
 impl<E: Evaluator> HostBackend<E> {
@@ -66,7 +73,16 @@ impl<E: Evaluator> HostBackend<E> {
             near_body: Vec::new(),
             forced: Vec::new(),
             evaluator,
+            profile: Cell::new(Profile::default()),
         }
+    }
+
+    /// Add the time since `since` to `phase` of the backend's profile.
+    fn lap(&self, phase: Phase, since: Instant) -> Instant {
+        let mut p = self.profile.take();
+        let now = p.lap(phase, since);
+        self.profile.set(p);
+        now
     }
 
     fn uses_near_body(&self) -> bool {
@@ -86,6 +102,7 @@ impl<E: Evaluator> Backend for HostBackend<E> {
 
     fn upload(&mut self, particles: Particles, bodies: &[BodyKinematics], start: bool) {
         self.particles = particles;
+        self.profile.set(Profile::default());
         let when = if start {
             Reorder::Start
         } else {
@@ -126,20 +143,25 @@ impl<E: Evaluator> Backend for HostBackend<E> {
     }
 
     fn predict(&mut self, dt: f64) {
+        let t = Instant::now();
         self.start.save(&self.particles);
         predict(&mut self.particles, dt, &self.setting.eos);
+        self.lap(Phase::Integrate, t);
     }
 
     fn predict_bodies(&mut self, mode: PredictorBody, u: &[DVec2], dx: &[DVec2]) {
+        let t = Instant::now();
         if mode.imposes_velocity() {
             impose_body_velocity(&mut self.particles, u);
         }
         if mode.moves_rigidly() {
             move_with_bodies(&mut self.particles, dx);
         }
+        self.lap(Phase::Elementwise, t);
     }
 
     fn evaluate(&mut self, stage: Stage, bodies: &[BodyKinematics]) {
+        let t = Instant::now();
         if self.uses_near_body() {
             near_bodies(
                 &self.particles,
@@ -150,6 +172,7 @@ impl<E: Evaluator> Backend for HostBackend<E> {
         } else {
             self.near_body.clear();
         }
+        self.lap(Phase::NearBody, t);
         let out = match stage {
             Stage::Predicted => &mut self.star,
             Stage::New => &mut self.rates,
@@ -159,6 +182,7 @@ impl<E: Evaluator> Backend for HostBackend<E> {
     }
 
     fn correct(&mut self, dt: f64) {
+        let t = Instant::now();
         correct(
             &mut self.particles,
             &self.start,
@@ -166,10 +190,14 @@ impl<E: Evaluator> Backend for HostBackend<E> {
             dt,
             &self.setting.eos,
         );
+        self.lap(Phase::Integrate, t);
     }
 
     fn force_bodies(&mut self, u: &[DVec2], dx: &[DVec2], dt: f64) -> Vec<BodyForce> {
-        apply_virtual_force(&mut self.particles, u, dx, dt, &mut self.forced)
+        let t = Instant::now();
+        let f = apply_virtual_force(&mut self.particles, u, dx, dt, &mut self.forced);
+        self.lap(Phase::Elementwise, t);
+        f
     }
 
     fn after_step(
@@ -178,6 +206,7 @@ impl<E: Evaluator> Backend for HostBackend<E> {
         bodies: &[BodyKinematics],
         forcing: Forcing,
     ) -> (usize, usize) {
+        let t = Instant::now();
         apply_damping(&mut self.particles, damping);
         let left = remove_escaped(
             &mut self.particles,
@@ -189,15 +218,20 @@ impl<E: Evaluator> Backend for HostBackend<E> {
             Forcing::Volume => capture_inside_fluid(&mut self.particles),
             Forcing::BodyParticles => 0,
         };
+        let t = self.lap(Phase::Elementwise, t);
         self.evaluator.reorder(&mut self.particles, Reorder::Step);
+        self.lap(Phase::Lists, t);
         (left, captured)
     }
 
     fn advance_history(&mut self) {
+        let t = Instant::now();
         advance_history(&mut self.particles, &self.rates);
+        self.lap(Phase::Integrate, t);
     }
 
     fn reductions(&self) -> Reductions {
+        let t = Instant::now();
         let p = &self.particles;
         let a_max = p
             .acc
@@ -207,6 +241,7 @@ impl<E: Evaluator> Backend for HostBackend<E> {
             .filter(|((_, &e), k)| e < 1.0 && k.moves())
             .map(|((a, _), _)| a.length())
             .reduce(|| 0.0, f64::max);
+        self.lap(Phase::Elementwise, t);
         Reductions {
             a_max,
             mu_max: self.rates.mu_max,
@@ -214,6 +249,7 @@ impl<E: Evaluator> Backend for HostBackend<E> {
     }
 
     fn check(&self, band: [f64; 2]) -> Option<BadParticle> {
+        let t = Instant::now();
         let p = &self.particles;
         let [lo, hi] = band;
         let bad = |i: usize| {
@@ -221,10 +257,12 @@ impl<E: Evaluator> Backend for HostBackend<E> {
                 || p.rho[i] < lo
                 || p.rho[i] > hi
         };
-        let i = (0..p.len())
+        let found = (0..p.len())
             .into_par_iter()
             .filter(|&i| bad(i))
-            .min_by_key(|&i| p.id[i])?;
+            .min_by_key(|&i| p.id[i]);
+        self.lap(Phase::Elementwise, t);
+        let i = found?;
         let quantity = if !p.x[i].is_finite() {
             "position is not finite".to_string()
         } else if !p.v[i].is_finite() {
@@ -259,6 +297,12 @@ impl<E: Evaluator> Backend for HostBackend<E> {
             x: p.x[i],
             acceleration: p.acc[i].length(),
         })
+    }
+
+    fn profile(&self) -> Profile {
+        let mut p = self.profile.get();
+        p.add(&self.evaluator.profile());
+        p
     }
 
     fn bytes_per_particle(&self) -> f64 {

@@ -24,6 +24,7 @@
 
 pub mod fast;
 pub mod host;
+pub mod profile;
 pub mod reference;
 
 use crate::body::forcing::{BodyForce, Forcing, PredictorBody};
@@ -137,6 +138,8 @@ pub trait Backend: Send {
     fn fastest(&self) -> Option<FastestParticle>;
     /// Bytes held per particle (state, neighbour structures, scratch).
     fn bytes_per_particle(&self) -> f64;
+    /// Wall time per phase since the state was uploaded.
+    fn profile(&self) -> profile::Profile;
 }
 
 /// The backends `--backend` offers.

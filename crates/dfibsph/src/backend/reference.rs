@@ -5,17 +5,20 @@
 //! `download` keeps it.
 
 use super::host::{Evaluator, Reorder};
+use super::profile::{Phase, Profile};
 use super::Setting;
 use crate::equations::{Fields, NearBody};
 use crate::neighbours::{CellGrid, CellList, NeighbourList};
 use crate::particles::Particles;
 use crate::scheme::{Rates, Scheme};
+use std::time::Instant;
 
 pub struct ReferenceEvaluator {
     scheme: Scheme,
     grid: CellGrid,
     period: glam::DVec2,
     nl: NeighbourList,
+    profile: Profile,
 }
 
 impl ReferenceEvaluator {
@@ -26,6 +29,7 @@ impl ReferenceEvaluator {
             grid: CellGrid::with_period(lo, hi, setting.scheme.kernel.support(), setting.period),
             period: setting.period,
             nl: NeighbourList::default(),
+            profile: Profile::default(),
         }
     }
 }
@@ -35,10 +39,13 @@ impl Evaluator for ReferenceEvaluator {
     const DOWNLOAD_IN_ID_ORDER: bool = false;
 
     fn evaluate(&mut self, p: &Particles, near_body: &[NearBody], out: &mut Rates) {
+        let t = Instant::now();
         let cells = CellList::build(self.grid, &p.x);
         self.nl.rebuild(&cells, &p.x, &self.scheme.kernel);
+        let t = self.profile.lap(Phase::Lists, t);
         let fields = Fields::of(p, near_body, self.period);
         self.scheme.evaluate(&fields, &self.nl, out);
+        self.profile.lap(Phase::Rates, t);
     }
 
     /// Sort by cell at every step and at the start; a resumed state keeps its order.
@@ -52,5 +59,9 @@ impl Evaluator for ReferenceEvaluator {
 
     fn bytes(&self) -> usize {
         self.nl.count.capacity() * 4 + self.nl.j.capacity() * 4 + self.nl.f.capacity() * 8
+    }
+
+    fn profile(&self) -> Profile {
+        self.profile
     }
 }
