@@ -173,6 +173,63 @@ impl Real for F4 {
     }
 }
 
+/// Four rows of four numbers as the four columns in lanes (a 4x4 transpose): the
+/// values of four neighbours' rows, one field per `F4`. Data movement only: the bits
+/// are those of `F4::new` on each column.
+#[inline(always)]
+pub fn columns(rows: [&[f64; 4]; 4]) -> [F4; 4] {
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+    {
+        use std::arch::x86_64::*;
+        let r: [__m256d; 4] = rows.map(|r| f64x4::from(*r).into());
+        // SAFETY: register shuffles only, compiled where the build enables AVX (cfg).
+        unsafe {
+            // [r0a r1a r0c r1c], [r0b r1b r0d r1d], [r2a r3a r2c r3c], [r2b r3b r2d r3d]
+            let t0 = _mm256_unpacklo_pd(r[0], r[1]);
+            let t1 = _mm256_unpackhi_pd(r[0], r[1]);
+            let t2 = _mm256_unpacklo_pd(r[2], r[3]);
+            let t3 = _mm256_unpackhi_pd(r[2], r[3]);
+            [
+                F4(_mm256_permute2f128_pd::<0x20>(t0, t2).into()),
+                F4(_mm256_permute2f128_pd::<0x20>(t1, t3).into()),
+                F4(_mm256_permute2f128_pd::<0x31>(t0, t2).into()),
+                F4(_mm256_permute2f128_pd::<0x31>(t1, t3).into()),
+            ]
+        }
+    }
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "avx")))]
+    {
+        std::array::from_fn(|c| F4::new([rows[0][c], rows[1][c], rows[2][c], rows[3][c]]))
+    }
+}
+
+/// Four 2-vectors as their x and y components in lanes.
+#[inline(always)]
+pub fn components(v: [&DVec2; 4]) -> V4 {
+    #[cfg(all(target_arch = "x86_64", target_feature = "avx"))]
+    {
+        use std::arch::x86_64::*;
+        let half = |d: &DVec2| -> __m128d { wide::f64x2::from([d.x, d.y]).into() };
+        // SAFETY: register shuffles only, compiled where the build enables AVX (cfg).
+        unsafe {
+            // [v0x v0y v2x v2y] and [v1x v1y v3x v3y]
+            let a = _mm256_set_m128d(half(v[2]), half(v[0]));
+            let b = _mm256_set_m128d(half(v[3]), half(v[1]));
+            V4 {
+                x: F4(_mm256_unpacklo_pd(a, b).into()),
+                y: F4(_mm256_unpackhi_pd(a, b).into()),
+            }
+        }
+    }
+    #[cfg(not(all(target_arch = "x86_64", target_feature = "avx")))]
+    {
+        V4 {
+            x: F4::new(v.map(|d| d.x)),
+            y: F4::new(v.map(|d| d.y)),
+        }
+    }
+}
+
 /// Four 2-vectors in lanes.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct V4 {
@@ -278,6 +335,22 @@ mod tests {
             assert_eq!(lanes[k].to_bits(), one.to_bits(), "lane {k}");
         }
         assert_eq!(F4::new([1.0, 2.0, 3.0, 4.0]).sum(), 10.0);
+        // the transposes move values, lane by lane, to where F4::new puts them
+        let rows = [
+            [1.0, 2.0, 3.0, 4.0],
+            [5.0, 6.0, 7.0, 8.0],
+            [-0.0, 1e-300, f64::MAX, 9.5],
+            [13.0, 14.0, 15.0, 16.0],
+        ];
+        let cols = columns([&rows[0], &rows[1], &rows[2], &rows[3]]);
+        for (c, col) in cols.iter().enumerate() {
+            let want = [rows[0][c], rows[1][c], rows[2][c], rows[3][c]];
+            assert_eq!(col.to_array().map(f64::to_bits), want.map(f64::to_bits));
+        }
+        let v = [0, 1, 2, 3].map(|k| DVec2::new(k as f64, -(k as f64) - 0.5));
+        let c = components([&v[0], &v[1], &v[2], &v[3]]);
+        assert_eq!(c.x.to_array(), [0.0, 1.0, 2.0, 3.0]);
+        assert_eq!(c.y.to_array(), [-0.5, -1.5, -2.5, -3.5]);
         assert_eq!(F4::new([1.0, 5.0, 3.0, 4.0]).max_lane(), 5.0);
     }
 }

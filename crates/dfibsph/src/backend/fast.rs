@@ -34,7 +34,7 @@ use crate::equations::correction::{
 use crate::equations::density_gradient::density_gradient_term;
 use crate::equations::momentum::{pressure_term, viscous_term, wall_curvature};
 use crate::equations::{kernel_gradient, minimum_image, wrap_axis, Fields, NearBody};
-use crate::lanes::{Real, Vector, F4, V4};
+use crate::lanes::{columns, components, Real, Vector, F4, V4};
 use crate::neighbours::{CellGrid, CellList};
 use crate::particles::{Kind, Particles};
 use crate::scheme::{Rates, Scheme};
@@ -55,16 +55,43 @@ const R2_EPS: f64 = 1e-4;
 /// Particles per rayon task in the sweeps.
 const MIN_LEN: usize = 256;
 
-/// What a particle's neighbours read of it in the sweeps, in one cache line.
+/// What a particle's neighbours read of it in the sweeps, in one cache line of two
+/// rows: sweep 1 reads the first, sweep 2 both, each row loaded whole for four
+/// neighbours at a time and transposed into lanes (`lanes::columns`).
 #[derive(Clone, Copy, Debug, Default)]
 #[repr(C, align(64))]
 struct Payload {
-    x: DVec2,
-    v: DVec2,
-    rho: f64,
-    volume: f64,
-    mass: f64,
-    p_rho2: f64,
+    /// x, y, rho, volume.
+    a: [f64; 4],
+    /// v_x, v_y, mass, p / rho^2.
+    b: [f64; 4],
+}
+
+impl Payload {
+    #[inline(always)]
+    fn x(&self) -> DVec2 {
+        DVec2::new(self.a[0], self.a[1])
+    }
+    #[inline(always)]
+    fn rho(&self) -> f64 {
+        self.a[2]
+    }
+    #[inline(always)]
+    fn volume(&self) -> f64 {
+        self.a[3]
+    }
+    #[inline(always)]
+    fn v(&self) -> DVec2 {
+        DVec2::new(self.b[0], self.b[1])
+    }
+    #[inline(always)]
+    fn mass(&self) -> f64 {
+        self.b[2]
+    }
+    #[inline(always)]
+    fn p_rho2(&self) -> f64 {
+        self.b[3]
+    }
 }
 
 /// Neighbour lists of fixed stride per particle: entries `i*stride ..`, non-wall
@@ -260,13 +287,10 @@ impl FastEvaluator {
             .with_min_len(MIN_LEN)
             .for_each(|(i, q)| {
                 let rho = p.rho[i];
+                let (x, v) = (p.x[i], p.v[i]);
                 *q = Payload {
-                    x: p.x[i],
-                    v: p.v[i],
-                    rho,
-                    volume: p.mass[i] / rho,
-                    mass: p.mass[i],
-                    p_rho2: p.p[i] / (rho * rho),
+                    a: [x.x, x.y, rho, p.mass[i] / rho],
+                    b: [v.x, v.y, p.mass[i], p.p[i] / (rho * rho)],
                 };
             });
     }
@@ -336,9 +360,9 @@ impl FastEvaluator {
     fn keep_within<const PERIODIC: bool>(&self, i: usize, slot: &mut [u32]) -> (usize, usize) {
         let support2 = self.scheme.kernel.support().powi(2);
         let (pl, period) = (&self.payload, self.period);
-        let xi = pl[i].x;
+        let xi = pl[i].x();
         let within = |j: u32| {
-            separation::<PERIODIC>(xi, pl[j as usize].x, period).length_squared() < support2
+            separation::<PERIODIC>(xi, pl[j as usize].x(), period).length_squared() < support2
         };
         // branch-free: every candidate is written, only those within advance k
         let mut k = 0;
@@ -371,7 +395,7 @@ impl FastEvaluator {
         let k = &self.scheme.kernel;
         let pl = &self.payload;
         let me = &pl[i];
-        let (xi, rho_i) = (me.x, me.rho);
+        let (xi, rho_i) = (me.x(), me.rho());
         let (xi4, rho_i4) = (V4::splat(xi), F4::splat(rho_i));
         let (mut c0, mut c1, mut g, mut raw) =
             (V4::default(), V4::default(), V4::default(), V4::default());
@@ -381,30 +405,29 @@ impl FastEvaluator {
             .chunks_exact(LANES)
             .zip(f_nonwall.chunks_exact_mut(LANES))
         {
-            let q = gather(pl, chunk);
-            let x_ij = self.separation4::<PERIODIC>(xi4, lanes(&q, |p| p.x));
+            let [x, y, rho, vol] = columns(gather(pl, chunk).map(|p| &p.a));
+            let x_ij = self.separation4::<PERIODIC>(xi4, V4::new(x, y));
             let factor = k.dwdr_over_r_within(x_ij.dot(x_ij).sqrt());
             f4.copy_from_slice(&factor.to_array());
             let gw = kernel_gradient(factor, x_ij);
-            let vol = lane(&q, |p| p.volume);
             let gw_v = gw * vol;
             let (m0, m1) = moment_columns(gw_v, x_ij);
             c0 += m0;
             c1 += m1;
             g += gw_v;
-            raw += density_gradient_term(lane(&q, |p| p.rho) - rho_i4, vol, gw);
+            raw += density_gradient_term(rho - rho_i4, vol, gw);
         }
         let mut a = DMat2::from_cols(c0.sum(), c1.sum());
         let (mut g, mut raw) = (g.sum(), raw.sum());
         for (&j, fj) in wall.iter().zip(f_wall.iter_mut()) {
             let q = &pl[j as usize];
-            let x_ij = self.separation::<PERIODIC>(xi, q.x);
+            let x_ij = self.separation::<PERIODIC>(xi, q.x());
             *fj = k.dwdr_over_r_within(x_ij.length());
             let gw = kernel_gradient(*fj, x_ij);
-            let gw_v = gw * q.volume;
+            let gw_v = gw * q.volume();
             a += moment_term(gw_v, x_ij);
             g += gw_v;
-            raw += density_gradient_term(q.rho - rho_i, q.volume, gw);
+            raw += density_gradient_term(q.rho() - rho_i, q.volume(), gw);
         }
         (a, g, raw)
     }
@@ -469,9 +492,9 @@ impl FastEvaluator {
         let mut raw = DVec2::ZERO;
         for &j in self.pairs.nonwall_of(i).iter().chain(self.pairs.wall_of(i)) {
             let q = &self.payload[j as usize];
-            let x_ij = self.separation::<PERIODIC>(me.x, q.x);
+            let x_ij = self.separation::<PERIODIC>(me.x(), q.x());
             let gw = kernel_gradient(s.kernel.dwdr_over_r_within(x_ij.length()), x_ij);
-            raw += pressure_term(q.mass, me.p_rho2, q.p_rho2, gw);
+            raw += pressure_term(q.mass(), me.p_rho2(), q.p_rho2(), gw);
         }
         let a_np = s.gravity + l * raw;
         // a particle almost on the outline would make the shear estimate unbounded
@@ -533,7 +556,7 @@ impl FastEvaluator {
         factor: f64,
     ) -> (DVec2, DVec2, DVec2, f64) {
         let h = self.scheme.kernel.h();
-        let x_ij = self.separation::<PERIODIC>(xi, q.x);
+        let x_ij = self.separation::<PERIODIC>(xi, q.x());
         let r2 = x_ij.length_squared();
         let raw = kernel_gradient(factor, x_ij);
         let gw = if CORRECTED { *l * raw } else { raw };
@@ -554,7 +577,7 @@ impl FastEvaluator {
         let h = s.kernel.h();
         let pl = &self.payload;
         let me = &pl[i];
-        let (xi, ui, rho_i, pr_i) = (me.x, me.v, me.rho, me.p_rho2);
+        let (xi, ui, rho_i, pr_i) = (me.x(), me.v(), me.rho(), me.p_rho2());
         let (l, g_i, grad_i) = (corr[i].l, corr[i].g, grad[i]);
         let delta_h_c0 = s.delta * h * s.c0;
         let two_nu = 2.0 * s.nu;
@@ -575,21 +598,19 @@ impl FastEvaluator {
             .zip(f_nonwall.chunks_exact(LANES))
         {
             let q = gather(pl, chunk);
-            let x_ij = self.separation4::<PERIODIC>(xi4, lanes(&q, |p| p.x));
+            let [x, y, rho, vol] = columns(q.map(|p| &p.a));
+            let [vx, vy, mass, p_rho2] = columns(q.map(|p| &p.b));
+            let x_ij = self.separation4::<PERIODIC>(xi4, V4::new(x, y));
             let r2 = x_ij.dot(x_ij);
             let raw = kernel_gradient(F4::new([f4[0], f4[1], f4[2], f4[3]]), x_ij);
             let gw = if CORRECTED { mat_vec4(&l, raw) } else { raw };
             let x_over_r2 = x_ij * (F4::splat(1.0) / (r2 + F4::splat(eps2)));
-            let u_ji = lanes(&q, |p| p.v) - ui4;
-            let vol = lane(&q, |p| p.volume);
-            let grad_j = V4::new(
-                F4::new(chunk.map_lanes(|j| grad[j].x)),
-                F4::new(chunk.map_lanes(|j| grad[j].y)),
-            );
-            let ps = psi(lane(&q, |p| p.rho) - rho_i4, x_over_r2, grad_i4, grad_j);
+            let u_ji = V4::new(vx, vy) - ui4;
+            let grad_j = components(std::array::from_fn(|k| &grad[chunk[k] as usize]));
+            let ps = psi(rho - rho_i4, x_over_r2, grad_i4, grad_j);
             drho += divergence_term(rho_i4, u_ji, gw, vol)
                 + diffusion_term(F4::splat(delta_h_c0), ps, gw, vol);
-            acc += pressure_term(lane(&q, |p| p.mass), pr_i4, lane(&q, |p| p.p_rho2), gw)
+            acc += pressure_term(mass, pr_i4, p_rho2, gw)
                 + viscous_term(F4::splat(two_nu), u_ji, x_over_r2, g_i4, gw, vol);
             mu = mu.max((F4::splat(h) * u_ji.dot(x_ij) / (r2 + F4::splat(mk_eps2))).abs());
         }
@@ -599,10 +620,10 @@ impl FastEvaluator {
         for (&j, &f) in wall.iter().zip(f_wall) {
             let q = &pl[j as usize];
             let (x_ij, gw, x_over_r2, mk) = self.pair::<PERIODIC, CORRECTED>(xi, &l, q, f);
-            let u_ji = q.v - ui;
-            drho += divergence_term(rho_i, u_ji, gw, q.volume);
-            acc += pressure_term(q.mass, pr_i, q.p_rho2, gw)
-                + viscous_term(two_nu, u_ji, x_over_r2, g_i, gw, q.volume);
+            let u_ji = q.v() - ui;
+            drho += divergence_term(rho_i, u_ji, gw, q.volume());
+            acc += pressure_term(q.mass(), pr_i, q.p_rho2(), gw)
+                + viscous_term(two_nu, u_ji, x_over_r2, g_i, gw, q.volume());
             mu_max = mu_max.max((h * u_ji.dot(x_ij) / mk).abs());
         }
         (acc + s.gravity, drho, mu_max)
@@ -621,8 +642,8 @@ impl FastEvaluator {
         let pairs = nonwall.iter().zip(f_nonwall).chain(wall.iter().zip(f_wall));
         for (&j, &f) in pairs {
             let q = &self.payload[j as usize];
-            let (_, gw, _, _) = self.pair::<PERIODIC, CORRECTED>(me.x, &c.l, q, f);
-            drho += divergence_term(me.rho, q.v - me.v, gw, q.volume);
+            let (_, gw, _, _) = self.pair::<PERIODIC, CORRECTED>(me.x(), &c.l, q, f);
+            drho += divergence_term(me.rho(), q.v() - me.v(), gw, q.volume());
         }
         drho
     }
@@ -641,7 +662,7 @@ impl FastEvaluator {
         let s = &self.scheme;
         let h = s.kernel.h();
         let me = &self.payload[i];
-        let (xi, ui, rho_i, pr_i) = (me.x, me.v, me.rho, me.p_rho2);
+        let (xi, ui, rho_i, pr_i) = (me.x(), me.v(), me.rho(), me.p_rho2());
         let (l, g_i, grad_i) = (corr[i].l, corr[i].g, grad[i]);
         let delta_h_c0 = s.delta * h * s.c0;
         let two_nu = 2.0 * s.nu;
@@ -655,15 +676,15 @@ impl FastEvaluator {
             let j = j as usize;
             let q = &self.payload[j];
             let (x_ij, gw, x_over_r2, mk) = self.pair::<PERIODIC, CORRECTED>(xi, &l, q, f);
-            let u_ji = q.v - ui;
-            drho += divergence_term(rho_i, u_ji, gw, q.volume);
+            let u_ji = q.v() - ui;
+            drho += divergence_term(rho_i, u_ji, gw, q.volume());
             if !is_wall {
-                let ps = psi(q.rho - rho_i, x_over_r2, grad_i, grad[j]);
-                drho += diffusion_term(delta_h_c0, ps, gw, q.volume);
+                let ps = psi(q.rho() - rho_i, x_over_r2, grad_i, grad[j]);
+                drho += diffusion_term(delta_h_c0, ps, gw, q.volume());
             }
             let (beta, extra) = s.viscous_continuation(fields, curv, i, j);
-            acc += pressure_term(q.mass, pr_i, q.p_rho2, gw)
-                + viscous_term(two_nu, u_ji * beta + extra, x_over_r2, g_i, gw, q.volume);
+            acc += pressure_term(q.mass(), pr_i, q.p_rho2(), gw)
+                + viscous_term(two_nu, u_ji * beta + extra, x_over_r2, g_i, gw, q.volume());
             mu_max = mu_max.max((h * u_ji.dot(x_ij) / mk).abs());
         }
         (acc + s.gravity, drho, mu_max)
@@ -765,35 +786,6 @@ fn gather<'a>(pl: &'a [Payload], chunk: &[u32]) -> [&'a Payload; LANES] {
         &pl[chunk[2] as usize],
         &pl[chunk[3] as usize],
     ]
-}
-
-/// One scalar of the chunk's payloads in lanes.
-#[inline(always)]
-fn lane(q: &[&Payload; LANES], f: impl Fn(&Payload) -> f64) -> F4 {
-    F4::new([f(q[0]), f(q[1]), f(q[2]), f(q[3])])
-}
-
-/// One vector of the chunk's payloads in lanes.
-#[inline(always)]
-fn lanes(q: &[&Payload; LANES], f: impl Fn(&Payload) -> DVec2) -> V4 {
-    V4::new(lane(q, |p| f(p).x), lane(q, |p| f(p).y))
-}
-
-/// A value per neighbour of a chunk, by index.
-trait MapLanes {
-    fn map_lanes(&self, f: impl Fn(usize) -> f64) -> [f64; LANES];
-}
-
-impl MapLanes for [u32] {
-    #[inline(always)]
-    fn map_lanes(&self, f: impl Fn(usize) -> f64) -> [f64; LANES] {
-        [
-            f(self[0] as usize),
-            f(self[1] as usize),
-            f(self[2] as usize),
-            f(self[3] as usize),
-        ]
-    }
 }
 
 /// L v for one matrix and lanes of vectors, as `DMat2 * DVec2` computes it.
