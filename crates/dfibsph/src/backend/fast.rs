@@ -94,37 +94,90 @@ impl Payload {
     }
 }
 
-/// Neighbour lists of fixed stride per particle: entries `i*stride ..`, non-wall
-/// neighbours first (`nonwall[i]` of them), then wall neighbours (`wall[i]`).
+/// Neighbour lists in one array: particle i owns the region `start[i]..start[i + 1]`,
+/// of which the first `nonwall[i]` entries are its non-wall neighbours and the next
+/// `wall[i]` its wall neighbours.
 #[derive(Clone, Debug, Default)]
 struct Lists {
-    stride: usize,
+    start: Vec<usize>,
     j: Vec<u32>,
     nonwall: Vec<u32>,
     wall: Vec<u32>,
 }
 
 impl Lists {
-    fn resize(&mut self, n: usize) {
-        self.j.resize(n * self.stride, 0);
+    /// Regions of `room(i)` entries for particles 0..n.
+    fn lay_out(&mut self, n: usize, room: impl Fn(usize) -> usize) {
+        self.start.clear();
+        self.start.push(0);
+        let mut end = 0;
+        for i in 0..n {
+            end += room(i);
+            self.start.push(end);
+        }
+        self.j.resize(end, 0);
         self.nonwall.resize(n, 0);
         self.wall.resize(n, 0);
     }
 
+    /// The room of particle i's region.
+    #[inline]
+    fn room(&self, i: usize) -> usize {
+        self.start[i + 1] - self.start[i]
+    }
+
     #[inline]
     fn nonwall_of(&self, i: usize) -> &[u32] {
-        let s = i * self.stride;
+        let s = self.start[i];
         &self.j[s..s + self.nonwall[i] as usize]
     }
 
     #[inline]
     fn wall_of(&self, i: usize) -> &[u32] {
-        let s = i * self.stride + self.nonwall[i] as usize;
+        let s = self.start[i] + self.nonwall[i] as usize;
         &self.j[s..s + self.wall[i] as usize]
     }
 
     fn bytes(&self) -> usize {
-        (self.j.capacity() + self.nonwall.capacity() + self.wall.capacity()) * 4
+        self.start.capacity() * 8
+            + (self.j.capacity() + self.nonwall.capacity() + self.wall.capacity()) * 4
+    }
+}
+
+/// Disjoint regions of one array, written by parallel workers: region i is
+/// `start[i]..start[i + 1]`.
+struct Regions<'a, T> {
+    data: *mut T,
+    start: &'a [usize],
+    _borrow: std::marker::PhantomData<&'a mut [T]>,
+}
+
+// SAFETY: workers only reach the array through `region`, whose contract gives each
+// region to one worker at a time.
+unsafe impl<T: Send> Sync for Regions<'_, T> {}
+
+impl<'a, T> Regions<'a, T> {
+    fn new(data: &'a mut [T], start: &'a [usize]) -> Self {
+        assert!(start.last().is_some_and(|&e| e <= data.len()));
+        assert!(start.windows(2).all(|w| w[0] <= w[1]));
+        Regions {
+            data: data.as_mut_ptr(),
+            start,
+            _borrow: std::marker::PhantomData,
+        }
+    }
+
+    /// Region i.
+    ///
+    /// # Safety
+    /// No two live results may come from the same i (each worker takes its own i).
+    #[allow(clippy::mut_from_ref)]
+    #[inline]
+    unsafe fn region(&self, i: usize) -> &mut [T] {
+        let (s, e) = (self.start[i], self.start[i + 1]);
+        // SAFETY: s <= e <= len (checked in `new`), regions are disjoint, and the
+        // caller takes each region once.
+        unsafe { std::slice::from_raw_parts_mut(self.data.add(s), e - s) }
     }
 }
 
@@ -171,10 +224,7 @@ impl FastEvaluator {
             grid: CellGrid::with_period(lo, hi, support + skin, per),
             skin,
             x_built: Vec::new(),
-            candidates: Lists {
-                stride: 32,
-                ..Lists::default()
-            },
+            candidates: Lists::default(),
             pairs: Lists::default(),
             factor: Vec::new(),
             continued: Vec::new(),
@@ -224,58 +274,61 @@ impl FastEvaluator {
     }
 
     /// Build the candidate lists: every j within support + skin of i, non-wall then
-    /// wall, each in id order.
+    /// wall, each in id order. The pairs' regions get the same room plus LANES - 1 for
+    /// the padding.
     fn build(&mut self, p: &Particles) {
         self.builds += 1;
         let radius = self.scheme.kernel.support() + self.skin;
         let cells = CellList::build(self.grid, &p.x);
         let n = p.len();
-        loop {
-            let lists = &mut self.candidates;
-            lists.resize(n);
-            let stride = lists.stride;
-            let most = lists
-                .j
-                .par_chunks_mut(stride)
-                .zip(lists.nonwall.par_iter_mut().zip(lists.wall.par_iter_mut()))
-                .enumerate()
-                .map_init(
-                    || (Vec::new(), Vec::new()),
-                    |(nonwall, wall), (i, (slot, (n_nonwall, n_wall)))| {
-                        nonwall.clear();
-                        wall.clear();
-                        cells.for_each_near(&p.x, p.x[i], radius, |j, _, _| {
-                            if j != i {
-                                let e = (p.id[j], j as u32);
-                                match p.kind[j] {
-                                    Kind::Wall => wall.push(e),
-                                    _ => nonwall.push(e),
-                                }
+        let count: Vec<usize> = (0..n)
+            .into_par_iter()
+            .with_min_len(MIN_LEN)
+            .map(|i| {
+                let mut c = 0;
+                cells.for_each_near(&p.x, p.x[i], radius, |j, _, _| c += usize::from(j != i));
+                c
+            })
+            .collect();
+        let lists = &mut self.candidates;
+        lists.lay_out(n, |i| count[i]);
+        let regions = Regions::new(&mut lists.j, &lists.start);
+        lists
+            .nonwall
+            .par_iter_mut()
+            .zip(lists.wall.par_iter_mut())
+            .enumerate()
+            .with_min_len(MIN_LEN)
+            .for_each_init(
+                || (Vec::new(), Vec::new()),
+                |(nonwall, wall), (i, (n_nonwall, n_wall))| {
+                    nonwall.clear();
+                    wall.clear();
+                    cells.for_each_near(&p.x, p.x[i], radius, |j, _, _| {
+                        if j != i {
+                            let e = (p.id[j], j as u32);
+                            match p.kind[j] {
+                                Kind::Wall => wall.push(e),
+                                _ => nonwall.push(e),
                             }
-                        });
-                        nonwall.sort_unstable();
-                        wall.sort_unstable();
-                        let total = nonwall.len() + wall.len();
-                        if total <= stride {
-                            let js = nonwall.iter().chain(wall.iter()).map(|e| e.1);
-                            for (s, j) in slot.iter_mut().zip(js) {
-                                *s = j;
-                            }
-                            *n_nonwall = nonwall.len() as u32;
-                            *n_wall = wall.len() as u32;
                         }
-                        total
-                    },
-                )
-                .max()
-                .unwrap_or(0);
-            if most <= stride {
-                break;
-            }
-            lists.stride = most + most / 4 + 1;
-        }
+                    });
+                    nonwall.sort_unstable();
+                    wall.sort_unstable();
+                    // SAFETY: each i is visited once
+                    let slot = unsafe { regions.region(i) };
+                    let js = nonwall.iter().chain(wall.iter()).map(|e| e.1);
+                    for (s, j) in slot.iter_mut().zip(js) {
+                        *s = j;
+                    }
+                    *n_nonwall = nonwall.len() as u32;
+                    *n_wall = wall.len() as u32;
+                },
+            );
         self.x_built.clone_from(&p.x);
-        self.pairs.stride = self.candidates.stride + LANES;
+        let cand = &self.candidates;
+        self.pairs.lay_out(n, |i| cand.room(i) + LANES - 1);
+        self.factor.resize(self.pairs.j.len(), 0.0);
     }
 
     /// The per-particle values the sweeps read of neighbours.
@@ -308,12 +361,9 @@ impl FastEvaluator {
         out: &mut Rates,
     ) {
         let n = self.payload.len();
-        self.pairs.resize(n);
-        self.factor.resize(n * self.pairs.stride, 0.0);
         self.continued.resize(n, false);
         out.corrections.resize(n, IDENTITY_CORRECTION);
         out.grad_rho.resize(n, DVec2::ZERO);
-        let stride = self.pairs.stride;
         // the outputs move out of self while the sweep reads the rest of it
         let (mut pairs, mut factor, mut continued) = (
             std::mem::take(&mut self.pairs),
@@ -321,16 +371,23 @@ impl FastEvaluator {
             std::mem::take(&mut self.continued),
         );
         let this = &*self;
+        let slots = Regions::new(&mut pairs.j, &pairs.start);
+        let factors = Regions::new(&mut factor, &pairs.start);
         pairs
-            .j
-            .par_chunks_mut(stride)
-            .zip(factor.par_chunks_mut(stride))
-            .zip(pairs.nonwall.par_iter_mut().zip(pairs.wall.par_iter_mut()))
+            .nonwall
+            .par_iter_mut()
+            .zip(pairs.wall.par_iter_mut())
             .zip(continued.par_iter_mut())
-            .zip(out.corrections.par_iter_mut().zip(out.grad_rho.par_iter_mut()))
+            .zip(
+                out.corrections
+                    .par_iter_mut()
+                    .zip(out.grad_rho.par_iter_mut()),
+            )
             .enumerate()
             .with_min_len(MIN_LEN)
-            .for_each(|(i, ((((slot, f), (n_nonwall, n_wall)), cont), (c, grad)))| {
+            .for_each(|(i, (((n_nonwall, n_wall), cont), (c, grad)))| {
+                // SAFETY: each i is visited once
+                let (slot, f) = unsafe { (slots.region(i), factors.region(i)) };
                 let (k_nonwall, k_wall) = this.keep_within::<PERIODIC>(i, slot);
                 let mine = &slot[..k_nonwall + k_wall];
                 *n_nonwall = k_nonwall as u32;
@@ -461,7 +518,7 @@ impl FastEvaluator {
     /// The pairs of particle i with their stored kernel factors: non-wall, then wall.
     #[inline(always)]
     fn pairs_of(&self, i: usize) -> (&[u32], &[f64], &[u32], &[f64]) {
-        let s = i * self.pairs.stride;
+        let s = self.pairs.start[i];
         let (nw, w) = (self.pairs.nonwall[i] as usize, self.pairs.wall[i] as usize);
         (
             &self.pairs.j[s..s + nw],

@@ -80,7 +80,10 @@ impl Profile {
 
     /// Each phase with its summed time, in schedule order.
     pub fn phases(&self) -> Vec<(Phase, Duration)> {
-        Phase::ALL.iter().map(|&p| (p, self.spent[p as usize])).collect()
+        Phase::ALL
+            .iter()
+            .map(|&p| (p, self.spent[p as usize]))
+            .collect()
     }
 
     pub fn total(&self) -> Duration {
@@ -116,7 +119,10 @@ mod tests {
         assert_eq!(q.total(), 2 * p.total());
         assert_eq!(q.since(&p), p);
         let shares = p.shares();
-        assert!(shares.starts_with("lists ") && shares.contains("rates "), "{shares}");
+        assert!(
+            shares.starts_with("lists ") && shares.contains("rates "),
+            "{shares}"
+        );
         let sum: f64 = shares
             .split(", ")
             .map(|s| s.split(' ').nth(1).unwrap().parse::<f64>().unwrap())
