@@ -25,6 +25,7 @@
 //!   correction) are type parameters of the sweeps, fixed before the loops.
 
 use super::host::{Evaluator, Reorder};
+use super::profile::{Phase, Profile};
 use super::Setting;
 use crate::equations::continuity::{diffusion_term, divergence_term, psi};
 use crate::equations::correction::{
@@ -33,12 +34,13 @@ use crate::equations::correction::{
 use crate::equations::density_gradient::density_gradient_term;
 use crate::equations::momentum::{pressure_term, viscous_term, wall_curvature};
 use crate::equations::{kernel_gradient, minimum_image, wrap_axis, Fields, NearBody};
-use crate::lanes::{Real, Vector, F4, V4};
+use crate::lanes::{columns, components, Real, Vector, F4, V4};
 use crate::neighbours::{CellGrid, CellList};
 use crate::particles::{Kind, Particles};
 use crate::scheme::{Rates, Scheme};
 use glam::{DMat2, DVec2};
 use rayon::prelude::*;
+use std::time::Instant;
 
 /// Number of interleaved partial sums over a particle's non-wall neighbours.
 const LANES: usize = F4::LANES;
@@ -53,49 +55,129 @@ const R2_EPS: f64 = 1e-4;
 /// Particles per rayon task in the sweeps.
 const MIN_LEN: usize = 256;
 
-/// What a particle's neighbours read of it in the sweeps, in one cache line.
+/// What a particle's neighbours read of it in the sweeps, in one cache line of two
+/// rows: sweep 1 reads the first, sweep 2 both, each row loaded whole for four
+/// neighbours at a time and transposed into lanes (`lanes::columns`).
 #[derive(Clone, Copy, Debug, Default)]
 #[repr(C, align(64))]
 struct Payload {
-    x: DVec2,
-    v: DVec2,
-    rho: f64,
-    volume: f64,
-    mass: f64,
-    p_rho2: f64,
+    /// x, y, rho, volume.
+    a: [f64; 4],
+    /// v_x, v_y, mass, p / rho^2.
+    b: [f64; 4],
 }
 
-/// Neighbour lists of fixed stride per particle: entries `i*stride ..`, non-wall
-/// neighbours first (`nonwall[i]` of them), then wall neighbours (`wall[i]`).
+impl Payload {
+    #[inline(always)]
+    fn x(&self) -> DVec2 {
+        DVec2::new(self.a[0], self.a[1])
+    }
+    #[inline(always)]
+    fn rho(&self) -> f64 {
+        self.a[2]
+    }
+    #[inline(always)]
+    fn volume(&self) -> f64 {
+        self.a[3]
+    }
+    #[inline(always)]
+    fn v(&self) -> DVec2 {
+        DVec2::new(self.b[0], self.b[1])
+    }
+    #[inline(always)]
+    fn mass(&self) -> f64 {
+        self.b[2]
+    }
+    #[inline(always)]
+    fn p_rho2(&self) -> f64 {
+        self.b[3]
+    }
+}
+
+/// Neighbour lists in one array: particle i owns the region `start[i]..start[i + 1]`,
+/// of which the first `nonwall[i]` entries are its non-wall neighbours and the next
+/// `wall[i]` its wall neighbours.
 #[derive(Clone, Debug, Default)]
 struct Lists {
-    stride: usize,
+    start: Vec<usize>,
     j: Vec<u32>,
     nonwall: Vec<u32>,
     wall: Vec<u32>,
 }
 
 impl Lists {
-    fn resize(&mut self, n: usize) {
-        self.j.resize(n * self.stride, 0);
+    /// Regions of `room(i)` entries for particles 0..n.
+    fn lay_out(&mut self, n: usize, room: impl Fn(usize) -> usize) {
+        self.start.clear();
+        self.start.push(0);
+        let mut end = 0;
+        for i in 0..n {
+            end += room(i);
+            self.start.push(end);
+        }
+        self.j.resize(end, 0);
         self.nonwall.resize(n, 0);
         self.wall.resize(n, 0);
     }
 
+    /// The room of particle i's region.
+    #[inline]
+    fn room(&self, i: usize) -> usize {
+        self.start[i + 1] - self.start[i]
+    }
+
     #[inline]
     fn nonwall_of(&self, i: usize) -> &[u32] {
-        let s = i * self.stride;
+        let s = self.start[i];
         &self.j[s..s + self.nonwall[i] as usize]
     }
 
     #[inline]
     fn wall_of(&self, i: usize) -> &[u32] {
-        let s = i * self.stride + self.nonwall[i] as usize;
+        let s = self.start[i] + self.nonwall[i] as usize;
         &self.j[s..s + self.wall[i] as usize]
     }
 
     fn bytes(&self) -> usize {
-        (self.j.capacity() + self.nonwall.capacity() + self.wall.capacity()) * 4
+        self.start.capacity() * 8
+            + (self.j.capacity() + self.nonwall.capacity() + self.wall.capacity()) * 4
+    }
+}
+
+/// Disjoint regions of one array, written by parallel workers: region i is
+/// `start[i]..start[i + 1]`.
+struct Regions<'a, T> {
+    data: *mut T,
+    start: &'a [usize],
+    _borrow: std::marker::PhantomData<&'a mut [T]>,
+}
+
+// SAFETY: workers only reach the array through `region`, whose contract gives each
+// region to one worker at a time.
+unsafe impl<T: Send> Sync for Regions<'_, T> {}
+
+impl<'a, T> Regions<'a, T> {
+    fn new(data: &'a mut [T], start: &'a [usize]) -> Self {
+        assert!(start.last().is_some_and(|&e| e <= data.len()));
+        assert!(start.windows(2).all(|w| w[0] <= w[1]));
+        Regions {
+            data: data.as_mut_ptr(),
+            start,
+            _borrow: std::marker::PhantomData,
+        }
+    }
+
+    /// Region i.
+    ///
+    /// # Safety
+    /// No two live results may come from the same i (each worker takes its own i).
+    #[allow(clippy::mut_from_ref)]
+    #[inline]
+    unsafe fn region(&self, i: usize) -> &mut [T] {
+        let (s, e) = (self.start[i], self.start[i + 1]);
+        // SAFETY: s <= e <= len (checked in `new`), regions are disjoint, and the
+        // caller takes each region once.
+        unsafe { std::slice::from_raw_parts_mut(self.data.add(s), e - s) }
     }
 }
 
@@ -110,10 +192,13 @@ pub struct FastEvaluator {
     candidates: Lists,
     /// The pairs within the support at this evaluation, non-wall part padded to LANES.
     pairs: Lists,
+    /// Each pair's kernel factor (dW/dr)/r at this evaluation, beside `pairs.j`.
+    factor: Vec<f64>,
     /// Whether a particle has a fluid-body pair that the no-slip continuation changes.
     continued: Vec<bool>,
     payload: Vec<Payload>,
     builds: u64,
+    profile: Profile,
 }
 
 impl FastEvaluator {
@@ -139,14 +224,13 @@ impl FastEvaluator {
             grid: CellGrid::with_period(lo, hi, support + skin, per),
             skin,
             x_built: Vec::new(),
-            candidates: Lists {
-                stride: 32,
-                ..Lists::default()
-            },
+            candidates: Lists::default(),
             pairs: Lists::default(),
+            factor: Vec::new(),
             continued: Vec::new(),
             payload: Vec::new(),
             builds: 0,
+            profile: Profile::default(),
         }
     }
 
@@ -190,58 +274,61 @@ impl FastEvaluator {
     }
 
     /// Build the candidate lists: every j within support + skin of i, non-wall then
-    /// wall, each in id order.
+    /// wall, each in id order. The pairs' regions get the same room plus LANES - 1 for
+    /// the padding.
     fn build(&mut self, p: &Particles) {
         self.builds += 1;
         let radius = self.scheme.kernel.support() + self.skin;
         let cells = CellList::build(self.grid, &p.x);
         let n = p.len();
-        loop {
-            let lists = &mut self.candidates;
-            lists.resize(n);
-            let stride = lists.stride;
-            let most = lists
-                .j
-                .par_chunks_mut(stride)
-                .zip(lists.nonwall.par_iter_mut().zip(lists.wall.par_iter_mut()))
-                .enumerate()
-                .map_init(
-                    || (Vec::new(), Vec::new()),
-                    |(nonwall, wall), (i, (slot, (n_nonwall, n_wall)))| {
-                        nonwall.clear();
-                        wall.clear();
-                        cells.for_each_near(&p.x, p.x[i], radius, |j, _, _| {
-                            if j != i {
-                                let e = (p.id[j], j as u32);
-                                match p.kind[j] {
-                                    Kind::Wall => wall.push(e),
-                                    _ => nonwall.push(e),
-                                }
+        let count: Vec<usize> = (0..n)
+            .into_par_iter()
+            .with_min_len(MIN_LEN)
+            .map(|i| {
+                let mut c = 0;
+                cells.for_each_near(&p.x, p.x[i], radius, |j, _, _| c += usize::from(j != i));
+                c
+            })
+            .collect();
+        let lists = &mut self.candidates;
+        lists.lay_out(n, |i| count[i]);
+        let regions = Regions::new(&mut lists.j, &lists.start);
+        lists
+            .nonwall
+            .par_iter_mut()
+            .zip(lists.wall.par_iter_mut())
+            .enumerate()
+            .with_min_len(MIN_LEN)
+            .for_each_init(
+                || (Vec::new(), Vec::new()),
+                |(nonwall, wall), (i, (n_nonwall, n_wall))| {
+                    nonwall.clear();
+                    wall.clear();
+                    cells.for_each_near(&p.x, p.x[i], radius, |j, _, _| {
+                        if j != i {
+                            let e = (p.id[j], j as u32);
+                            match p.kind[j] {
+                                Kind::Wall => wall.push(e),
+                                _ => nonwall.push(e),
                             }
-                        });
-                        nonwall.sort_unstable();
-                        wall.sort_unstable();
-                        let total = nonwall.len() + wall.len();
-                        if total <= stride {
-                            let js = nonwall.iter().chain(wall.iter()).map(|e| e.1);
-                            for (s, j) in slot.iter_mut().zip(js) {
-                                *s = j;
-                            }
-                            *n_nonwall = nonwall.len() as u32;
-                            *n_wall = wall.len() as u32;
                         }
-                        total
-                    },
-                )
-                .max()
-                .unwrap_or(0);
-            if most <= stride {
-                break;
-            }
-            lists.stride = most + most / 4 + 1;
-        }
+                    });
+                    nonwall.sort_unstable();
+                    wall.sort_unstable();
+                    // SAFETY: each i is visited once
+                    let slot = unsafe { regions.region(i) };
+                    let js = nonwall.iter().chain(wall.iter()).map(|e| e.1);
+                    for (s, j) in slot.iter_mut().zip(js) {
+                        *s = j;
+                    }
+                    *n_nonwall = nonwall.len() as u32;
+                    *n_wall = wall.len() as u32;
+                },
+            );
         self.x_built.clone_from(&p.x);
-        self.pairs.stride = self.candidates.stride + LANES;
+        let cand = &self.candidates;
+        self.pairs.lay_out(n, |i| cand.room(i) + LANES - 1);
+        self.factor.resize(self.pairs.j.len(), 0.0);
     }
 
     /// The per-particle values the sweeps read of neighbours.
@@ -253,94 +340,169 @@ impl FastEvaluator {
             .with_min_len(MIN_LEN)
             .for_each(|(i, q)| {
                 let rho = p.rho[i];
+                let (x, v) = (p.x[i], p.v[i]);
                 *q = Payload {
-                    x: p.x[i],
-                    v: p.v[i],
-                    rho,
-                    volume: p.mass[i] / rho,
-                    mass: p.mass[i],
-                    p_rho2: p.p[i] / (rho * rho),
+                    a: [x.x, x.y, rho, p.mass[i] / rho],
+                    b: [v.x, v.y, p.mass[i], p.p[i] / (rho * rho)],
                 };
             });
     }
 
-    /// Keep the candidates within the support, in order; pad the non-wall part to a
-    /// multiple of LANES with the particle itself; flag the particles with a pair the
-    /// no-slip continuation changes.
-    fn filter<const PERIODIC: bool>(&mut self, kind: &[Kind], continuation: bool) {
+    /// The pairs within the support and sweep 1, in one pass over the particles: for
+    /// each particle i, keep its candidates within the support, in order (non-wall part
+    /// padded to a multiple of LANES with i itself), store each pair's kernel factor
+    /// (dW/dr)/r for sweep 2, flag a pair the no-slip continuation changes, and sum the
+    /// moment matrix A_i and Schwaiger sum G_i (Eq. 8) and the raw density gradient
+    /// (Eq. 6), corrected by L_i after the sum.
+    fn pairs_and_moments<const PERIODIC: bool>(
+        &mut self,
+        kind: &[Kind],
+        continuation: bool,
+        out: &mut Rates,
+    ) {
         let n = self.payload.len();
-        self.pairs.resize(n);
         self.continued.resize(n, false);
-        let support2 = self.scheme.kernel.support().powi(2);
-        let (cand, payload, period) = (&self.candidates, &self.payload, self.period);
-        let stride = self.pairs.stride;
-        let pairs = &mut self.pairs;
+        out.corrections.resize(n, IDENTITY_CORRECTION);
+        out.grad_rho.resize(n, DVec2::ZERO);
+        // the outputs move out of self while the sweep reads the rest of it
+        let (mut pairs, mut factor, mut continued) = (
+            std::mem::take(&mut self.pairs),
+            std::mem::take(&mut self.factor),
+            std::mem::take(&mut self.continued),
+        );
+        let this = &*self;
+        let slots = Regions::new(&mut pairs.j, &pairs.start);
+        let factors = Regions::new(&mut factor, &pairs.start);
         pairs
-            .j
-            .par_chunks_mut(stride)
-            .zip(pairs.nonwall.par_iter_mut().zip(pairs.wall.par_iter_mut()))
-            .zip(self.continued.par_iter_mut())
+            .nonwall
+            .par_iter_mut()
+            .zip(pairs.wall.par_iter_mut())
+            .zip(continued.par_iter_mut())
+            .zip(
+                out.corrections
+                    .par_iter_mut()
+                    .zip(out.grad_rho.par_iter_mut()),
+            )
             .enumerate()
             .with_min_len(MIN_LEN)
-            .for_each(|(i, ((slot, (n_nonwall, n_wall)), cont))| {
-                let xi = payload[i].x;
-                let within = |j: u32| {
-                    separation::<PERIODIC>(xi, payload[j as usize].x, period).length_squared()
-                        < support2
-                };
-                let mut k = 0;
-                let mut other_kind = false;
-                for &j in cand.nonwall_of(i) {
-                    if within(j) {
-                        slot[k] = j;
-                        k += 1;
-                        other_kind |= continuation && crosses_outline(kind[i], kind[j as usize]);
-                    }
-                }
-                while k % LANES != 0 {
-                    slot[k] = i as u32;
-                    k += 1;
-                }
-                *n_nonwall = k as u32;
-                for &j in cand.wall_of(i) {
-                    if within(j) {
-                        slot[k] = j;
-                        k += 1;
-                    }
-                }
-                *n_wall = k as u32 - *n_nonwall;
-                *cont = other_kind;
+            .for_each(|(i, (((n_nonwall, n_wall), cont), (c, grad)))| {
+                // SAFETY: each i is visited once
+                let (slot, f) = unsafe { (slots.region(i), factors.region(i)) };
+                let (k_nonwall, k_wall) = this.keep_within::<PERIODIC>(i, slot);
+                let mine = &slot[..k_nonwall + k_wall];
+                *n_nonwall = k_nonwall as u32;
+                *n_wall = k_wall as u32;
+                *cont = continuation
+                    && mine[..k_nonwall]
+                        .iter()
+                        .any(|&j| crosses_outline(kind[i], kind[j as usize]));
+                let (a, g, raw) = this.moment_sums::<PERIODIC>(i, mine, k_nonwall, f);
+                let s = &this.scheme;
+                let mode = s.correction_mode;
+                let near = mode.needs_body_neighbours()
+                    && (kind[i] == Kind::Body
+                        || mine[..k_nonwall]
+                            .iter()
+                            .any(|&j| kind[j as usize] == Kind::Body));
+                *c = correction_of(a, g, kind[i], near, mode, s.correction_min_eigenvalue);
+                *grad = c.l_rho * raw;
             });
+        (self.pairs, self.factor, self.continued) = (pairs, factor, continued);
     }
 
-    /// Sweep 1: corrections L_i (Eq. 8), density gradients (Eq. 6) and, for fluid
-    /// particles within a support of a body outline, the wall curvature.
-    fn sweep_moments<const PERIODIC: bool>(
+    /// Write into `slot` the candidates of particle i within the support, in order:
+    /// the non-wall ones padded with i to a multiple of LANES, then the wall ones.
+    /// Returns how many of each (padding included).
+    #[inline(always)]
+    fn keep_within<const PERIODIC: bool>(&self, i: usize, slot: &mut [u32]) -> (usize, usize) {
+        let support2 = self.scheme.kernel.support().powi(2);
+        let (pl, period) = (&self.payload, self.period);
+        let xi = pl[i].x();
+        let within = |j: u32| {
+            separation::<PERIODIC>(xi, pl[j as usize].x(), period).length_squared() < support2
+        };
+        // branch-free: every candidate is written, only those within advance k
+        let mut k = 0;
+        for &j in self.candidates.nonwall_of(i) {
+            slot[k] = j;
+            k += usize::from(within(j));
+        }
+        while k % LANES != 0 {
+            slot[k] = i as u32;
+            k += 1;
+        }
+        let k_nonwall = k;
+        for &j in self.candidates.wall_of(i) {
+            slot[k] = j;
+            k += usize::from(within(j));
+        }
+        (k_nonwall, k - k_nonwall)
+    }
+
+    /// A_i, G_i and the raw density-gradient sum of particle i over its pairs `js`
+    /// (the first `k_nonwall` in lanes); stores each pair's kernel factor in `f`.
+    #[inline(always)]
+    fn moment_sums<const PERIODIC: bool>(
+        &self,
+        i: usize,
+        js: &[u32],
+        k_nonwall: usize,
+        f: &mut [f64],
+    ) -> (DMat2, DVec2, DVec2) {
+        let k = &self.scheme.kernel;
+        let pl = &self.payload;
+        let me = &pl[i];
+        let (xi, rho_i) = (me.x(), me.rho());
+        let (xi4, rho_i4) = (V4::splat(xi), F4::splat(rho_i));
+        let (mut c0, mut c1, mut g, mut raw) =
+            (V4::default(), V4::default(), V4::default(), V4::default());
+        let (nonwall, wall) = js.split_at(k_nonwall);
+        let (f_nonwall, f_wall) = f.split_at_mut(k_nonwall);
+        for (chunk, f4) in nonwall
+            .chunks_exact(LANES)
+            .zip(f_nonwall.chunks_exact_mut(LANES))
+        {
+            let [x, y, rho, vol] = columns(gather(pl, chunk).map(|p| &p.a));
+            let x_ij = self.separation4::<PERIODIC>(xi4, V4::new(x, y));
+            let factor = k.dwdr_over_r_within(x_ij.dot(x_ij).sqrt());
+            f4.copy_from_slice(&factor.to_array());
+            let gw = kernel_gradient(factor, x_ij);
+            let gw_v = gw * vol;
+            let (m0, m1) = moment_columns(gw_v, x_ij);
+            c0 += m0;
+            c1 += m1;
+            g += gw_v;
+            raw += density_gradient_term(rho - rho_i4, vol, gw);
+        }
+        let mut a = DMat2::from_cols(c0.sum(), c1.sum());
+        let (mut g, mut raw) = (g.sum(), raw.sum());
+        for (&j, fj) in wall.iter().zip(f_wall.iter_mut()) {
+            let q = &pl[j as usize];
+            let x_ij = self.separation::<PERIODIC>(xi, q.x());
+            *fj = k.dwdr_over_r_within(x_ij.length());
+            let gw = kernel_gradient(*fj, x_ij);
+            let gw_v = gw * q.volume();
+            a += moment_term(gw_v, x_ij);
+            g += gw_v;
+            raw += density_gradient_term(q.rho() - rho_i, q.volume(), gw);
+        }
+        (a, g, raw)
+    }
+
+    /// The wall curvature of every fluid particle within a support of a body outline
+    /// (`wall_curvature_at`), once the corrections are known.
+    fn sweep_curvature<const PERIODIC: bool>(
         &self,
         kind: &[Kind],
         v: &[DVec2],
         near_body: &[NearBody],
         out: &mut Rates,
     ) {
-        let s = &self.scheme;
         let n = self.payload.len();
-        let mode = s.correction_mode;
-        let with_curvature = s.body_no_slip.uses_wall_curvature() && !near_body.is_empty();
-        out.corrections.resize(n, IDENTITY_CORRECTION);
-        out.grad_rho.resize(n, DVec2::ZERO);
-        out.corrections
-            .par_iter_mut()
-            .zip(out.grad_rho.par_iter_mut())
-            .enumerate()
-            .with_min_len(MIN_LEN)
-            .for_each(|(i, (c, grad))| {
-                let (a, g, raw) = self.moment_sums::<PERIODIC>(i);
-                let near = mode.needs_body_neighbours() && self.touches_body(kind, i);
-                *c = correction_of(a, g, kind[i], near, mode, s.correction_min_eigenvalue);
-                *grad = c.l_rho * raw;
-            });
+        let with_curvature =
+            self.scheme.body_no_slip.uses_wall_curvature() && !near_body.is_empty();
         // the curvature's pressure sum visits only fluid particles within a support of
-        // an outline (a few hundred), so it runs apart from the sweep above
+        // an outline (a few hundred), so it runs apart from sweep 1
         out.wall_curvature
             .resize(if with_curvature { n } else { 0 }, DVec2::ZERO);
         let corr = &out.corrections;
@@ -353,51 +515,17 @@ impl FastEvaluator {
             });
     }
 
-    /// A_i, G_i and the raw density-gradient sum of particle i.
+    /// The pairs of particle i with their stored kernel factors: non-wall, then wall.
     #[inline(always)]
-    /// Whether particle i is a body particle or has one within its support (its
-    /// non-wall pairs of this evaluation).
-    fn touches_body(&self, kind: &[Kind], i: usize) -> bool {
-        kind[i] == Kind::Body
-            || self
-                .pairs
-                .nonwall_of(i)
-                .iter()
-                .any(|&j| kind[j as usize] == Kind::Body)
-    }
-
-    fn moment_sums<const PERIODIC: bool>(&self, i: usize) -> (DMat2, DVec2, DVec2) {
-        let k = &self.scheme.kernel;
-        let pl = &self.payload;
-        let me = &pl[i];
-        let (xi, rho_i) = (me.x, me.rho);
-        let (xi4, rho_i4) = (V4::splat(xi), F4::splat(rho_i));
-        let (mut c0, mut c1, mut g, mut raw) =
-            (V4::default(), V4::default(), V4::default(), V4::default());
-        for chunk in self.pairs.nonwall_of(i).chunks_exact(LANES) {
-            let q = gather(pl, chunk);
-            let x_ij = self.separation4::<PERIODIC>(xi4, lanes(&q, |p| p.x));
-            let gw = kernel_gradient(k.dwdr_over_r_within(x_ij.dot(x_ij).sqrt()), x_ij);
-            let vol = lane(&q, |p| p.volume);
-            let gw_v = gw * vol;
-            let (m0, m1) = moment_columns(gw_v, x_ij);
-            c0 += m0;
-            c1 += m1;
-            g += gw_v;
-            raw += density_gradient_term(lane(&q, |p| p.rho) - rho_i4, vol, gw);
-        }
-        let mut a = DMat2::from_cols(c0.sum(), c1.sum());
-        let (mut g, mut raw) = (g.sum(), raw.sum());
-        for &j in self.pairs.wall_of(i) {
-            let q = &pl[j as usize];
-            let x_ij = self.separation::<PERIODIC>(xi, q.x);
-            let gw = kernel_gradient(k.dwdr_over_r_within(x_ij.length()), x_ij);
-            let gw_v = gw * q.volume;
-            a += moment_term(gw_v, x_ij);
-            g += gw_v;
-            raw += density_gradient_term(q.rho - rho_i, q.volume, gw);
-        }
-        (a, g, raw)
+    fn pairs_of(&self, i: usize) -> (&[u32], &[f64], &[u32], &[f64]) {
+        let s = self.pairs.start[i];
+        let (nw, w) = (self.pairs.nonwall[i] as usize, self.pairs.wall[i] as usize);
+        (
+            &self.pairs.j[s..s + nw],
+            &self.factor[s..s + nw],
+            &self.pairs.j[s + nw..s + nw + w],
+            &self.factor[s + nw..s + nw + w],
+        )
     }
 
     /// Wall curvature b_i (`momentum::wall_curvature`) of a fluid particle within a
@@ -421,9 +549,9 @@ impl FastEvaluator {
         let mut raw = DVec2::ZERO;
         for &j in self.pairs.nonwall_of(i).iter().chain(self.pairs.wall_of(i)) {
             let q = &self.payload[j as usize];
-            let x_ij = self.separation::<PERIODIC>(me.x, q.x);
+            let x_ij = self.separation::<PERIODIC>(me.x(), q.x());
             let gw = kernel_gradient(s.kernel.dwdr_over_r_within(x_ij.length()), x_ij);
-            raw += pressure_term(q.mass, me.p_rho2, q.p_rho2, gw);
+            raw += pressure_term(q.mass(), me.p_rho2(), q.p_rho2(), gw);
         }
         let a_np = s.gravity + l * raw;
         // a particle almost on the outline would make the shear estimate unbounded
@@ -474,19 +602,20 @@ impl FastEvaluator {
             .reduce(|| 0.0, f64::max)
     }
 
-    /// The pair geometry: x_ij, the (corrected) kernel gradient, x_ij/(|x_ij|^2 + eps)
-    /// and the Monaghan-Kos denominator's reciprocal.
+    /// The pair geometry from the pair's kernel factor: x_ij, the (corrected) kernel
+    /// gradient, x_ij/(|x_ij|^2 + eps) and the Monaghan-Kos denominator.
     #[inline(always)]
     fn pair<const PERIODIC: bool, const CORRECTED: bool>(
         &self,
         xi: DVec2,
         l: &DMat2,
         q: &Payload,
+        factor: f64,
     ) -> (DVec2, DVec2, DVec2, f64) {
         let h = self.scheme.kernel.h();
-        let x_ij = self.separation::<PERIODIC>(xi, q.x);
+        let x_ij = self.separation::<PERIODIC>(xi, q.x());
         let r2 = x_ij.length_squared();
-        let raw = kernel_gradient(self.scheme.kernel.dwdr_over_r_within(r2.sqrt()), x_ij);
+        let raw = kernel_gradient(factor, x_ij);
         let gw = if CORRECTED { *l * raw } else { raw };
         let x_over_r2 = x_ij * (1.0 / (r2 + R2_EPS * h * h));
         (x_ij, gw, x_over_r2, r2 + 0.01 * h * h)
@@ -505,7 +634,7 @@ impl FastEvaluator {
         let h = s.kernel.h();
         let pl = &self.payload;
         let me = &pl[i];
-        let (xi, ui, rho_i, pr_i) = (me.x, me.v, me.rho, me.p_rho2);
+        let (xi, ui, rho_i, pr_i) = (me.x(), me.v(), me.rho(), me.p_rho2());
         let (l, g_i, grad_i) = (corr[i].l, corr[i].g, grad[i]);
         let delta_h_c0 = s.delta * h * s.c0;
         let two_nu = 2.0 * s.nu;
@@ -520,36 +649,38 @@ impl FastEvaluator {
         let mut acc = V4::default();
         let mut drho = F4::default();
         let mut mu = F4::default();
-        for chunk in self.pairs.nonwall_of(i).chunks_exact(LANES) {
+        let (nonwall, f_nonwall, wall, f_wall) = self.pairs_of(i);
+        for (chunk, f4) in nonwall
+            .chunks_exact(LANES)
+            .zip(f_nonwall.chunks_exact(LANES))
+        {
             let q = gather(pl, chunk);
-            let x_ij = self.separation4::<PERIODIC>(xi4, lanes(&q, |p| p.x));
+            let [x, y, rho, vol] = columns(q.map(|p| &p.a));
+            let [vx, vy, mass, p_rho2] = columns(q.map(|p| &p.b));
+            let x_ij = self.separation4::<PERIODIC>(xi4, V4::new(x, y));
             let r2 = x_ij.dot(x_ij);
-            let raw = kernel_gradient(s.kernel.dwdr_over_r_within(r2.sqrt()), x_ij);
+            let raw = kernel_gradient(F4::new([f4[0], f4[1], f4[2], f4[3]]), x_ij);
             let gw = if CORRECTED { mat_vec4(&l, raw) } else { raw };
             let x_over_r2 = x_ij * (F4::splat(1.0) / (r2 + F4::splat(eps2)));
-            let u_ji = lanes(&q, |p| p.v) - ui4;
-            let vol = lane(&q, |p| p.volume);
-            let grad_j = V4::new(
-                F4::new(chunk.map_lanes(|j| grad[j].x)),
-                F4::new(chunk.map_lanes(|j| grad[j].y)),
-            );
-            let ps = psi(lane(&q, |p| p.rho) - rho_i4, x_over_r2, grad_i4, grad_j);
+            let u_ji = V4::new(vx, vy) - ui4;
+            let grad_j = components(std::array::from_fn(|k| &grad[chunk[k] as usize]));
+            let ps = psi(rho - rho_i4, x_over_r2, grad_i4, grad_j);
             drho += divergence_term(rho_i4, u_ji, gw, vol)
                 + diffusion_term(F4::splat(delta_h_c0), ps, gw, vol);
-            acc += pressure_term(lane(&q, |p| p.mass), pr_i4, lane(&q, |p| p.p_rho2), gw)
+            acc += pressure_term(mass, pr_i4, p_rho2, gw)
                 + viscous_term(F4::splat(two_nu), u_ji, x_over_r2, g_i4, gw, vol);
             mu = mu.max((F4::splat(h) * u_ji.dot(x_ij) / (r2 + F4::splat(mk_eps2))).abs());
         }
         let mut acc = acc.sum();
         let mut drho = drho.sum();
         let mut mu_max = mu.max_lane();
-        for &j in self.pairs.wall_of(i) {
+        for (&j, &f) in wall.iter().zip(f_wall) {
             let q = &pl[j as usize];
-            let (x_ij, gw, x_over_r2, mk) = self.pair::<PERIODIC, CORRECTED>(xi, &l, q);
-            let u_ji = q.v - ui;
-            drho += divergence_term(rho_i, u_ji, gw, q.volume);
-            acc += pressure_term(q.mass, pr_i, q.p_rho2, gw)
-                + viscous_term(two_nu, u_ji, x_over_r2, g_i, gw, q.volume);
+            let (x_ij, gw, x_over_r2, mk) = self.pair::<PERIODIC, CORRECTED>(xi, &l, q, f);
+            let u_ji = q.v() - ui;
+            drho += divergence_term(rho_i, u_ji, gw, q.volume());
+            acc += pressure_term(q.mass(), pr_i, q.p_rho2(), gw)
+                + viscous_term(two_nu, u_ji, x_over_r2, g_i, gw, q.volume());
             mu_max = mu_max.max((h * u_ji.dot(x_ij) / mk).abs());
         }
         (acc + s.gravity, drho, mu_max)
@@ -564,10 +695,12 @@ impl FastEvaluator {
     ) -> f64 {
         let me = &self.payload[i];
         let mut drho = 0.0;
-        for &j in self.pairs.nonwall_of(i).iter().chain(self.pairs.wall_of(i)) {
+        let (nonwall, f_nonwall, wall, f_wall) = self.pairs_of(i);
+        let pairs = nonwall.iter().zip(f_nonwall).chain(wall.iter().zip(f_wall));
+        for (&j, &f) in pairs {
             let q = &self.payload[j as usize];
-            let (_, gw, _, _) = self.pair::<PERIODIC, CORRECTED>(me.x, &c.l, q);
-            drho += divergence_term(me.rho, q.v - me.v, gw, q.volume);
+            let (_, gw, _, _) = self.pair::<PERIODIC, CORRECTED>(me.x(), &c.l, q, f);
+            drho += divergence_term(me.rho(), q.v() - me.v(), gw, q.volume());
         }
         drho
     }
@@ -577,7 +710,7 @@ impl FastEvaluator {
     #[inline(never)]
     fn continued_rates<const PERIODIC: bool, const CORRECTED: bool>(
         &self,
-        f: &Fields,
+        fields: &Fields,
         i: usize,
         corr: &[Correction],
         grad: &[DVec2],
@@ -586,28 +719,29 @@ impl FastEvaluator {
         let s = &self.scheme;
         let h = s.kernel.h();
         let me = &self.payload[i];
-        let (xi, ui, rho_i, pr_i) = (me.x, me.v, me.rho, me.p_rho2);
+        let (xi, ui, rho_i, pr_i) = (me.x(), me.v(), me.rho(), me.p_rho2());
         let (l, g_i, grad_i) = (corr[i].l, corr[i].g, grad[i]);
         let delta_h_c0 = s.delta * h * s.c0;
         let two_nu = 2.0 * s.nu;
         let mut acc = DVec2::ZERO;
         let mut drho = 0.0;
         let mut mu_max: f64 = 0.0;
-        let nonwall = self.pairs.nonwall_of(i).iter().map(|&j| (j, false));
-        let wall = self.pairs.wall_of(i).iter().map(|&j| (j, true));
-        for (j, is_wall) in nonwall.chain(wall) {
+        let (nonwall, f_nonwall, wall, f_wall) = self.pairs_of(i);
+        let nonwall = nonwall.iter().zip(f_nonwall).map(|(&j, &f)| (j, f, false));
+        let wall = wall.iter().zip(f_wall).map(|(&j, &f)| (j, f, true));
+        for (j, f, is_wall) in nonwall.chain(wall) {
             let j = j as usize;
             let q = &self.payload[j];
-            let (x_ij, gw, x_over_r2, mk) = self.pair::<PERIODIC, CORRECTED>(xi, &l, q);
-            let u_ji = q.v - ui;
-            drho += divergence_term(rho_i, u_ji, gw, q.volume);
+            let (x_ij, gw, x_over_r2, mk) = self.pair::<PERIODIC, CORRECTED>(xi, &l, q, f);
+            let u_ji = q.v() - ui;
+            drho += divergence_term(rho_i, u_ji, gw, q.volume());
             if !is_wall {
-                let ps = psi(q.rho - rho_i, x_over_r2, grad_i, grad[j]);
-                drho += diffusion_term(delta_h_c0, ps, gw, q.volume);
+                let ps = psi(q.rho() - rho_i, x_over_r2, grad_i, grad[j]);
+                drho += diffusion_term(delta_h_c0, ps, gw, q.volume());
             }
-            let (beta, extra) = s.viscous_continuation(f, curv, i, j);
-            acc += pressure_term(q.mass, pr_i, q.p_rho2, gw)
-                + viscous_term(two_nu, u_ji * beta + extra, x_over_r2, g_i, gw, q.volume);
+            let (beta, extra) = s.viscous_continuation(fields, curv, i, j);
+            acc += pressure_term(q.mass(), pr_i, q.p_rho2(), gw)
+                + viscous_term(two_nu, u_ji * beta + extra, x_over_r2, g_i, gw, q.volume());
             mu_max = mu_max.max((h * u_ji.dot(x_ij) / mk).abs());
         }
         (acc + s.gravity, drho, mu_max)
@@ -619,15 +753,18 @@ impl FastEvaluator {
         near_body: &[NearBody],
         out: &mut Rates,
     ) {
+        let t = Instant::now();
         let continuation =
             self.scheme.body_no_slip.factor_cap(1.0).is_some() && !near_body.is_empty();
-        self.filter::<PERIODIC>(&p.kind, continuation);
-        self.sweep_moments::<PERIODIC>(&p.kind, &p.v, near_body, out);
+        self.pairs_and_moments::<PERIODIC>(&p.kind, continuation, out);
+        self.sweep_curvature::<PERIODIC>(&p.kind, &p.v, near_body, out);
+        let t = self.profile.lap(Phase::Moments, t);
         let fields = Fields::of(p, near_body, self.period);
         out.mu_max = match self.scheme.correction_mode {
             CorrectionMode::None => self.sweep_rates::<PERIODIC, false>(&fields, out),
             _ => self.sweep_rates::<PERIODIC, true>(&fields, out),
         };
+        self.profile.lap(Phase::Rates, t);
     }
 
     /// Pairs within the support that the lists of the last evaluation do not hold,
@@ -708,35 +845,6 @@ fn gather<'a>(pl: &'a [Payload], chunk: &[u32]) -> [&'a Payload; LANES] {
     ]
 }
 
-/// One scalar of the chunk's payloads in lanes.
-#[inline(always)]
-fn lane(q: &[&Payload; LANES], f: impl Fn(&Payload) -> f64) -> F4 {
-    F4::new([f(q[0]), f(q[1]), f(q[2]), f(q[3])])
-}
-
-/// One vector of the chunk's payloads in lanes.
-#[inline(always)]
-fn lanes(q: &[&Payload; LANES], f: impl Fn(&Payload) -> DVec2) -> V4 {
-    V4::new(lane(q, |p| f(p).x), lane(q, |p| f(p).y))
-}
-
-/// A value per neighbour of a chunk, by index.
-trait MapLanes {
-    fn map_lanes(&self, f: impl Fn(usize) -> f64) -> [f64; LANES];
-}
-
-impl MapLanes for [u32] {
-    #[inline(always)]
-    fn map_lanes(&self, f: impl Fn(usize) -> f64) -> [f64; LANES] {
-        [
-            f(self[0] as usize),
-            f(self[1] as usize),
-            f(self[2] as usize),
-            f(self[3] as usize),
-        ]
-    }
-}
-
 /// L v for one matrix and lanes of vectors, as `DMat2 * DVec2` computes it.
 #[inline(always)]
 fn mat_vec4(l: &DMat2, v: V4) -> V4 {
@@ -751,10 +859,13 @@ impl Evaluator for FastEvaluator {
     const DOWNLOAD_IN_ID_ORDER: bool = true;
 
     fn evaluate(&mut self, p: &Particles, near_body: &[NearBody], out: &mut Rates) {
+        let t = Instant::now();
         if self.lists_expired(&p.x) {
             self.build(p);
         }
+        let t = self.profile.lap(Phase::Lists, t);
         self.fill_payload(p);
+        self.profile.lap(Phase::Pairs, t);
         out.p_over_rho2.clear();
         if self.period == DVec2::ZERO {
             self.evaluate_with::<false>(p, near_body, out);
@@ -773,10 +884,15 @@ impl Evaluator for FastEvaluator {
         self.build(p);
     }
 
+    fn profile(&self) -> Profile {
+        self.profile
+    }
+
     fn bytes(&self) -> usize {
         self.x_built.capacity() * 16
             + self.candidates.bytes()
             + self.pairs.bytes()
+            + self.factor.capacity() * 8
             + self.continued.capacity()
             + self.payload.capacity() * std::mem::size_of::<Payload>()
     }
