@@ -10,7 +10,8 @@
 # checkout's release build. With --rev: A is the given git revision (built in a
 # temporary worktree), B is this checkout, both with their default backend.
 # BENCH_ARGS go to both (default: --dx 0.04 --threads 2 --steps 20). DFIBSPH_BIN names
-# an already built binary for this checkout.
+# an already built binary for this checkout, DFIBSPH_REV_BIN one already built from the
+# revision given with --rev.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 rounds=5
@@ -34,11 +35,16 @@ else
   b_bin="$PWD/target/release/dfibsph"
 fi
 if [[ -n "$rev" ]]; then
-  wt="$(mktemp -d)"
-  trap 'git worktree remove --force "$wt" >/dev/null 2>&1 || true' EXIT
-  git worktree add -q --detach "$wt" "$rev"
-  (cd "$wt" && cargo build --release -q -p dfibsph-cli --target-dir "$PWD/../ab-target-$(basename "$wt")")
-  a_cmd=("$(dirname "$wt")/ab-target-$(basename "$wt")/release/dfibsph" bench "${args[@]}")
+  if [[ -n "${DFIBSPH_REV_BIN:-}" ]]; then
+    a_bin="$DFIBSPH_REV_BIN"
+  else
+    wt="$(mktemp -d)"
+    trap 'git worktree remove --force "$wt" >/dev/null 2>&1 || true' EXIT
+    git worktree add -q --detach "$wt" "$rev"
+    (cd "$wt" && cargo build --release -q -p dfibsph-cli --target-dir "$PWD/../ab-target-$(basename "$wt")")
+    a_bin="$(dirname "$wt")/ab-target-$(basename "$wt")/release/dfibsph"
+  fi
+  a_cmd=("$a_bin" bench "${args[@]}")
   b_cmd=("$b_bin" bench "${args[@]}")
   a_name="$rev"; b_name="this checkout"
 else

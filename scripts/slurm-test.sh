@@ -83,7 +83,7 @@ SlurmctldPort=16817
 SlurmdPort=16818
 AuthType=auth/munge
 CredType=cred/munge
-AuthInfo=socket=$t/munge/munge.socket
+AuthInfo=socket=$t/munge/munge.socket,cred_expire=10
 StateSaveLocation=$t/state
 SlurmdSpoolDir=$t/spool
 SlurmctldPidFile=$t/slurmctld.pid
@@ -177,12 +177,20 @@ interrupt() {
 interrupt kc1-h0.5 0 requeue
 interrupt kc1.5-h0.5 1 warn
 
-# wait for the array to end (a requeued task waits for its begin time: released here)
+# wait for the array to end. A requeued task waits for its begin time (cred_expire + 1
+# s after the requeue); one still waiting after 8 s is released here. Never sooner: a
+# task started again within the second of its requeue is refused by slurmd ("Job
+# credential revoked") and ends without running.
+declare -A waiting=()
 for _ in $(seq 240); do
     left=$(squeue -h -j "$job" -o '%i %T %r' 2>/dev/null || true)
     [ -z "$left" ] && break
-    echo "$left" | awk '$3 == "BeginTime" {print $1}' | while read -r id; do
-        scontrol update JobId="$id" StartTime=now 2>/dev/null || true
+    for id in $(echo "$left" | awk '$3 == "BeginTime" {print $1}'); do
+        waiting[$id]=$(( ${waiting[$id]:-0} + 1 ))
+        if [ "${waiting[$id]}" -ge 8 ]; then
+            scontrol update JobId="$id" StartTime=now 2>/dev/null || true
+            waiting[$id]=0
+        fi
     done
     sleep 1
 done
