@@ -13,6 +13,9 @@
 //! All functions panic if `t` and `y` differ in length (a programming error); degenerate
 //! inputs (no samples, zero duration) give `NaN` or an empty result as documented.
 
+pub mod reflection;
+pub mod waves;
+
 use std::f64::consts::PI;
 use std::ops::Range;
 

@@ -18,6 +18,7 @@ struct StudyInput {
     study: StudySection,
     grid: GridSection,
     overrides: Option<Table>,
+    layout: Option<Layout>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -35,6 +36,112 @@ struct StudySection {
 struct GridSection {
     keulegan_carpenter: Vec<f64>,
     submergence: Vec<f64>,
+}
+
+/// `[layout]`: the tank, damping layers and gauges sized per KC from the linear
+/// wavelength L of the forcing frequency (docs/study-format.md, "`[layout]`").
+#[derive(Debug, Clone, Copy, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Layout {
+    /// Width of each damping layer, in wavelengths.
+    pub damping_wavelengths: f64,
+    /// From the body's mean x to the inner gauge of each reflection pair, in D.
+    pub gauge_offset: f64,
+    /// From the inner to the outer gauge of a pair, in wavelengths.
+    #[serde(default = "default_spacing")]
+    pub gauge_spacing_wavelengths: f64,
+    /// From the outer gauge to the inner edge of the damping layer, in D.
+    #[serde(default)]
+    pub clearance: f64,
+    /// The tank is this many times the length the above need (at least 1); the extra
+    /// length lies between the outer gauges and the layers.
+    #[serde(default = "default_factor")]
+    pub length_factor: f64,
+}
+
+fn default_spacing() -> f64 {
+    0.25
+}
+fn default_factor() -> f64 {
+    1.0
+}
+
+/// The gauges a `[layout]` places: one above the body's mean position and a pair on each
+/// side, `(side, inner gauge, outer gauge)`, the inner one nearer the body.
+pub const ABOVE_BODY_GAUGE: &str = "above_cylinder";
+pub const REFLECTION_PAIRS: [(&str, &str, &str); 2] = [
+    ("left", "left_inner", "left_outer"),
+    ("right", "right_inner", "right_outer"),
+];
+
+/// Where a `[layout]` puts things for one case (lengths in D).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TankPlan {
+    /// The linear wavelength at the forcing frequency.
+    pub wavelength: f64,
+    pub length: f64,
+    pub damping_length: f64,
+    /// The body's mean x (the middle of the tank).
+    pub body_x: f64,
+    /// Distance of the inner and the outer gauges from the body's mean x.
+    pub inner: f64,
+    pub outer: f64,
+}
+
+impl Layout {
+    /// Refuse values that cannot make a tank (one line naming the key).
+    fn check(&self) -> Result<(), StudyError> {
+        let positive = [
+            ("layout.damping_wavelengths", self.damping_wavelengths),
+            ("layout.gauge_offset", self.gauge_offset),
+            ("layout.gauge_spacing_wavelengths", self.gauge_spacing_wavelengths),
+        ];
+        for (key, v) in positive {
+            if !(v.is_finite() && v > 0.0) {
+                return Err(StudyError::invalid(key, format!("must be positive, got {v}")));
+            }
+        }
+        if !(self.clearance.is_finite() && self.clearance >= 0.0) {
+            return Err(StudyError::invalid(
+                "layout.clearance",
+                format!("must be >= 0, got {}", self.clearance),
+            ));
+        }
+        if !(self.length_factor.is_finite() && self.length_factor >= 1.0) {
+            return Err(StudyError::invalid(
+                "layout.length_factor",
+                format!("must be at least 1, got {}", self.length_factor),
+            ));
+        }
+        if !crate::analysis::reflection::spacing_is_valid(self.gauge_spacing_wavelengths) {
+            return Err(StudyError::invalid(
+                "layout.gauge_spacing_wavelengths",
+                format!(
+                    "{} lies within {} of a multiple of 1/2, where the two-gauge separation is singular",
+                    self.gauge_spacing_wavelengths,
+                    crate::analysis::reflection::MIN_SPACING_FRACTION
+                ),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The plan for a case whose forcing has this `wavelength`.
+    pub fn plan(&self, wavelength: f64) -> TankPlan {
+        let damping_length = self.damping_wavelengths * wavelength;
+        let inner = self.gauge_offset;
+        let outer = inner + self.gauge_spacing_wavelengths * wavelength;
+        let half = outer + self.clearance + damping_length;
+        let length = self.length_factor * 2.0 * half;
+        TankPlan {
+            wavelength,
+            length,
+            damping_length,
+            body_x: 0.5 * length,
+            inner,
+            outer,
+        }
+    }
 }
 
 /// Why a study was refused or failed as a whole (one line each).
@@ -170,6 +277,24 @@ pub fn parse(text: &str, file: &str, dir: &Path, dx: Option<f64>) -> Result<Stud
     if let Some(o) = &input.overrides {
         merge(&mut base, o);
     }
+    if let Some(l) = &input.layout {
+        l.check()?;
+        if input.overrides.as_ref().is_some_and(|o| o.contains_key("gauges")) {
+            return Err(StudyError::invalid(
+                "overrides.gauges",
+                "[layout] places the gauges: leave them out",
+            ));
+        }
+        let tank = input.overrides.as_ref().and_then(|o| o.get("tank"));
+        for key in ["length", "damping_length"] {
+            if tank.and_then(Value::as_table).is_some_and(|t| t.contains_key(key)) {
+                return Err(StudyError::invalid(
+                    &format!("overrides.tank.{key}"),
+                    "[layout] sizes the tank: leave it out",
+                ));
+            }
+        }
+    }
     let name = s.name.clone().unwrap_or_else(|| "study".into());
     let mut cases = Vec::new();
     for &kc in &input.grid.keulegan_carpenter {
@@ -181,6 +306,7 @@ pub fn parse(text: &str, file: &str, dir: &Path, dx: Option<f64>) -> Result<Stud
                 dx,
                 samples,
                 snapshots,
+                layout: input.layout.as_ref(),
             };
             cases.push(expand(&base, &point)?);
         }
@@ -245,6 +371,7 @@ struct Point<'a> {
     dx: Option<f64>,
     samples: f64,
     snapshots: f64,
+    layout: Option<&'a Layout>,
 }
 
 /// The table at `key` in `t`, created if absent; an error if `key` holds a non-table.
@@ -279,11 +406,20 @@ fn expand(base: &Table, p: &Point) -> Result<StudyCase, StudyError> {
     run.remove("snapshot_start");
     run.insert("sample_every".into(), Value::Float(period / p.samples));
     run.insert("snapshot_every".into(), Value::Float(period / p.snapshots));
-    let text = toml::to_string(&t).map_err(|e| StudyError::invalid("overrides", e.to_string()))?;
-    let case = case::parse(&text, &name).map_err(|source| StudyError::Case {
-        case: name.clone(),
-        source,
-    })?;
+    let to_case = |t: &Table| -> Result<(String, Case), StudyError> {
+        let text =
+            toml::to_string(t).map_err(|e| StudyError::invalid("overrides", e.to_string()))?;
+        let case = case::parse(&text, &name).map_err(|source| StudyError::Case {
+            case: name.clone(),
+            source,
+        })?;
+        Ok((text, case))
+    };
+    let (mut text, mut case) = to_case(&t)?;
+    if let Some(layout) = p.layout {
+        apply_layout(&mut t, layout, &case, p.kc)?;
+        (text, case) = to_case(&t)?;
+    }
     Ok(StudyCase {
         name,
         keulegan_carpenter: p.kc,
@@ -291,6 +427,62 @@ fn expand(base: &Table, p: &Point) -> Result<StudyCase, StudyError> {
         text,
         case,
     })
+}
+
+/// The linear wavelength at the forcing frequency of a resolved case with a free surface.
+pub fn forcing_wavelength(case: &Case) -> Option<f64> {
+    let d = &case.derived;
+    let g = -d.gravity[1];
+    if !d.free_surface || g <= 0.0 {
+        return None;
+    }
+    crate::analysis::waves::LinearWave::of_period(d.period, g, case.tank.water_depth)
+        .map(|w| w.wavelength)
+}
+
+/// Size the tank, the damping layers, the body's x and the gauges of `t` by `layout`,
+/// from the wavelength of the case it resolved to without them.
+fn apply_layout(t: &mut Table, layout: &Layout, case: &Case, kc: f64) -> Result<(), StudyError> {
+    let wavelength = forcing_wavelength(case).ok_or_else(|| {
+        StudyError::invalid("layout", "needs a case with gravity and a free surface")
+    })?;
+    let plan = layout.plan(wavelength);
+    let reach = case.derived.amplitude + 0.5 * case.derived.reference_length;
+    if plan.inner <= reach {
+        return Err(StudyError::invalid(
+            "layout.gauge_offset",
+            format!(
+                "must exceed the body's reach (amplitude + radius = {reach:.3} at KC = {kc}), got {}",
+                layout.gauge_offset
+            ),
+        ));
+    }
+    let tank = section(t, "tank")?;
+    tank.insert("length".into(), Value::Float(plan.length));
+    tank.insert("damping_length".into(), Value::Float(plan.damping_length));
+    let body = t
+        .get_mut("bodies")
+        .and_then(Value::as_array_mut)
+        .and_then(|b| b.first_mut())
+        .and_then(Value::as_table_mut)
+        .ok_or_else(|| StudyError::invalid("bodies", "the base case must have a body"))?;
+    body.insert("center_x".into(), Value::Float(plan.body_x));
+    let gauge = |name: &str, x: f64| {
+        let mut g = Table::new();
+        g.insert("name".into(), Value::String(name.into()));
+        g.insert("x".into(), Value::Float(x));
+        Value::Table(g)
+    };
+    let [(_, li, lo), (_, ri, ro)] = REFLECTION_PAIRS;
+    let gauges = vec![
+        gauge(ABOVE_BODY_GAUGE, plan.body_x),
+        gauge(lo, plan.body_x - plan.outer),
+        gauge(li, plan.body_x - plan.inner),
+        gauge(ri, plan.body_x + plan.inner),
+        gauge(ro, plan.body_x + plan.outer),
+    ];
+    t.insert("gauges".into(), Value::Array(gauges));
+    Ok(())
 }
 
 /// Set `bodies[0].submergence`; returns the body's diameter (for the period).
