@@ -2,6 +2,7 @@
 //! coarse two-case study run end to end (study.csv, figures, report.md), resuming after
 //! an interruption, and failing cases reported while the rest go on.
 
+use dfibsph::analysis::waves::LinearWave;
 use dfibsph::study::{self, run_study, Event, StudyOptions};
 use std::path::{Path, PathBuf};
 
@@ -86,12 +87,99 @@ fn paper_study_expands_to_the_paper_grid() {
         let top = case.bodies[0].center[1] + 0.5;
         assert!((7.0 - top - c.submergence).abs() < 1e-12);
         assert_eq!(case.numerics.dx, 0.04);
-        let xs: Vec<f64> = case.gauges.iter().map(|g| g.x).collect();
-        assert_eq!(xs, vec![20.0, 9.0, 31.0]);
+        // [layout]: layers 1.5 L wide, gauges 7 D and 7 D + L/4 either side, 2 D to the
+        // layer, the body in the middle; L from omega^2 = g k tanh(k h)
+        let l = LinearWave::of_period(t, 1.0 / 0.35f64.powi(2), 7.0)
+            .unwrap()
+            .wavelength;
+        let half = 7.0 + 0.25 * l + 2.0 + 1.5 * l;
+        assert!((case.tank.length - 2.0 * half).abs() < 1e-9, "{}", c.name);
+        assert!((case.tank.damping_length - 1.5 * l).abs() < 1e-9);
+        let x0 = case.bodies[0].center[0];
+        assert!((x0 - half).abs() < 1e-9);
+        let at: Vec<(&str, f64)> = case
+            .gauges
+            .iter()
+            .map(|g| (g.name.as_str(), g.x - x0))
+            .collect();
+        let want = [
+            ("above_cylinder", 0.0),
+            ("left_outer", -7.0 - 0.25 * l),
+            ("left_inner", -7.0),
+            ("right_inner", 7.0),
+            ("right_outer", 7.0 + 0.25 * l),
+        ];
+        assert_eq!(at.len(), want.len());
+        for ((n, x), (wn, wx)) in at.iter().zip(want) {
+            assert_eq!(*n, wn);
+            assert!((x - wx).abs() < 1e-9, "{n}: {x} vs {wx}");
+        }
         assert_eq!(case.case.name, c.name);
     }
+    // the wavelengths at KC = 3, 7, 10 are about 12, 47 and 71 D
+    let lengths: Vec<f64> = [0, 5, 10].iter().map(|&k| s.cases[k].case.tank.length).collect();
+    assert!((lengths[0] - 58.88).abs() < 0.01 && (lengths[2] - 267.59).abs() < 0.01);
     let s = study::load(path, Some(0.1)).unwrap();
     assert!(s.cases.iter().all(|c| c.case.numerics.dx == 0.1));
+}
+
+/// `length_factor = 2` doubles the tank, keeping the layers and the gauges' distances
+/// from the body; bad `[layout]` values are refused in one line naming the key.
+#[test]
+fn layout_sizes_the_tank_and_refuses_bad_values() {
+    let base = concat!(env!("CARGO_MANIFEST_DIR"), "/../../cases/paper-kc10-h0.5.toml");
+    let study_text = |layout: &str, extra: &str| {
+        format!(
+            "[study]\nbase_case = \"{base}\"\n[grid]\nkeulegan_carpenter = [3, 10]\n\
+             submergence = [1]\n[layout]\n{layout}\n{extra}"
+        )
+    };
+    let load = |text: &str| study::parse(text, "t.toml", Path::new("/"), None);
+    let one = load(&study_text("damping_wavelengths = 1\ngauge_offset = 5", "")).unwrap();
+    let two = load(&study_text(
+        "damping_wavelengths = 1\ngauge_offset = 5\nlength_factor = 2",
+        "",
+    ))
+    .unwrap();
+    for (a, b) in one.cases.iter().zip(&two.cases) {
+        let (a, b) = (&a.case, &b.case);
+        assert!((b.tank.length - 2.0 * a.tank.length).abs() < 1e-9);
+        assert_eq!(a.tank.damping_length, b.tank.damping_length);
+        let rel = |c: &dfibsph::case::Case| -> Vec<f64> {
+            c.gauges.iter().map(|g| g.x - c.bodies[0].center[0]).collect()
+        };
+        let (ra, rb) = (rel(a), rel(b));
+        assert!(ra.iter().zip(&rb).all(|(x, y)| (x - y).abs() < 1e-9));
+    }
+    let bad = [
+        ("damping_wavelengths = 0\ngauge_offset = 5", "", "layout.damping_wavelengths"),
+        ("damping_wavelengths = 1", "", "gauge_offset"),
+        (
+            "damping_wavelengths = 1\ngauge_offset = 5\ngauge_spacing_wavelengths = 0.5",
+            "",
+            "layout.gauge_spacing_wavelengths",
+        ),
+        ("damping_wavelengths = 1\ngauge_offset = 5\nlength_factor = 0.5", "", "layout.length_factor"),
+        ("damping_wavelengths = 1\ngauge_offset = 5\nclearance = -1", "", "layout.clearance"),
+        // at KC = 10 the body reaches 10/(2 pi) + 1/2 = 2.09 D from its mean x
+        ("damping_wavelengths = 1\ngauge_offset = 2", "", "layout.gauge_offset"),
+        (
+            "damping_wavelengths = 1\ngauge_offset = 5",
+            "[[overrides.gauges]]\nname = \"g\"\nx = 3\n",
+            "overrides.gauges",
+        ),
+        (
+            "damping_wavelengths = 1\ngauge_offset = 5",
+            "[overrides.tank]\nlength = 50\n",
+            "overrides.tank.length",
+        ),
+        ("damping_wavelengths = 1\ngauge_offset = 5\nfoo = 1", "", "unknown field"),
+    ];
+    for (layout, extra, key) in bad {
+        let e = load(&study_text(layout, extra)).unwrap_err().to_string();
+        assert_eq!(e.lines().count(), 1, "{e}");
+        assert!(e.contains(key), "{e} (expected {key:?})");
+    }
 }
 
 #[test]

@@ -105,7 +105,8 @@ impl Separation {
 /// Whether `s/L` lies at least [`MIN_SPACING_FRACTION`] from every multiple of 1/2.
 pub fn spacing_is_valid(spacing_over_wavelength: f64) -> bool {
     let r = (2.0 * spacing_over_wavelength).rem_euclid(1.0) / 2.0;
-    r.min(0.5 - r) >= MIN_SPACING_FRACTION
+    // (a hair of tolerance, so that 0.45 itself counts)
+    r.min(0.5 - r) >= MIN_SPACING_FRACTION - 1e-12
 }
 
 /// Complex amplitude (re, im) = a - i b of a cos(wt) + b sin(wt) in the record.

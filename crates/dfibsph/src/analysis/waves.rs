@@ -115,12 +115,12 @@ mod tests {
     #[test]
     fn shallow_water_speed_is_sqrt_g_h() {
         let (g, h) = (9.81, 0.5);
-        // a period of 2000 s in 0.5 m: kh = 2e-4, c = sqrt(gh) (1 - (kh)^2 / 6)
-        let w = LinearWave::of_period(2000.0, g, h).unwrap();
+        // a period of 20000 s in 0.5 m: kh = 7e-5, c = sqrt(gh) (1 - (kh)^2 / 6)
+        let w = LinearWave::of_period(20000.0, g, h).unwrap();
         let c = (g * h).sqrt();
         assert_relative_eq!(w.phase_speed, c, max_relative = 1e-8);
         assert_relative_eq!(w.group_speed, c, max_relative = 1e-8);
-        assert_relative_eq!(w.wavelength, c * 2000.0, max_relative = 1e-8);
+        assert_relative_eq!(w.wavelength, c * 20000.0, max_relative = 1e-8);
     }
 
     /// The relation itself holds to rounding from very shallow to very deep water.

@@ -9,6 +9,9 @@ pub const PEAK_TOLERANCE: f64 = 0.25;
 pub const CONSTANT_SPREAD: f64 = 0.25;
 /// "Almost linear": R^2 of the least-squares line at least this.
 pub const LINEAR_R2: f64 = 0.9;
+/// A spectral peak is resolved only over an analysis window of at least this many
+/// periods (bins f0/4 apart or closer, so f0 and 2 f0 are four bins apart).
+pub const MIN_SPECTRAL_PERIODS: f64 = 4.0;
 
 /// The verdict on one finding.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -16,6 +19,9 @@ pub enum Verdict {
     Holds,
     Partly,
     DoesNotHold,
+    /// The runs cannot decide it: a spectral finding with an analysis window shorter
+    /// than [`MIN_SPECTRAL_PERIODS`], or a trend with a point of its line not finished.
+    NotResolved,
     /// No finished case bears on it.
     NoData,
     /// Must be judged from the figures.
@@ -28,6 +34,7 @@ impl Verdict {
             Verdict::Holds => "holds",
             Verdict::Partly => "partly",
             Verdict::DoesNotHold => "does not hold",
+            Verdict::NotResolved => "not resolved",
             Verdict::NoData => "no data",
             Verdict::FromFigures => "judge from the figures",
         }
@@ -71,15 +78,89 @@ pub const STATEMENTS: [&str; 11] = [
 /// The check of one finding on the finished rows: verdict and evidence.
 type Check = fn(&[&CaseRow]) -> (Verdict, String);
 
-/// Evaluate all eleven findings on the finished rows.
+/// What a finding needs of the runs to be decided.
+#[derive(Clone, Copy)]
+enum Needs {
+    /// Spectral peaks of the finished cases this selects: an analysis window of at
+    /// least [`MIN_SPECTRAL_PERIODS`].
+    Spectral(fn(&CaseRow) -> bool),
+    /// Trends along lines of constant key: every case of each line finished.
+    Lines(fn(&CaseRow) -> f64, &'static str),
+    Nothing,
+}
+
+/// What each finding needs, items 1-11.
+fn needs() -> [Needs; 11] {
+    use Needs::*;
+    [
+        Spectral(|_| true),
+        Spectral(|r| r.keulegan_carpenter == 3.0 && (1.0..=2.0).contains(&r.submergence)),
+        Spectral(|r| r.keulegan_carpenter == 3.0 && r.submergence == 0.5),
+        Spectral(|r| [7.0, 10.0].contains(&r.keulegan_carpenter)),
+        Lines(kc, "KC"),
+        Lines(hd, "H/D"),
+        Nothing,
+        Lines(kc, "KC"),
+        Lines(kc, "KC"),
+        Lines(hd, "H/D"),
+        Nothing,
+    ]
+}
+
+/// Why the runs cannot decide a finding (None if they can): every row of the study
+/// (finished or not) is in `rows`.
+fn unresolved(rows: &[CaseRow], needs: Needs) -> Option<String> {
+    match needs {
+        Needs::Nothing => None,
+        Needs::Spectral(select) => {
+            let short: Vec<String> = rows
+                .iter()
+                .filter(|r| r.ok() && select(r))
+                .filter(|r| !(r.analysis_periods >= MIN_SPECTRAL_PERIODS))
+                .map(|r| format!("{} ({} periods)", r.name, fmt_num(r.analysis_periods)))
+                .collect();
+            (!short.is_empty()).then(|| {
+                format!(
+                    "a spectral peak needs an analysis window of at least \
+                     {MIN_SPECTRAL_PERIODS} periods: {}",
+                    short.join(", ")
+                )
+            })
+        }
+        Needs::Lines(key, name) => {
+            let open: Vec<String> = rows
+                .iter()
+                .filter(|r| !r.ok())
+                .map(|r| format!("{name} = {}: {} {}", key(r), r.name, r.status))
+                .collect();
+            (!open.is_empty()).then(|| {
+                format!(
+                    "a trend needs every case of its line finished: {}",
+                    open.join("; ")
+                )
+            })
+        }
+    }
+}
+
+/// Evaluate all eleven findings on the rows (finished or not). A finding the runs
+/// cannot decide ([`Verdict::NotResolved`]) keeps the evidence of the finished cases,
+/// with the reason.
 pub fn evaluate(rows: &[CaseRow]) -> Vec<Finding> {
     let ok: Vec<&CaseRow> = rows.iter().filter(|r| r.ok()).collect();
     let checks: [Check; 11] = [f1, f2, f3, f4, f5, f6, f7, f8, f9, f10, f11];
     checks
         .iter()
+        .zip(needs())
         .enumerate()
-        .map(|(k, f)| {
-            let (verdict, evidence) = f(&ok);
+        .map(|(k, (f, need))| {
+            let (mut verdict, mut evidence) = f(&ok);
+            if let Some(why) = unresolved(rows, need) {
+                if !ok.is_empty() {
+                    verdict = Verdict::NotResolved;
+                    evidence = format!("not resolved: {why}. Finished cases: {evidence}");
+                }
+            }
             Finding {
                 number: k + 1,
                 paper: STATEMENTS[k],
@@ -391,4 +472,73 @@ fn f11(rows: &[&CaseRow]) -> (Verdict, String) {
         parts.join("; ")
     );
     (Verdict::FromFigures, s)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::path::Path;
+
+    /// A finished row with `periods` analysed and the given C_l peak, C_l rms.
+    fn row(kc: f64, h: f64, periods: f64, cl_peak: f64, cl_rms: f64) -> CaseRow {
+        let name = crate::study::spec::case_name(kc, h);
+        let mut r = crate::study::table::read_row(Path::new("/nonexistent"), &name, kc, h);
+        r.status = "ok".into();
+        r.analysis_periods = periods;
+        r.cd_peak = 1.0;
+        r.cl_peak = cl_peak;
+        r.eta_peak = cl_peak;
+        r.cl_rms = cl_rms;
+        r
+    }
+
+    fn verdict(rows: &[CaseRow], item: usize) -> (Verdict, String) {
+        let f = &evaluate(rows)[item - 1];
+        assert_eq!(f.number, item);
+        (f.verdict, f.evidence.clone())
+    }
+
+    /// KC = 3, H/D = 0.5 peaking at f0 instead of 2 f0 (item 3): "does not hold" over a
+    /// window of 4 periods, "not resolved" over 1.5 (bins 0.67 f0 apart).
+    #[test]
+    fn a_spectral_finding_over_a_short_window_is_not_resolved() {
+        let long = [row(3.0, 0.5, 4.0, 1.0, 1.0)];
+        assert_eq!(verdict(&long, 3).0, Verdict::DoesNotHold);
+        let short = [row(3.0, 0.5, 1.5, 1.0, 1.0)];
+        let (v, e) = verdict(&short, 3);
+        assert_eq!(v, Verdict::NotResolved, "{e}");
+        assert_eq!(v.text(), "not resolved");
+        assert!(e.contains("kc3-h0.5 (1.5 periods)"), "{e}");
+        // a short window elsewhere does not touch a finding it has no part in
+        let other = [row(3.0, 0.5, 4.0, 2.0, 1.0), row(10.0, 0.5, 1.5, 2.0, 1.0)];
+        assert_eq!(verdict(&other, 3).0, Verdict::Holds);
+        assert_eq!(verdict(&other, 4).0, Verdict::NotResolved);
+        // the in-line force of item 1 at f0 in every case, one window short
+        assert_eq!(verdict(&other, 1).0, Verdict::NotResolved);
+    }
+
+    /// C_l rms along KC = 7 rising with H/D (item 5 fails) where the middle case has not
+    /// finished: "not resolved", never "does not hold"; finished, it does not hold.
+    #[test]
+    fn a_trend_with_a_case_not_finished_is_not_resolved() {
+        let mut rows = vec![
+            row(7.0, 0.5, 4.0, 2.0, 1.0),
+            row(7.0, 1.0, 4.0, 2.0, 1.5),
+            row(7.0, 2.0, 4.0, 2.0, 2.0),
+        ];
+        assert_eq!(verdict(&rows, 5).0, Verdict::DoesNotHold);
+        rows[1].status = "not run".into();
+        let (v, e) = verdict(&rows, 5);
+        assert_eq!(v, Verdict::NotResolved, "{e}");
+        assert!(e.contains("kc7-h1 not run"), "{e}");
+        rows[1].status = "failed: unstable".into();
+        assert_eq!(verdict(&rows, 5).0, Verdict::NotResolved);
+        // the per-case check of item 7 (C_l mean < 0) is not a trend
+        assert_ne!(verdict(&rows, 7).0, Verdict::NotResolved);
+        // nothing finished at all: no data, not "not resolved"
+        for r in &mut rows {
+            r.status = "not run".into();
+        }
+        assert_eq!(verdict(&rows, 5).0, Verdict::NoData);
+    }
 }

@@ -10,6 +10,9 @@ use crate::figures::{
     plot_force_history, plot_gauge_history, plot_spectra_grid, plot_trend, read_geometry,
     run_spectrum, spectrum_axis_max, GridCell, RunGeometry, Signal,
 };
+use super::reflection::TARGET_KR;
+use crate::analysis::reflection::{BAND_MAX_F_OVER_F0, MIN_SPACING_FRACTION};
+use crate::analysis::waves::LinearWave;
 use crate::output::atomic::write_bytes_atomic;
 use crate::postprocess::PostError;
 use std::path::{Path, PathBuf};
@@ -238,25 +241,6 @@ fn study_figures(
     }
 }
 
-/// Linear water waves of angular frequency `omega` in depth `d` under gravity `g`:
-/// wave number k (from omega^2 = g k tanh(k d), Newton) and group velocity.
-pub fn linear_wave(omega: f64, g: f64, d: f64) -> (f64, f64) {
-    let mut k = (omega / (g * d).sqrt()).max(omega * omega / g);
-    for _ in 0..50 {
-        let t = (k * d).tanh();
-        let f = g * k * t - omega * omega;
-        let df = g * t + g * k * d * (1.0 - t * t);
-        let step = f / df;
-        k -= step;
-        if step.abs() < 1e-14 * k {
-            break;
-        }
-    }
-    let kd2 = 2.0 * k * d;
-    let cg = 0.5 * omega / k * (1.0 + kd2 / kd2.sinh());
-    (k, cg)
-}
-
 fn table_row(cells: &[String]) -> String {
     format!("| {} |\n", cells.join(" | "))
 }
@@ -317,20 +301,86 @@ fn findings_table(findings: &[Finding]) -> String {
     s
 }
 
-fn reflection_section(rows: &[CaseRow], geo: Option<&RunGeometry>) -> String {
-    let Some(g) = geo.filter(|g| g.gravity > 0.0) else {
-        return "No finished free-surface case: no reflection estimate.\n".into();
-    };
-    let wall = g.body_center[0].min(g.tank_length - g.body_center[0]);
+/// The measured reflection coefficients: one row per case and side.
+fn measured_reflection(rows: &[CaseRow]) -> String {
+    let with: Vec<&CaseRow> = rows
+        .iter()
+        .filter(|r| r.ok() && !r.reflection.is_empty())
+        .collect();
+    if with.is_empty() {
+        return "No finished case has a gauge pair on each side (a study's `[layout]` places \
+                them): the reflection is not measured.\n\n"
+            .into();
+    }
     let mut s = format!(
-        "Linear waves in depth {} under g = {}: the body sits {} D from the nearer end wall, \
-         the damping layers are {} D wide. A wave leaving the body at t = 0 comes back from \
-         the wall after 2 x {} / c_g; the analysis starts at t0 = (periods - analysis periods) T.\n\n",
-        fmt_num(g.water_depth),
-        fmt_num(g.gravity),
-        fmt_num(wall),
-        fmt_num(g.damping_length),
-        fmt_num(wall)
+        "K_r = H_r / H_i by the two-gauge method of Goda & Suzuki (1976): the elevation at \
+         the two gauges of a pair, split per frequency component of the analysis window \
+         into a wave travelling away from the cylinder (incident) and one travelling \
+         towards it (reflected), with the linear dispersion relation; a component counts \
+         where the gauge spacing s lies at least {MIN_SPACING_FRACTION} wavelengths from \
+         every multiple of half a wavelength. \"at f0\": the forcing frequency; \
+         \"band\": energy-weighted, sqrt(sum H_r^2 / sum H_i^2) over the valid components \
+         up to {BAND_MAX_F_OVER_F0} f0. **Target: K_r <= {} %** on each side. \
+         \"not resolved\": a wave at f0 reflected at the layer's inner edge cannot be back \
+         at the gauges (return time at the group speed, from t = 0) before the window \
+         ends, or the window holds no whole period.\n\n",
+        fmt_num(100.0 * TARGET_KR)
+    );
+    s += &table_row(
+        &[
+            "case",
+            "side",
+            "gauges x",
+            "s / L at f0",
+            "H_i at f0",
+            "K_r at f0",
+            "K_r band",
+            "return time / T",
+            "window",
+            "K_r <= 5 %",
+        ]
+        .map(String::from),
+    );
+    s += &table_row(&["---"; 10].map(String::from));
+    for r in with {
+        for x in &r.reflection {
+            let verdict = if !x.resolved() {
+                "not resolved".to_string()
+            } else if x.kr_forcing <= TARGET_KR {
+                "yes".to_string()
+            } else {
+                "**no**".to_string()
+            };
+            s += &table_row(&[
+                r.name.clone(),
+                x.side.clone(),
+                format!("{}, {}", fmt_num(x.inner_x), fmt_num(x.outer_x)),
+                fmt_num(x.spacing_over_wavelength),
+                fmt_num(x.incident_height),
+                fmt_num(x.kr_forcing),
+                fmt_num(x.kr_band),
+                fmt_num(x.return_time / r.period),
+                format!(
+                    "{} T to t = {}",
+                    x.window_periods,
+                    fmt_num(x.window_end / r.period)
+                ),
+                verdict,
+            ]);
+        }
+    }
+    s + "\n"
+}
+
+fn reflection_section(rows: &[CaseRow], geo: Option<&RunGeometry>) -> String {
+    if !geo.is_some_and(|g| g.gravity > 0.0) {
+        return "No finished free-surface case: no reflection estimate.\n".into();
+    }
+    let mut s = String::from(
+        "Linear waves at the harmonics of the forcing, in each KC's tank (the first finished \
+         case of that KC): a wave leaving the body at t = 0 comes back from the nearer end \
+         wall, `wall` D away, after 2 wall / c_g; the analysis starts at \
+         t0 = (periods - analysis periods) T.\n\n",
     );
     s += &table_row(
         &[
@@ -338,25 +388,32 @@ fn reflection_section(rows: &[CaseRow], geo: Option<&RunGeometry>) -> String {
             "harmonic",
             "wavelength / D",
             "c_g",
+            "wall / D",
             "return time / T",
             "t0 / T",
             "damping width / wavelength",
         ]
         .map(String::from),
     );
-    s += &table_row(&["---"; 7].map(String::from));
+    s += &table_row(&["---"; 8].map(String::from));
     let mut kcs: Vec<&CaseRow> = rows.iter().filter(|r| r.ok()).collect();
     kcs.dedup_by(|a, b| a.keulegan_carpenter == b.keulegan_carpenter);
     for r in kcs {
+        let Some(g) = read_geometry(&r.run_dir).ok().filter(|g| g.gravity > 0.0) else {
+            continue;
+        };
+        let wall = g.body_center[0].min(g.tank_length - g.body_center[0]);
         for n in [1.0, 2.0, 3.0] {
-            let omega = n * std::f64::consts::TAU / r.period;
-            let (k, cg) = linear_wave(omega, g.gravity, g.water_depth);
-            let lambda = std::f64::consts::TAU / k;
+            let Some(w) = LinearWave::of_period(r.period / n, g.gravity, g.water_depth) else {
+                continue;
+            };
+            let (lambda, cg) = (w.wavelength, w.group_speed);
             s += &table_row(&[
                 r.keulegan_carpenter.to_string(),
                 format!("{n} f0"),
                 fmt_num(lambda),
                 fmt_num(cg),
+                fmt_num(wall),
                 fmt_num(2.0 * wall / cg / r.period),
                 fmt_num(r.periods - r.analysis_periods),
                 fmt_num(g.damping_length / lambda),
@@ -453,7 +510,9 @@ pub fn report_text(
     s += &findings_table(findings);
     s += "\n## Figures\n\n";
     s += &figures_section(rows);
-    s += "\n## Reflections from the tank ends\n\n";
+    s += "\n## Reflection\n\n";
+    s += &measured_reflection(rows);
+    s += "### Return times of linear waves\n\n";
     s += &reflection_section(rows, geo);
     if !warnings.is_empty() {
         s += "\n## Figures not drawn\n\n";
@@ -516,18 +575,5 @@ mod tests {
         assert!(y[1].is_nan(), "{y:?}");
         let (_, y) = trend_points(&rows, 3.0, &[0.5], |r| r.cl_mean);
         assert!(y[0].is_nan());
-    }
-
-    #[test]
-    fn linear_waves_have_the_deep_and_shallow_limits() {
-        let g = 9.81;
-        // deep water: k = omega^2 / g, c_g = half the phase speed
-        let (k, cg) = linear_wave(10.0, g, 100.0);
-        assert!((k - 100.0 / g).abs() < 1e-9 * k);
-        assert!((cg - 0.5 * 10.0 / k).abs() < 1e-9);
-        // shallow water: c = c_g = sqrt(g d)
-        let (k, cg) = linear_wave(0.01, g, 1.0);
-        assert!((0.01 / k - g.sqrt()).abs() < 1e-4);
-        assert!((cg - g.sqrt()).abs() < 1e-4);
     }
 }

@@ -1,5 +1,6 @@
 //! One row per case, read back from the run directories, and `study.csv`.
 
+use super::reflection::SideReflection;
 use super::run::{run_dir, Manifest};
 use super::spec::StudyError;
 use crate::figures::read_geometry;
@@ -39,6 +40,8 @@ pub struct CaseRow {
     pub body_center: [f64; 2],
     pub diameter: f64,
     pub water_depth: f64,
+    /// The reflection on each side ([`super::reflection`]; empty without gauge pairs).
+    pub reflection: Vec<SideReflection>,
     pub run_dir: PathBuf,
 }
 
@@ -77,6 +80,7 @@ pub fn read_row(out: &Path, name: &str, kc: f64, h: f64) -> CaseRow {
         body_center: [f64::NAN; 2],
         diameter: f64::NAN,
         water_depth: f64::NAN,
+        reflection: Vec::new(),
         run_dir: dir.clone(),
     };
     if let Ok(g) = read_geometry(&dir) {
@@ -94,6 +98,7 @@ pub fn read_row(out: &Path, name: &str, kc: f64, h: f64) -> CaseRow {
     if let Ok(s) = crate::summary::read(&dir.join("summary.json")) {
         fill_summary(&mut row, &s);
         row.status = "ok".into();
+        row.reflection = super::reflection::read_case(&dir).unwrap_or_default();
     }
     row
 }
@@ -142,7 +147,7 @@ pub fn read_rows(out: &Path, m: &Manifest) -> Vec<CaseRow> {
 }
 
 /// The header of `study.csv`.
-pub const CSV_HEADER: &str = "case,kc,h_over_d,dx,periods,analysis_periods,status,cd_rms,cl_rms,cl_mean,c_d,c_i,eta_rms,cd_peak_f_over_f0,cl_peak_f_over_f0,eta_peak_f_over_f0,wall_seconds";
+pub const CSV_HEADER: &str = "case,kc,h_over_d,dx,periods,analysis_periods,status,cd_rms,cl_rms,cl_mean,c_d,c_i,eta_rms,cd_peak_f_over_f0,cl_peak_f_over_f0,eta_peak_f_over_f0,wall_seconds,kr_left_f0,kr_right_f0,kr_left_band,kr_right_band";
 
 /// `study.csv` as text: the header and one row per case.
 pub fn csv_text(rows: &[CaseRow]) -> String {
@@ -172,7 +177,14 @@ pub fn csv_text(rows: &[CaseRow]) -> String {
             fmt_num(r.analysis_periods),
             status
         ));
-        for v in nums {
+        let side = |name: &str| r.reflection.iter().find(|x| x.side == name);
+        let kr = [
+            side("left").map_or(f64::NAN, |x| x.kr_forcing),
+            side("right").map_or(f64::NAN, |x| x.kr_forcing),
+            side("left").map_or(f64::NAN, |x| x.kr_band),
+            side("right").map_or(f64::NAN, |x| x.kr_band),
+        ];
+        for v in nums.into_iter().chain(kr) {
             s.push(',');
             s.push_str(&fmt_num(v));
         }

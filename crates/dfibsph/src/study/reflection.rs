@@ -1,0 +1,119 @@
+//! The reflection coefficient of each side of a finished case, from the gauge pairs a
+//! study's `[layout]` places ([`REFLECTION_PAIRS`]) and `gauges.csv`, by the two-gauge
+//! method ([`crate::analysis::reflection`]) over the case's analysis window.
+
+use super::spec::REFLECTION_PAIRS;
+use crate::analysis::reflection::separate;
+use crate::analysis::waves::LinearWave;
+use crate::analysis::window;
+use crate::case::Case;
+use crate::records::{read_gauges, GAUGES_FILE};
+use std::path::Path;
+
+/// The target: K_r at most this on each side.
+pub const TARGET_KR: f64 = 0.05;
+
+/// K_r on one side of the body, over the analysis window.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SideReflection {
+    /// `left` or `right`.
+    pub side: String,
+    /// x of the inner (nearer the body) and outer gauge.
+    pub inner_x: f64,
+    pub outer_x: f64,
+    /// Gauge spacing over the wavelength at the forcing frequency.
+    pub spacing_over_wavelength: f64,
+    /// Height (twice the amplitude) of the incident wave at the forcing frequency.
+    pub incident_height: f64,
+    /// K_r at the forcing frequency (NaN where not measured).
+    pub kr_forcing: f64,
+    /// Energy-weighted K_r over the valid components up to
+    /// [`crate::analysis::reflection::BAND_MAX_F_OVER_F0`] f0.
+    pub kr_band: f64,
+    /// Earliest time a wave at the forcing frequency, leaving the body at t = 0 at the
+    /// group speed, can be back at the inner gauge after reflection at the inner edge
+    /// of the damping layer.
+    pub return_time: f64,
+    /// End of the analysis window (the end of the run) and the whole periods in it.
+    pub window_end: f64,
+    pub window_periods: usize,
+}
+
+impl SideReflection {
+    /// Whether the window can measure the reflection at all: a reflected wave can be
+    /// back at the gauges before the window ends.
+    pub fn resolved(&self) -> bool {
+        self.return_time < self.window_end && self.kr_forcing.is_finite()
+    }
+}
+
+/// The reflection on each side of a finished case in `run_dir` (its
+/// `case.resolved.toml` and `gauges.csv`); empty when the case has no gauge pair or no
+/// free surface, an error when the files cannot be read.
+pub fn read_case(run_dir: &Path) -> Result<Vec<SideReflection>, String> {
+    let case = crate::case::read_resolved(&run_dir.join("case.resolved.toml"))
+        .map_err(|e| e.to_string())?;
+    let index = |name: &str| case.gauges.iter().position(|g| g.name == name);
+    let pairs: Vec<_> = REFLECTION_PAIRS
+        .iter()
+        .filter_map(|&(side, a, b)| Some((side, index(a)?, index(b)?)))
+        .collect();
+    let g = -case.derived.gravity[1];
+    if pairs.is_empty() || !case.derived.free_surface || g <= 0.0 {
+        return Ok(Vec::new());
+    }
+    let rec = read_gauges(&run_dir.join(GAUGES_FILE), &case).map_err(|e| e.to_string())?;
+    Ok(pairs
+        .into_iter()
+        .map(|(side, a, b)| side_reflection(&case, side, a, b, &rec.gauge_t, &rec.gauge_eta))
+        .collect())
+}
+
+/// The reflection on one side from gauges `a` (inner) and `b` (outer) of `case`.
+pub fn side_reflection(
+    case: &Case,
+    side: &str,
+    a: usize,
+    b: usize,
+    t: &[f64],
+    eta: &[Vec<f64>],
+) -> SideReflection {
+    let (d, run, tank) = (&case.derived, &case.run, &case.tank);
+    let g = -d.gravity[1];
+    let (xa, xb) = (case.gauges[a].x, case.gauges[b].x);
+    let spacing = (xb - xa).abs();
+    let body_x = case.bodies.first().map_or(f64::NAN, |b| b.center[0]);
+    let wave = LinearWave::of_period(d.period, g, tank.water_depth);
+    let (wavelength, cg) = wave.map_or((f64::NAN, f64::NAN), |w| (w.wavelength, w.group_speed));
+    // the layer's inner edge on this side, from the body
+    let edge = if xb < body_x {
+        body_x - tank.damping_length
+    } else {
+        tank.length - tank.damping_length - body_x
+    };
+    let return_time = (2.0 * edge - (xa - body_x).abs()) / cg;
+    let end = run.end_time;
+    let w = window(t, end - run.analysis_periods * d.period, end);
+    let sep = separate(
+        &t[w.clone()],
+        &eta[a][w.clone()],
+        &eta[b][w],
+        spacing,
+        d.period,
+        g,
+        tank.water_depth,
+    );
+    let at = sep.as_ref().and_then(|s| s.at_forcing());
+    SideReflection {
+        side: side.to_string(),
+        inner_x: xa,
+        outer_x: xb,
+        spacing_over_wavelength: spacing / wavelength,
+        incident_height: at.map_or(f64::NAN, |c| 2.0 * c.incident),
+        kr_forcing: at.map_or(f64::NAN, |c| c.coefficient()),
+        kr_band: sep.as_ref().map_or(f64::NAN, |s| s.kr_band()),
+        return_time,
+        window_end: end,
+        window_periods: sep.as_ref().map_or(0, |s| s.periods),
+    }
+}
