@@ -117,7 +117,10 @@ fn paper_study_expands_to_the_paper_grid() {
         assert_eq!(case.case.name, c.name);
     }
     // the wavelengths at KC = 3, 7, 10 are about 12, 47 and 71 D
-    let lengths: Vec<f64> = [0, 5, 10].iter().map(|&k| s.cases[k].case.tank.length).collect();
+    let lengths: Vec<f64> = [0, 5, 10]
+        .iter()
+        .map(|&k| s.cases[k].case.tank.length)
+        .collect();
     assert!((lengths[0] - 58.88).abs() < 0.01 && (lengths[2] - 267.59).abs() < 0.01);
     let s = study::load(path, Some(0.1)).unwrap();
     assert!(s.cases.iter().all(|c| c.case.numerics.dx == 0.1));
@@ -127,7 +130,10 @@ fn paper_study_expands_to_the_paper_grid() {
 /// from the body; bad `[layout]` values are refused in one line naming the key.
 #[test]
 fn layout_sizes_the_tank_and_refuses_bad_values() {
-    let base = concat!(env!("CARGO_MANIFEST_DIR"), "/../../cases/paper-kc10-h0.5.toml");
+    let base = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../cases/paper-kc10-h0.5.toml"
+    );
     let study_text = |layout: &str, extra: &str| {
         format!(
             "[study]\nbase_case = \"{base}\"\n[grid]\nkeulegan_carpenter = [3, 10]\n\
@@ -146,23 +152,42 @@ fn layout_sizes_the_tank_and_refuses_bad_values() {
         assert!((b.tank.length - 2.0 * a.tank.length).abs() < 1e-9);
         assert_eq!(a.tank.damping_length, b.tank.damping_length);
         let rel = |c: &dfibsph::case::Case| -> Vec<f64> {
-            c.gauges.iter().map(|g| g.x - c.bodies[0].center[0]).collect()
+            c.gauges
+                .iter()
+                .map(|g| g.x - c.bodies[0].center[0])
+                .collect()
         };
         let (ra, rb) = (rel(a), rel(b));
         assert!(ra.iter().zip(&rb).all(|(x, y)| (x - y).abs() < 1e-9));
     }
     let bad = [
-        ("damping_wavelengths = 0\ngauge_offset = 5", "", "layout.damping_wavelengths"),
+        (
+            "damping_wavelengths = 0\ngauge_offset = 5",
+            "",
+            "layout.damping_wavelengths",
+        ),
         ("damping_wavelengths = 1", "", "gauge_offset"),
         (
             "damping_wavelengths = 1\ngauge_offset = 5\ngauge_spacing_wavelengths = 0.5",
             "",
             "layout.gauge_spacing_wavelengths",
         ),
-        ("damping_wavelengths = 1\ngauge_offset = 5\nlength_factor = 0.5", "", "layout.length_factor"),
-        ("damping_wavelengths = 1\ngauge_offset = 5\nclearance = -1", "", "layout.clearance"),
+        (
+            "damping_wavelengths = 1\ngauge_offset = 5\nlength_factor = 0.5",
+            "",
+            "layout.length_factor",
+        ),
+        (
+            "damping_wavelengths = 1\ngauge_offset = 5\nclearance = -1",
+            "",
+            "layout.clearance",
+        ),
         // at KC = 10 the body reaches 10/(2 pi) + 1/2 = 2.09 D from its mean x
-        ("damping_wavelengths = 1\ngauge_offset = 2", "", "layout.gauge_offset"),
+        (
+            "damping_wavelengths = 1\ngauge_offset = 2",
+            "",
+            "layout.gauge_offset",
+        ),
         (
             "damping_wavelengths = 1\ngauge_offset = 5",
             "[[overrides.gauges]]\nname = \"g\"\nx = 3\n",
@@ -173,7 +198,11 @@ fn layout_sizes_the_tank_and_refuses_bad_values() {
             "[overrides.tank]\nlength = 50\n",
             "overrides.tank.length",
         ),
-        ("damping_wavelengths = 1\ngauge_offset = 5\nfoo = 1", "", "unknown field"),
+        (
+            "damping_wavelengths = 1\ngauge_offset = 5\nfoo = 1",
+            "",
+            "unknown field",
+        ),
     ];
     for (layout, extra, key) in bad {
         let e = load(&study_text(layout, extra)).unwrap_err().to_string();

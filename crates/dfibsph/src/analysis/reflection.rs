@@ -175,8 +175,7 @@ pub fn separate(
             spacing_over_wavelength: s_over_l,
             incident: i.0.hypot(i.1),
             reflected: r.0.hypot(r.1),
-            phase: (r.1.atan2(r.0) - i.1.atan2(i.0) + std::f64::consts::PI)
-                .rem_euclid(TAU)
+            phase: (r.1.atan2(r.0) - i.1.atan2(i.0) + std::f64::consts::PI).rem_euclid(TAU)
                 - std::f64::consts::PI,
             valid: spacing_is_valid(s_over_l) && d.abs() > 0.0,
         });
@@ -267,11 +266,10 @@ mod tests {
             assert!((c.phase - ph).abs() < 1e-3, "{f}: {}", c.phase);
         }
         // every other component is empty
-        let others = sep.components.iter().filter(|c| {
-            waves
-                .iter()
-                .all(|w| (w.0 - c.f_over_f0).abs() > 1e-9)
-        });
+        let others = sep
+            .components
+            .iter()
+            .filter(|c| waves.iter().all(|w| (w.0 - c.f_over_f0).abs() > 1e-9));
         for c in others {
             assert!(c.incident < 1e-5 && c.reflected < 1e-5, "{c:?}");
         }
@@ -295,7 +293,13 @@ mod tests {
     #[test]
     fn a_progressive_wave_has_no_reflection() {
         let (g, depth, period, s) = setup();
-        let (t, e1, e2) = records(&[(1.0, 0.1, 0.0, 0.0), (2.0, 0.02, 0.0, 0.0)], s, period, g, depth);
+        let (t, e1, e2) = records(
+            &[(1.0, 0.1, 0.0, 0.0), (2.0, 0.02, 0.0, 0.0)],
+            s,
+            period,
+            g,
+            depth,
+        );
         let sep = separate(&t, &e1, &e2, s, period, g, depth).unwrap();
         assert!(sep.kr_forcing() < 1e-4, "{}", sep.kr_forcing());
         assert!(sep.kr_band() < 1e-4, "{}", sep.kr_band());

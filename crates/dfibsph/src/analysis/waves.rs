@@ -52,8 +52,7 @@ impl LinearWave {
     /// gravity are positive and finite and the depth positive.
     pub fn new(omega: f64, gravity: f64, depth: f64) -> Option<LinearWave> {
         let finite_positive = |v: f64| v.is_finite() && v > 0.0;
-        if !(finite_positive(omega) && finite_positive(gravity)) || depth.is_nan() || depth <= 0.0
-        {
+        if !(finite_positive(omega) && finite_positive(gravity)) || depth.is_nan() || depth <= 0.0 {
             return None;
         }
         let deep_k = omega * omega / gravity;

@@ -116,7 +116,9 @@ fn unresolved(rows: &[CaseRow], needs: Needs) -> Option<String> {
             let short: Vec<String> = rows
                 .iter()
                 .filter(|r| r.ok() && select(r))
-                .filter(|r| !(r.analysis_periods >= MIN_SPECTRAL_PERIODS))
+                .filter(|r| {
+                    r.analysis_periods.is_nan() || r.analysis_periods < MIN_SPECTRAL_PERIODS
+                })
                 .map(|r| format!("{} ({} periods)", r.name, fmt_num(r.analysis_periods)))
                 .collect();
             (!short.is_empty()).then(|| {

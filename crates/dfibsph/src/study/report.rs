@@ -2,17 +2,17 @@
 //! finished cases' outputs every time (so they never count a case twice).
 
 use super::findings::{evaluate, Finding};
+use super::reflection::TARGET_KR;
 use super::run::{read_manifest, Manifest};
 use super::spec::StudyError;
 use super::table::{fmt_num, read_rows, write_tables, CaseRow};
+use crate::analysis::reflection::{BAND_MAX_F_OVER_F0, MIN_SPACING_FRACTION};
+use crate::analysis::waves::LinearWave;
 use crate::figures::vorticity::{plot_vorticity, VorticityOptions};
 use crate::figures::{
     plot_force_history, plot_gauge_history, plot_spectra_grid, plot_trend, read_geometry,
     run_spectrum, spectrum_axis_max, GridCell, RunGeometry, Signal,
 };
-use super::reflection::TARGET_KR;
-use crate::analysis::reflection::{BAND_MAX_F_OVER_F0, MIN_SPACING_FRACTION};
-use crate::analysis::waves::LinearWave;
 use crate::output::atomic::write_bytes_atomic;
 use crate::postprocess::PostError;
 use std::path::{Path, PathBuf};
@@ -361,7 +361,7 @@ fn measured_reflection(rows: &[CaseRow]) -> String {
                 fmt_num(x.kr_band),
                 fmt_num(x.return_time / r.period),
                 format!(
-                    "{} T to t = {}",
+                    "last {} T, to t = {} T",
                     x.window_periods,
                     fmt_num(x.window_end / r.period)
                 ),

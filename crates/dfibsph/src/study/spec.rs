@@ -94,11 +94,17 @@ impl Layout {
         let positive = [
             ("layout.damping_wavelengths", self.damping_wavelengths),
             ("layout.gauge_offset", self.gauge_offset),
-            ("layout.gauge_spacing_wavelengths", self.gauge_spacing_wavelengths),
+            (
+                "layout.gauge_spacing_wavelengths",
+                self.gauge_spacing_wavelengths,
+            ),
         ];
         for (key, v) in positive {
             if !(v.is_finite() && v > 0.0) {
-                return Err(StudyError::invalid(key, format!("must be positive, got {v}")));
+                return Err(StudyError::invalid(
+                    key,
+                    format!("must be positive, got {v}"),
+                ));
             }
         }
         if !(self.clearance.is_finite() && self.clearance >= 0.0) {
@@ -279,7 +285,11 @@ pub fn parse(text: &str, file: &str, dir: &Path, dx: Option<f64>) -> Result<Stud
     }
     if let Some(l) = &input.layout {
         l.check()?;
-        if input.overrides.as_ref().is_some_and(|o| o.contains_key("gauges")) {
+        if input
+            .overrides
+            .as_ref()
+            .is_some_and(|o| o.contains_key("gauges"))
+        {
             return Err(StudyError::invalid(
                 "overrides.gauges",
                 "[layout] places the gauges: leave them out",
@@ -287,7 +297,10 @@ pub fn parse(text: &str, file: &str, dir: &Path, dx: Option<f64>) -> Result<Stud
         }
         let tank = input.overrides.as_ref().and_then(|o| o.get("tank"));
         for key in ["length", "damping_length"] {
-            if tank.and_then(Value::as_table).is_some_and(|t| t.contains_key(key)) {
+            if tank
+                .and_then(Value::as_table)
+                .is_some_and(|t| t.contains_key(key))
+            {
                 return Err(StudyError::invalid(
                     &format!("overrides.tank.{key}"),
                     "[layout] sizes the tank: leave it out",
