@@ -211,10 +211,12 @@ grep -q "setup line ran" "$out/slurm/logs/kc2-h0.5.log" || die "the setup line d
     || die "dfibsph study --collect failed"
 wait "$local_pid" || { cat "$t/local.log" >&2; die "the local run failed"; }
 
-# every column but the last (wall_seconds) identical
-head -n 1 "$out/study.csv" | grep -q ',wall_seconds$' || die "study.csv: wall_seconds is not the last column"
-cut -d, -f1-16 "$out/study.csv" >"$t/slurm.csv"
-cut -d, -f1-16 "$t/local/study.csv" >"$t/local.csv"
+# every column but wall_seconds identical
+col=$(head -n 1 "$out/study.csv" | tr ',' '\n' | grep -nx wall_seconds | cut -d: -f1)
+[ -n "$col" ] || die "study.csv has no wall_seconds column"
+without_wall_time() { awk -F, -v c="$col" 'BEGIN {OFS = ","} {$c = ""; print}' "$1"; }
+without_wall_time "$out/study.csv" >"$t/slurm.csv"
+without_wall_time "$t/local/study.csv" >"$t/local.csv"
 [ "$(wc -l <"$t/slurm.csv")" = 4 ] || die "study.csv does not have 3 rows"
 if ! cmp "$t/slurm.csv" "$t/local.csv"; then
     diff "$t/slurm.csv" "$t/local.csv" >&2 || true

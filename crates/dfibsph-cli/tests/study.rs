@@ -233,15 +233,20 @@ fn case_outputs(run: &Path) -> Vec<(String, Vec<u8>)> {
     v
 }
 
-/// study.csv without its last column (wall_seconds).
+/// study.csv without its wall_seconds column.
 fn table_without_wall_time(out: &Path) -> Vec<String> {
     let csv = std::fs::read_to_string(out.join("study.csv")).unwrap();
-    assert!(
-        csv.lines().next().unwrap().ends_with(",wall_seconds"),
-        "{csv}"
-    );
+    let header = csv.lines().next().unwrap();
+    let col = header
+        .split(',')
+        .position(|c| c == "wall_seconds")
+        .unwrap_or_else(|| panic!("no wall_seconds column: {header}"));
     csv.lines()
-        .map(|l| l.rsplit_once(',').unwrap().0.to_string())
+        .map(|l| {
+            let mut cells: Vec<&str> = l.split(',').collect();
+            cells.remove(col);
+            cells.join(",")
+        })
         .collect()
 }
 
