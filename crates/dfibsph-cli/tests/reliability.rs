@@ -7,6 +7,8 @@
 //! `DFIBSPH_KILL_SEEDS=N` sets the number of random kill schedules per thread count
 //! (default 3); docs/reliability.md gives a run with more.
 
+mod common;
+
 use dfibsph::checkpoint;
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
@@ -94,41 +96,9 @@ fn run_to_end(case: &Path, out: &Path, threads: usize, resume: bool) -> Output {
     o
 }
 
-/// The outputs compared byte for byte: the CSVs, the PVD, every snapshot and
-/// summary.json without its two timing fields.
+/// The outputs compared byte for byte (`common::run_outputs`).
 fn outputs(out: &Path) -> Outputs {
-    let mut names: Vec<String> = [
-        "forces.csv",
-        "gauges.csv",
-        "probes.csv",
-        "vtk/particles.pvd",
-    ]
-    .map(String::from)
-    .to_vec();
-    let mut snaps: Vec<String> = std::fs::read_dir(out.join("vtk"))
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .filter(|n| n.starts_with("snapshot_"))
-        .map(|n| format!("vtk/{n}"))
-        .collect();
-    snaps.sort();
-    assert!(!snaps.is_empty());
-    names.extend(snaps);
-    let mut v: Outputs = names
-        .into_iter()
-        .map(|n| {
-            let bytes = std::fs::read(out.join(&n)).unwrap_or_else(|e| panic!("{n}: {e}"));
-            (n, bytes)
-        })
-        .collect();
-    let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
-    let kept: String = summary
-        .lines()
-        .filter(|l| !l.contains("\"wall_seconds\"") && !l.contains("\"particle_steps_per_second\""))
-        .collect::<Vec<_>>()
-        .join("\n");
-    v.push(("summary.json".into(), kept.into_bytes()));
-    v
+    common::run_outputs(out)
 }
 
 fn assert_same_outputs(want: &[(String, Vec<u8>)], got: &[(String, Vec<u8>)], what: &str) {

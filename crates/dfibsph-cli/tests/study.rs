@@ -5,6 +5,8 @@
 //! checkpoint starts again. An `--out` holding a run is refused without `--resume` or
 //! `--force`; `--slurm` writes the job array; bad options are refused in one line.
 
+mod common;
+
 use std::io::{BufRead, BufReader};
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
@@ -197,42 +199,6 @@ fn study_cmd(dir: &Path, out: &Path, more: &[&str]) -> Command {
     c
 }
 
-/// The outputs of a case compared byte for byte: the series, the PVD, every snapshot
-/// and summary.json without its timing fields.
-fn case_outputs(run: &Path) -> Vec<(String, Vec<u8>)> {
-    let mut names: Vec<String> = [
-        "forces.csv",
-        "gauges.csv",
-        "probes.csv",
-        "vtk/particles.pvd",
-    ]
-    .map(String::from)
-    .to_vec();
-    let mut snaps: Vec<String> = std::fs::read_dir(run.join("vtk"))
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .filter(|n| n.starts_with("snapshot_"))
-        .map(|n| format!("vtk/{n}"))
-        .collect();
-    snaps.sort();
-    assert!(!snaps.is_empty(), "{}: no snapshots", run.display());
-    names.extend(snaps);
-    let mut v: Vec<(String, Vec<u8>)> = names
-        .into_iter()
-        .map(|n| {
-            let bytes = std::fs::read(run.join(&n)).unwrap_or_else(|e| panic!("{n}: {e}"));
-            (n, bytes)
-        })
-        .collect();
-    let summary = std::fs::read_to_string(run.join("summary.json")).unwrap();
-    let kept: Vec<&str> = summary
-        .lines()
-        .filter(|l| !l.contains("\"wall_seconds\"") && !l.contains("\"particle_steps_per_second\""))
-        .collect();
-    v.push(("summary.json".into(), kept.join("\n").into_bytes()));
-    v
-}
-
 /// study.csv without its wall_seconds column.
 fn table_without_wall_time(out: &Path) -> Vec<String> {
     let csv = std::fs::read_to_string(out.join("study.csv")).unwrap();
@@ -370,8 +336,8 @@ fn sigterm_checkpoints_every_running_case_and_resume_matches_an_uninterrupted_st
             "{err}"
         );
         let (a, b) = (
-            case_outputs(&want.join("runs").join(c)),
-            case_outputs(&out.join("runs").join(c)),
+            common::run_outputs(&want.join("runs").join(c)),
+            common::run_outputs(&out.join("runs").join(c)),
         );
         assert_eq!(a.len(), b.len(), "{c}");
         for ((n, x), (_, y)) in a.iter().zip(&b) {

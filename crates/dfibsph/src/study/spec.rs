@@ -478,12 +478,7 @@ fn apply_layout(t: &mut Table, layout: &Layout, case: &Case, kc: f64) -> Result<
     let tank = section(t, "tank")?;
     tank.insert("length".into(), Value::Float(plan.length));
     tank.insert("damping_length".into(), Value::Float(plan.damping_length));
-    let body = t
-        .get_mut("bodies")
-        .and_then(Value::as_array_mut)
-        .and_then(|b| b.first_mut())
-        .and_then(Value::as_table_mut)
-        .ok_or_else(|| StudyError::invalid("bodies", "the base case must have a body"))?;
+    let body = first_body(t)?;
     body.insert("center_x".into(), Value::Float(plan.body_x));
     let gauge = |name: &str, x: f64| {
         let mut g = Table::new();
@@ -503,14 +498,18 @@ fn apply_layout(t: &mut Table, layout: &Layout, case: &Case, kc: f64) -> Result<
     Ok(())
 }
 
-/// Set `bodies[0].submergence`; returns the body's diameter (for the period).
-fn set_submergence(t: &mut Table, h: f64) -> Result<f64, StudyError> {
-    let body = t
-        .get_mut("bodies")
+/// The base case's first body, `bodies[0]`.
+fn first_body(t: &mut Table) -> Result<&mut Table, StudyError> {
+    t.get_mut("bodies")
         .and_then(Value::as_array_mut)
         .and_then(|b| b.first_mut())
         .and_then(Value::as_table_mut)
-        .ok_or_else(|| StudyError::invalid("bodies", "the base case must have a body"))?;
+        .ok_or_else(|| StudyError::invalid("bodies", "the base case must have a body"))
+}
+
+/// Set `bodies[0].submergence`; returns the body's diameter (for the period).
+fn set_submergence(t: &mut Table, h: f64) -> Result<f64, StudyError> {
+    let body = first_body(t)?;
     if body.contains_key("center") {
         return Err(StudyError::invalid(
             "bodies[0].center",
