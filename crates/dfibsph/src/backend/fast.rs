@@ -29,7 +29,7 @@ use super::profile::{Phase, Profile};
 use super::Setting;
 use crate::equations::continuity::{diffusion_term, divergence_term, psi};
 use crate::equations::correction::{
-    correction_of, moment_columns, moment_term, Correction, CorrectionMode,
+    correction_of, moment_columns, moment_term, touches_body_among, Correction, CorrectionMode,
 };
 use crate::equations::density_gradient::density_gradient_term;
 use crate::equations::momentum::{pressure_term, viscous_term, wall_curvature};
@@ -400,10 +400,7 @@ impl FastEvaluator {
                 let s = &this.scheme;
                 let mode = s.correction_mode;
                 let near = mode.needs_body_neighbours()
-                    && (kind[i] == Kind::Body
-                        || mine[..k_nonwall]
-                            .iter()
-                            .any(|&j| kind[j as usize] == Kind::Body));
+                    && touches_body_among(kind, i, mine[..k_nonwall].iter().map(|&j| j as usize));
                 *c = correction_of(a, g, kind[i], near, mode, s.correction_min_eigenvalue);
                 *grad = c.l_rho * raw;
             });
@@ -547,11 +544,11 @@ impl FastEvaluator {
         }
         let me = &self.payload[i];
         let mut raw = DVec2::ZERO;
-        for &j in self.pairs.nonwall_of(i).iter().chain(self.pairs.wall_of(i)) {
+        let (nonwall, f_nonwall, wall, f_wall) = self.pairs_of(i);
+        for (&j, &f) in nonwall.iter().zip(f_nonwall).chain(wall.iter().zip(f_wall)) {
             let q = &self.payload[j as usize];
             let x_ij = self.separation::<PERIODIC>(me.x(), q.x());
-            let gw = kernel_gradient(s.kernel.dwdr_over_r_within(x_ij.length()), x_ij);
-            raw += pressure_term(q.mass(), me.p_rho2(), q.p_rho2(), gw);
+            raw += pressure_term(q.mass(), me.p_rho2(), q.p_rho2(), kernel_gradient(f, x_ij));
         }
         let a_np = s.gravity + l * raw;
         // a particle almost on the outline would make the shear estimate unbounded

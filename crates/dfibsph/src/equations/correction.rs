@@ -120,7 +120,13 @@ impl CorrectionMode {
 
 /// Whether particle `i` is a body particle or has one within its support (in `nl`).
 pub fn touches_body(fields: &Fields, nl: &NeighbourList, i: usize) -> bool {
-    fields.kind[i] == Kind::Body || nl.of(i).any(|n| fields.kind[n.j] == Kind::Body)
+    touches_body_among(fields.kind, i, nl.of(i).map(|n| n.j))
+}
+
+/// Whether particle `i` is a body particle or one of its neighbours `js` is.
+#[inline]
+pub fn touches_body_among(kind: &[Kind], i: usize, mut js: impl Iterator<Item = usize>) -> bool {
+    kind[i] == Kind::Body || js.any(|j| kind[j] == Kind::Body)
 }
 
 /// The correction pass over all particles.
