@@ -47,7 +47,7 @@ enum Command {
         /// Continue from the newest valid checkpoint in DIR (from the start if it has none).
         #[arg(long)]
         resume: bool,
-        /// The backend that runs the particle loops: fast or reference.
+        /// The backend that runs the particle loops: fast, reference, gpu, or auto (the GPU when an adapter can run it, else fast).
         #[arg(long, default_value_t = BackendKind::Fast)]
         backend: BackendKind,
     },
@@ -58,7 +58,7 @@ enum Command {
         /// Threads the estimate is for, as `run --threads` (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
-        /// The backend the estimate is for: fast or reference.
+        /// The backend the estimate is for: fast, reference, gpu or auto.
         #[arg(long, default_value_t = BackendKind::Fast)]
         backend: BackendKind,
     },
@@ -84,7 +84,7 @@ enum Command {
         /// Time this case file instead of the paper's case (`--dx` is then ignored).
         #[arg(long)]
         case: Option<PathBuf>,
-        /// The backend that runs the particle loops: fast or reference.
+        /// The backend that runs the particle loops: fast, reference, gpu, or auto (the GPU when an adapter can run it, else fast).
         #[arg(long, default_value_t = BackendKind::Fast)]
         backend: BackendKind,
     },
@@ -230,6 +230,16 @@ fn main() -> ExitCode {
     }
 }
 
+/// `auto` made definite, saying on stderr which backend was chosen (and the adapter
+/// of `gpu`).
+pub(crate) fn announce(backend: BackendKind) -> BackendKind {
+    let (kind, note) = backend.resolve();
+    if let Some(n) = note {
+        eprintln!("{n}");
+    }
+    kind
+}
+
 pub(crate) fn bad_input(e: &dyn std::fmt::Display) -> ExitCode {
     eprintln!("error: {e}");
     ExitCode::from(2)
@@ -315,6 +325,7 @@ fn run(
     stop: Arc<AtomicUsize>,
     backend: BackendKind,
 ) -> ExitCode {
+    let backend = announce(backend);
     let start = match resume {
         true => match resume_point(case, &out) {
             Ok(s) => s,
@@ -426,6 +437,7 @@ fn run(
             ExitCode::from(code.clamp(1, 255) as u8)
         }
         Err(RunError::Checkpoint(e)) => bad_input(&e),
+        Err(RunError::Backend(e)) => bad_input(&e),
         Err(e) => {
             eprintln!("error: {e}");
             ExitCode::from(1)
@@ -443,6 +455,7 @@ fn format_seconds(s: f64) -> String {
 
 /// `dfibsph check FILE`: a case file, or a study file (told apart by its tables).
 fn check(path: &Path, backend: BackendKind) -> ExitCode {
+    let backend = announce(backend);
     let text = match case::read_text(path) {
         Ok(t) => t,
         Err(e) => return case_refused(&e),
@@ -650,6 +663,7 @@ fn print_check(c: &Case) -> f64 {
 }
 
 fn bench(dx: f64, steps: u64, file: Option<&std::path::Path>, backend: BackendKind) -> ExitCode {
+    let backend = announce(backend);
     let (case, what) = match file {
         Some(f) => (case::load(f), format!("case {}", f.display())),
         None => {
@@ -664,7 +678,10 @@ fn bench(dx: f64, steps: u64, file: Option<&std::path::Path>, backend: BackendKi
         Ok(c) => c,
         Err(e) => return case_refused(&e),
     };
-    let mut solver = Solver::with_backend(&case, backend);
+    let mut solver = match Solver::with_backend(&case, backend) {
+        Ok(s) => s,
+        Err(e) => return bad_input(&e),
+    };
     let n = solver.len();
     println!(
         "bench: {what}: {n} particles, backend {backend}, {} threads, {steps} steps",
@@ -678,7 +695,13 @@ fn bench(dx: f64, steps: u64, file: Option<&std::path::Path>, backend: BackendKi
         }
     };
     println!("bytes per particle: {:.0}", solver.bytes_per_particle());
-    println!("profile: {}", timing.profile.shares());
+    if let Some(t) = solver.traffic_per_step() {
+        println!("host-device bytes per step: {t:.0}");
+    }
+    match timing.profile.total().is_zero() {
+        true => println!("profile: not timed (the device runs the kernels asynchronously)"),
+        false => println!("profile: {}", timing.profile.shares()),
+    }
     println!("wall seconds: {:.3}", timing.wall_seconds);
     println!("particle-steps/s: {:.0}", timing.rate());
     ExitCode::SUCCESS

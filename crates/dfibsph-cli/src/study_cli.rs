@@ -30,7 +30,7 @@ pub struct StudyArgs {
     /// Rerun cases that failed in an earlier invocation.
     #[arg(long)]
     pub retry_failed: bool,
-    /// The backend that runs the particle loops: fast or reference.
+    /// The backend that runs the particle loops: fast, reference, gpu, or auto (the GPU when an adapter can run it, else fast).
     #[arg(long, default_value_t = BackendKind::Fast)]
     pub backend: BackendKind,
     /// Continue the study in DIR: finished cases are kept, unfinished ones continue from
@@ -99,7 +99,11 @@ pub fn study(a: StudyArgs) -> ExitCode {
         jobs: a.jobs,
         threads,
         retry_failed: a.retry_failed,
-        backend: a.backend,
+        backend: if a.slurm || a.collect {
+            a.backend
+        } else {
+            crate::announce(a.backend)
+        },
         resume: a.resume,
         only: a.case.clone(),
         ..StudyOptions::new(&a.out)

@@ -499,10 +499,56 @@ fn bench_takes_a_case_and_a_backend() {
         assert!(rate > 0.0, "{last}");
     }
     let out = dfibsph()
-        .args(["bench", "--case", case, "--backend", "gpu"])
+        .args(["bench", "--case", case, "--backend", "cuda"])
         .output()
         .unwrap();
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
-    assert!(err.contains("fast, reference"), "{err}");
+    assert!(err.contains("fast, reference, gpu, auto"), "{err}");
+}
+
+/// With no GPU adapter (the Vulkan loader pointed at no driver), `--backend gpu` exits
+/// with status 2 and one line naming the APIs tried, and `auto` falls back to `fast`
+/// saying so.
+#[test]
+fn no_gpu_adapter_is_one_line_and_auto_falls_back() {
+    let case = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../cases/dutsch-kc5-quick.toml"
+    );
+    let no_driver = |backend: &str| {
+        dfibsph()
+            .env("VK_ICD_FILENAMES", "/nonexistent.json")
+            .env("VK_DRIVER_FILES", "/nonexistent.json")
+            .args([
+                "bench",
+                "--case",
+                case,
+                "--steps",
+                "1",
+                "--backend",
+                backend,
+            ])
+            .output()
+            .unwrap()
+    };
+    let out = no_driver("gpu");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    let line = err
+        .lines()
+        .find(|l| l.starts_with("error:"))
+        .unwrap_or_else(|| panic!("{err}"));
+    assert!(
+        line.contains("no GPU adapter found") && line.contains("Vulkan"),
+        "{line}"
+    );
+    let out = no_driver("auto");
+    assert_success(&out);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("backend auto: fast (no GPU adapter found"),
+        "{err}"
+    );
+    assert!(String::from_utf8_lossy(&out.stdout).contains("backend fast"));
 }

@@ -116,6 +116,8 @@ pub enum EstimateError {
     Case(#[from] CaseError),
     #[error("the timing steps went unstable: {0}")]
     Unstable(#[from] Instability),
+    #[error("{0}")]
+    Backend(String),
 }
 
 /// The case text with `numerics.dx` set to `dx` (None if the text is not a TOML table).
@@ -156,7 +158,7 @@ pub fn estimate_rate(
         Some((c, d)) => (c, *d),
         None => (case, dx),
     };
-    let mut solver = Solver::with_backend(case, opts.backend);
+    let mut solver = Solver::with_backend(case, opts.backend).map_err(EstimateError::Backend)?;
     let timing = time_steps(&mut solver, opts.max_steps, Some(opts.budget))?;
     Ok(Estimate {
         timing,

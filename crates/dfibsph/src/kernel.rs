@@ -30,6 +30,11 @@ impl Wendland {
     }
 
     /// Support radius 2h: W and its gradient vanish beyond it.
+    /// The normalisation 7 / (4 pi h^2).
+    pub fn norm(&self) -> f64 {
+        self.norm
+    }
+
     pub fn support(&self) -> f64 {
         2.0 * self.h
     }

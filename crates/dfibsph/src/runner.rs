@@ -44,6 +44,9 @@ pub enum RunError {
     /// `resume` was asked for and the checkpoints in the directory were refused.
     #[error("{0}")]
     Checkpoint(CheckpointError),
+    /// The backend cannot run (no GPU adapter, not enough device memory).
+    #[error("{0}")]
+    Backend(String),
 }
 
 fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> RunError + '_ {
@@ -191,7 +194,7 @@ impl<'a> RunState<'a> {
     /// The state at t = 0, with its first sample (and snapshot, if one is due).
     fn fresh(case: &'a Case, out: &'a Path, backend: BackendKind) -> Result<Self, RunError> {
         let started = Instant::now();
-        let solver = Solver::with_backend(case, backend);
+        let solver = Solver::with_backend(case, backend).map_err(RunError::Backend)?;
         let files = SeriesFiles::create(out, case).map_err(io_err(out))?;
         let mut st = RunState {
             case,
@@ -235,7 +238,7 @@ impl<'a> RunState<'a> {
         if r.probe_cycle.len() != case.line_probes.len() {
             return Err(inconsistent("probe records do not match the case".into()));
         }
-        let mut solver = Solver::with_backend(case, backend);
+        let mut solver = Solver::with_backend(case, backend).map_err(RunError::Backend)?;
         solver.restore(ck.solver).map_err(inconsistent)?;
         let (files, rec) = SeriesFiles::resume(out, case, r.series).map_err(|e| {
             RunError::Checkpoint(CheckpointError::Corrupted {

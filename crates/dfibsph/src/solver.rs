@@ -189,12 +189,13 @@ pub struct Solver {
 impl Solver {
     /// Set up the case's initial state on the default backend.
     pub fn new(case: &Case) -> Self {
-        Self::with_backend(case, BackendKind::default())
+        Self::with_backend(case, BackendKind::default()).expect("the fast backend always opens")
     }
 
     /// Set up the case's initial state on a backend and evaluate its rates (so
-    /// a^(n-1) = a^n).
-    pub fn with_backend(case: &Case, kind: BackendKind) -> Self {
+    /// a^(n-1) = a^n). An error says why the backend cannot run (no GPU adapter, or
+    /// not enough device memory for the state).
+    pub fn with_backend(case: &Case, kind: BackendKind) -> Result<Self, String> {
         let init = setup::initial_state(case);
         let kernel = Wendland::new(case.derived.h);
         let scheme = Scheme {
@@ -237,7 +238,7 @@ impl Solver {
             min_time_step: case.numerics.min_time_step,
             forcing: case.numerics.forcing,
             predictor_body: case.numerics.predictor_body,
-            backend: kind.make(setting),
+            backend: kind.make(setting)?,
             backend_kind: kind,
             grid,
             observed: OnceLock::new(),
@@ -245,9 +246,10 @@ impl Solver {
         let mut particles = init.particles;
         let bodies = kinematics(&s.bodies, 0.0);
         assign_volume_of_solid(&mut particles, &bodies, s.forcing);
+        s.backend.reserve(particles.len())?;
         s.backend.upload(particles, &bodies, true);
         s.progress.body_samples = s.sample_bodies(&vec![BodyForce::default(); s.bodies.len()]);
-        s
+        Ok(s)
     }
 
     /// The backend's name.
@@ -263,6 +265,11 @@ impl Solver {
     /// Wall time per phase of the backend's work since the state was uploaded.
     pub fn profile(&self) -> crate::backend::profile::Profile {
         self.backend.profile()
+    }
+
+    /// Bytes moved between host and device per step (None on a host backend).
+    pub fn traffic_per_step(&self) -> Option<f64> {
+        self.backend.traffic_per_step()
     }
 
     /// Bytes held per particle by the backend.
@@ -430,6 +437,7 @@ impl Solver {
         self.observed = OnceLock::new();
         self.progress = s.progress;
         let bodies = kinematics(&self.bodies, self.progress.time);
+        self.backend.reserve(s.particles.len())?;
         self.backend.upload(s.particles, &bodies, false);
         Ok(())
     }

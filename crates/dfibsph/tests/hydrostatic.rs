@@ -12,6 +12,7 @@
 //! the free surface (at y = 0.2 L it was 1.9 % of rho g L with 20 spacings, 0.4-0.5 %
 //! with 40), so at 20 spacings the bottom pressure missed the 1 % by up to 0.8 %.
 
+use dfibsph::backend::BackendKind;
 use dfibsph::case;
 use dfibsph::particles::Kind;
 use dfibsph::probes::line;
@@ -38,10 +39,23 @@ end_time = 4
 
 #[test]
 fn tank_at_rest_keeps_hydrostatic_pressure() {
+    tank_at_rest_on(BackendKind::Fast);
+}
+
+/// The same tank on the GPU backend (`tests/gpu.rs` says what it needs). On Mesa's
+/// software adapter it runs for about 40 minutes, past the suite's budget, so it runs
+/// with `cargo test --release --test hydrostatic -- --ignored`.
+#[test]
+#[ignore]
+fn tank_at_rest_keeps_hydrostatic_pressure_on_the_gpu() {
+    tank_at_rest_on(BackendKind::Gpu);
+}
+
+fn tank_at_rest_on(backend: BackendKind) {
     let c = case::parse(TANK, "hydrostatic").unwrap();
     let g = -c.derived.gravity[1];
     let depth = c.tank.water_depth;
-    let mut s = Solver::new(&c);
+    let mut s = Solver::with_backend(&c, backend).unwrap();
     let dx = c.numerics.dx;
     let probes = [0.2, 0.6, 1.0, 1.4, 1.8].map(|xp| DVec2::new(xp, 2.0 * dx));
     let (mut sum, mut n) = ([0.0; 5], 0);

@@ -263,18 +263,7 @@ impl<E: Evaluator> Backend for HostBackend<E> {
             .min_by_key(|&i| p.id[i]);
         self.lap(Phase::Elementwise, t);
         let i = found?;
-        let quantity = if !p.x[i].is_finite() {
-            "position is not finite".to_string()
-        } else if !p.v[i].is_finite() {
-            "velocity is not finite".to_string()
-        } else if !p.rho[i].is_finite() {
-            "density is not finite".to_string()
-        } else {
-            format!(
-                "density ratio {:.4} outside numerics.density_ratio_band [{lo}, {hi}] ({:?})",
-                p.rho[i], p.kind[i]
-            )
-        };
+        let quantity = BadParticle::quantity(p.x[i], p.v[i], p.rho[i], p.kind[i], band);
         Some(BadParticle {
             id: p.id[i],
             x: p.x[i],
@@ -283,20 +272,7 @@ impl<E: Evaluator> Backend for HostBackend<E> {
     }
 
     fn fastest(&self) -> Option<FastestParticle> {
-        let p = &self.particles;
-        let i = (0..p.len())
-            .filter(|&i| p.kind[i].moves() && p.eta[i] < 1.0)
-            .max_by(|&a, &b| {
-                p.acc[a]
-                    .length()
-                    .total_cmp(&p.acc[b].length())
-                    .then(p.id[b].cmp(&p.id[a]))
-            })?;
-        Some(FastestParticle {
-            id: p.id[i],
-            x: p.x[i],
-            acceleration: p.acc[i].length(),
-        })
+        fastest_of(&self.particles)
     }
 
     fn profile(&self) -> Profile {
@@ -326,6 +302,23 @@ impl<E: Evaluator> Backend for HostBackend<E> {
             + self.evaluator.bytes();
         total as f64 / n as f64
     }
+}
+
+/// The freely moving particle with the largest acceleration (ties: the lowest id).
+pub fn fastest_of(p: &Particles) -> Option<FastestParticle> {
+    let i = (0..p.len())
+        .filter(|&i| p.kind[i].moves() && p.eta[i] < 1.0)
+        .max_by(|&a, &b| {
+            p.acc[a]
+                .length()
+                .total_cmp(&p.acc[b].length())
+                .then(p.id[b].cmp(&p.id[a]))
+        })?;
+    Some(FastestParticle {
+        id: p.id[i],
+        x: p.x[i],
+        acceleration: p.acc[i].length(),
+    })
 }
 
 /// Wrap positions into [0, period) along periodic axes and remove particles that left

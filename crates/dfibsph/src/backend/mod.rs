@@ -19,13 +19,20 @@
 //!   the scheme's passes one by one (`scheme::Scheme::evaluate`); the plain reading of
 //!   the equations, kept to test the fast backend against.
 //!
-//! Both run on the host (`host::HostBackend`, which holds what they share: the particle
+//! - `gpu` (`gpu/`, with the cargo feature `gpu`): the whole step on a GPU through
+//!   wgpu, the state on the device between outputs.
+//!
+//! The first two run on the host (`host::HostBackend`, which holds what they share: the particle
 //! arrays and the elementwise stages); they differ in their `host::Evaluator`.
 
 pub mod fast;
+#[cfg(feature = "gpu")]
+pub mod gpu;
 pub mod host;
 pub mod profile;
 pub mod reference;
+#[cfg(test)]
+pub(crate) mod testing;
 
 use crate::body::forcing::{BodyForce, Forcing, PredictorBody};
 pub use crate::body::shape::Outline;
@@ -79,6 +86,31 @@ pub struct BadParticle {
     pub quantity: String,
 }
 
+impl BadParticle {
+    /// What is wrong with a particle's state (position, velocity, density; density
+    /// `band`), for the message.
+    pub fn quantity(
+        x: DVec2,
+        v: DVec2,
+        rho: f64,
+        kind: crate::particles::Kind,
+        band: [f64; 2],
+    ) -> String {
+        let [lo, hi] = band;
+        if !x.is_finite() {
+            "position is not finite".to_string()
+        } else if !v.is_finite() {
+            "velocity is not finite".to_string()
+        } else if !rho.is_finite() {
+            "density is not finite".to_string()
+        } else {
+            format!(
+                "density ratio {rho:.4} outside numerics.density_ratio_band [{lo}, {hi}] ({kind:?})"
+            )
+        }
+    }
+}
+
 /// The particle with the largest acceleration among the freely moving ones (the one that
 /// sets dt_f), for the message of a time step below the floor.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -92,6 +124,12 @@ pub struct FastestParticle {
 pub trait Backend: Send {
     /// The backend's name, as `--backend` takes it.
     fn name(&self) -> &'static str;
+    /// Make room for `n` particles before an upload: an error names what does not fit
+    /// (device memory on a GPU). Host backends grow as they go.
+    fn reserve(&mut self, n: usize) -> Result<(), String> {
+        let _ = n;
+        Ok(())
+    }
     /// Take over a particle state and evaluate its rates. At the `start` of a run both
     /// Beeman history levels are set to them (a^(n-1) = a^n); a resumed state keeps its
     /// own history.
@@ -140,6 +178,11 @@ pub trait Backend: Send {
     fn bytes_per_particle(&self) -> f64;
     /// Wall time per phase since the state was uploaded.
     fn profile(&self) -> profile::Profile;
+    /// Bytes moved between host and device memory per step, on average since the
+    /// upload; None for a backend whose state lives in host memory.
+    fn traffic_per_step(&self) -> Option<f64> {
+        None
+    }
 }
 
 /// The backends `--backend` offers.
@@ -148,21 +191,28 @@ pub enum BackendKind {
     #[default]
     Fast,
     Reference,
+    /// The GPU backend (`gpu`).
+    Gpu,
+    /// The GPU backend when an adapter that can run it is present, else `fast`.
+    Auto,
 }
 
 impl BackendKind {
-    pub const NAMES: [&'static str; 2] = ["fast", "reference"];
+    pub const NAMES: [&'static str; 4] = ["fast", "reference", "gpu", "auto"];
 
     pub fn name(self) -> &'static str {
         match self {
             BackendKind::Fast => "fast",
             BackendKind::Reference => "reference",
+            BackendKind::Gpu => "gpu",
+            BackendKind::Auto => "auto",
         }
     }
 
-    /// A new backend of this kind for a case's setting.
-    pub fn make(self, setting: Setting) -> Box<dyn Backend> {
-        match self {
+    /// A new backend of this kind for a case's setting; for `gpu`, the reason when no
+    /// adapter can run it. `auto` gives the GPU backend when one can, else `fast`.
+    pub fn make(self, setting: Setting) -> Result<Box<dyn Backend>, String> {
+        Ok(match self {
             BackendKind::Fast => Box::new(host::HostBackend::new(
                 setting,
                 fast::FastEvaluator::new(&setting),
@@ -171,8 +221,53 @@ impl BackendKind {
                 setting,
                 reference::ReferenceEvaluator::new(&setting),
             )),
+            BackendKind::Gpu => make_gpu(setting)?,
+            BackendKind::Auto => match make_gpu(setting) {
+                Ok(b) => b,
+                Err(_) => BackendKind::Fast.make(setting)?,
+            },
+        })
+    }
+}
+
+impl BackendKind {
+    /// `auto` made definite (`gpu` when an adapter can run it, else `fast`), with a line
+    /// that says which was chosen and why; `gpu` with a line naming its adapter.
+    pub fn resolve(self) -> (BackendKind, Option<String>) {
+        match self {
+            BackendKind::Auto => match gpu_adapter() {
+                Ok(a) => (BackendKind::Gpu, Some(format!("backend auto: gpu, on {a}"))),
+                Err(e) => (BackendKind::Fast, Some(format!("backend auto: fast ({e})"))),
+            },
+            BackendKind::Gpu => (
+                BackendKind::Gpu,
+                gpu_adapter().ok().map(|a| format!("backend gpu: on {a}")),
+            ),
+            k => (k, None),
         }
     }
+}
+
+#[cfg(feature = "gpu")]
+fn gpu_adapter() -> Result<String, String> {
+    gpu::probe().map_err(|e| e.to_string())
+}
+
+#[cfg(not(feature = "gpu"))]
+fn gpu_adapter() -> Result<String, String> {
+    Err("this build of dfibsph has no gpu backend (cargo feature `gpu`)".into())
+}
+
+#[cfg(feature = "gpu")]
+fn make_gpu(setting: Setting) -> Result<Box<dyn Backend>, String> {
+    gpu::GpuBackend::open(setting)
+        .map(|b| Box::new(b) as Box<dyn Backend>)
+        .map_err(|e| e.to_string())
+}
+
+#[cfg(not(feature = "gpu"))]
+fn make_gpu(_setting: Setting) -> Result<Box<dyn Backend>, String> {
+    Err("this build of dfibsph has no gpu backend (cargo feature `gpu`)".into())
 }
 
 impl std::str::FromStr for BackendKind {
@@ -181,6 +276,8 @@ impl std::str::FromStr for BackendKind {
         match s {
             "fast" => Ok(BackendKind::Fast),
             "reference" => Ok(BackendKind::Reference),
+            "gpu" => Ok(BackendKind::Gpu),
+            "auto" => Ok(BackendKind::Auto),
             _ => Err(format!(
                 "unknown backend `{s}`; expected one of: {}",
                 Self::NAMES.join(", ")

@@ -1,0 +1,149 @@
+//! Each GPU kernel against its CPU function, on small particle sets: the corrected
+//! gradient of a linear field, the Laplacian of a quadratic field, and the whole pair
+//! loop of the rates against the reference backend for every scheme option.
+//! They need a GPU adapter with f64 shaders; Mesa's lavapipe (`mesa-vulkan-drivers`)
+//! is one, and `.ci/run` installs it.
+
+use super::*;
+use crate::backend::host::HostBackend;
+use crate::backend::reference::ReferenceEvaluator;
+use crate::backend::testing::{body, particles, setting};
+use crate::equations::correction::CorrectionMode;
+use crate::equations::momentum::BodyNoSlip;
+
+fn open(s: Setting) -> GpuBackend {
+    GpuBackend::open(s).unwrap_or_else(|e| {
+        panic!("{e}: the GPU tests need an adapter (Mesa's lavapipe: mesa-vulkan-drivers)")
+    })
+}
+
+/// The state after an upload, whose level-n rates are the rates of the state.
+fn rates_on(b: &mut dyn Backend, p: &Particles, bodies: &[BodyKinematics]) -> Particles {
+    b.reserve(p.len()).unwrap();
+    b.upload(p.clone(), bodies, true);
+    let mut out = b.download();
+    let order = out.id_order();
+    out.permute(&order);
+    out
+}
+
+/// A regular lattice of fluid particles at rest density, velocity `v(x)`.
+fn lattice(n: usize, dx: f64, v: impl Fn(DVec2) -> DVec2) -> Particles {
+    let mut p = Particles::default();
+    for iy in 0..n {
+        for ix in 0..n {
+            let x = DVec2::new(ix as f64, iy as f64) * dx;
+            p.push(Kind::Fluid, x, v(x), dx * dx, 1.0);
+        }
+    }
+    p
+}
+
+/// Slots at least a support (2.4 dx) from every edge of an n x n lattice.
+fn interior(p: &Particles, n: usize, dx: f64) -> Vec<usize> {
+    let (lo, hi) = (2.5 * dx, (n as f64 - 3.5) * dx);
+    (0..p.len())
+        .filter(|&i| p.x[i].min_element() > lo && p.x[i].max_element() < hi)
+        .collect()
+}
+
+#[test]
+fn corrected_gradient_of_a_linear_field_is_exact() {
+    let (n, dx) = (24, 0.04);
+    let mut p = particles(n, dx);
+    let grad = DVec2::new(0.02, -0.03);
+    for i in 0..p.len() {
+        p.kind[i] = Kind::Fluid;
+        p.rho[i] = 1.0 + grad.dot(p.x[i]);
+    }
+    let s = setting(dx, n, CorrectionMode::All, BodyNoSlip::Plain, DVec2::ZERO);
+    let mut g = open(s);
+    rates_on(&mut g, &p, &[]);
+    let got = g.density_gradients();
+    let inner = interior(&p, n, dx);
+    assert!(inner.len() > 200);
+    for i in inner {
+        assert!(
+            (got[i] - grad).length() < 1e-9 * grad.length(),
+            "{i}: {}",
+            got[i]
+        );
+    }
+}
+
+#[test]
+fn laplacian_of_a_quadratic_field() {
+    // u = (x^2 + y^2, x y - 3 y^2): nabla^2 u = (4, -6); with p = 0 and no gravity the
+    // acceleration is the viscous term alone, nu nabla^2 u (Eq. 7)
+    let (n, dx) = (30, 0.04);
+    let p = lattice(n, dx, |x| {
+        let c = x - DVec2::splat(0.6);
+        DVec2::new(c.x * c.x + c.y * c.y, c.x * c.y - 3.0 * c.y * c.y)
+    });
+    let mut s = setting(dx, n, CorrectionMode::All, BodyNoSlip::Plain, DVec2::ZERO);
+    s.scheme.gravity = DVec2::ZERO;
+    let nu = s.scheme.nu;
+    let want = nu * DVec2::new(4.0, -6.0);
+    let got = rates_on(&mut open(s), &p, &[]);
+    let cpu = rates_on(
+        &mut HostBackend::new(s, ReferenceEvaluator::new(&s)),
+        &p,
+        &[],
+    );
+    for i in interior(&p, n, dx) {
+        // the same tolerance as the CPU term's test (`momentum::tests`)
+        assert!(
+            (got.acc[i] - want).length() < 0.02 * want.length(),
+            "{i}: {}",
+            got.acc[i]
+        );
+        assert!((got.acc[i] - cpu.acc[i]).length() < 1e-12 * want.length());
+    }
+}
+
+/// Largest difference of two sets of rates, relative to the largest rate.
+fn worst(a: &Particles, b: &Particles) -> (f64, f64) {
+    let scale_a = a.acc.iter().map(|v| v.length()).fold(0.0, f64::max);
+    let scale_d = a.drho.iter().map(|v| v.abs()).fold(0.0, f64::max);
+    let da = (0..a.len())
+        .map(|i| (a.acc[i] - b.acc[i]).length())
+        .fold(0.0, f64::max);
+    let dd = (0..a.len())
+        .map(|i| (a.drho[i] - b.drho[i]).abs())
+        .fold(0.0, f64::max);
+    (da / scale_a, dd / scale_d)
+}
+
+#[test]
+fn rates_agree_with_the_reference_backend() {
+    let (n, dx) = (30, 0.04);
+    let p = particles(n, dx);
+    let bodies = body(n, dx);
+    for period in [DVec2::ZERO, DVec2::new(n as f64 * dx, 0.0)] {
+        for mode in [
+            CorrectionMode::None,
+            CorrectionMode::OutsideBodies,
+            CorrectionMode::AwayFromBodies,
+            CorrectionMode::All,
+        ] {
+            for slip in [
+                BodyNoSlip::Plain,
+                BodyNoSlip::Extrapolated,
+                BodyNoSlip::Quadratic,
+            ] {
+                let s = setting(dx, n, mode, slip, period);
+                let got = rates_on(&mut open(s), &p, &bodies);
+                let cpu = rates_on(
+                    &mut HostBackend::new(s, ReferenceEvaluator::new(&s)),
+                    &p,
+                    &bodies,
+                );
+                let (da, dd) = worst(&cpu, &got);
+                assert!(
+                    da < 1e-11 && dd < 1e-11,
+                    "{mode:?} {slip:?} period {period}: acc {da:e}, drho {dd:e}"
+                );
+            }
+        }
+    }
+}
