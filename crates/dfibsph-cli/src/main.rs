@@ -502,6 +502,10 @@ fn estimate(
 fn print_estimate(what: &str, e: &bench::Estimate, particle_steps: f64, timed: Option<&str>) {
     let seconds = e.seconds(particle_steps);
     let threads = e.timing.threads;
+    let place = match e.backend {
+        BackendKind::Gpu => "the GPU".to_string(),
+        _ => format!("{threads} thread{}", if threads == 1 { "" } else { "s" }),
+    };
     let mut on = String::new();
     if let Some(name) = timed {
         on += &format!(" on {name}");
@@ -513,17 +517,15 @@ fn print_estimate(what: &str, e: &bench::Estimate, particle_steps: f64, timed: O
         );
     }
     println!(
-        "estimated wall time: {} on {threads} thread{} (measured {:.2e} particle-steps/s here{on})",
+        "estimated wall time: {} on {place} (measured {:.2e} particle-steps/s here{on})",
         bench::format_duration(seconds),
-        if threads == 1 { "" } else { "s" },
         e.timing.rate(),
     );
     if seconds > 86400.0 {
         eprintln!(
-            "warning: {what} will take about {} on {threads} thread{}, more than a day: \
+            "warning: {what} will take about {} on {place}, more than a day: \
              a larger numerics.dx, fewer periods or more threads shorten it",
             bench::format_duration(seconds),
-            if threads == 1 { "" } else { "s" },
         );
     }
 }

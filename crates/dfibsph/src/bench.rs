@@ -100,6 +100,8 @@ pub struct Estimate {
     pub dx: f64,
     /// Whether a coarser copy was timed.
     pub coarsened: bool,
+    /// The backend timed.
+    pub backend: BackendKind,
 }
 
 impl Estimate {
@@ -164,6 +166,7 @@ pub fn estimate_rate(
         timing,
         dx,
         coarsened,
+        backend: opts.backend,
     })
 }
 

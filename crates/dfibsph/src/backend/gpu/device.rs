@@ -235,6 +235,12 @@ impl Gpu {
         })
     }
 
+    /// The adapter's largest storage-buffer binding, in bytes.
+    #[cfg(test)]
+    pub fn max_binding(&self) -> u64 {
+        self.limits.max_storage_buffer_binding_size
+    }
+
     pub fn adapter_name(&self) -> String {
         describe(&self.info)
     }

@@ -147,3 +147,27 @@ fn rates_agree_with_the_reference_backend() {
         }
     }
 }
+
+/// A state too large for the adapter is refused with one line that names the particle
+/// count and the memory asked for, before anything is allocated.
+#[test]
+fn a_state_too_large_is_refused_with_its_size() {
+    let s = setting(
+        0.04,
+        10,
+        CorrectionMode::None,
+        BodyNoSlip::Plain,
+        DVec2::ZERO,
+    );
+    let mut g = open(s);
+    // the correction matrices take 96 bytes a particle, the largest array
+    let n = (g.gpu.max_binding() / 96 + 1) as usize;
+    let e = g.reserve(n).unwrap_err();
+    assert!(
+        e.starts_with(&format!("out of GPU memory: {n} particles ask for ")),
+        "{e}"
+    );
+    assert!(e.contains("MiB") && !e.contains('\n'), "{e}");
+    // and a state that fits is still taken afterwards
+    g.reserve(1000).unwrap();
+}
