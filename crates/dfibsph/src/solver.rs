@@ -246,7 +246,7 @@ impl Solver {
         let mut particles = init.particles;
         let bodies = kinematics(&s.bodies, 0.0);
         assign_volume_of_solid(&mut particles, &bodies, s.forcing);
-        s.backend.reserve(particles.len())?;
+        s.backend.reserve(particles.len(), bodies.len())?;
         s.backend.upload(particles, &bodies, true);
         s.progress.body_samples = s.sample_bodies(&vec![BodyForce::default(); s.bodies.len()]);
         Ok(s)
@@ -437,7 +437,7 @@ impl Solver {
         self.observed = OnceLock::new();
         self.progress = s.progress;
         let bodies = kinematics(&self.bodies, self.progress.time);
-        self.backend.reserve(s.particles.len())?;
+        self.backend.reserve(s.particles.len(), bodies.len())?;
         self.backend.upload(s.particles, &bodies, false);
         Ok(())
     }

@@ -124,10 +124,10 @@ pub struct FastestParticle {
 pub trait Backend: Send {
     /// The backend's name, as `--backend` takes it.
     fn name(&self) -> &'static str;
-    /// Make room for `n` particles before an upload: an error names what does not fit
-    /// (device memory on a GPU). Host backends grow as they go.
-    fn reserve(&mut self, n: usize) -> Result<(), String> {
-        let _ = n;
+    /// Make room for `n` particles and `bodies` bodies before an upload: an error names
+    /// what does not fit (device memory on a GPU). Host backends grow as they go.
+    fn reserve(&mut self, n: usize, bodies: usize) -> Result<(), String> {
+        let _ = (n, bodies);
         Ok(())
     }
     /// Take over a particle state and evaluate its rates. At the `start` of a run both

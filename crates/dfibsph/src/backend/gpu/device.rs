@@ -246,13 +246,7 @@ impl Gpu {
     }
 
     /// Buffers for `n` particles, `cells` cells, `blocks` workgroups of slots.
-    pub fn allocate(
-        &self,
-        n: usize,
-        cells: usize,
-        blocks: usize,
-        _bodies: usize,
-    ) -> Result<Buffers, GpuError> {
+    pub fn allocate(&self, n: usize, cells: usize, blocks: usize) -> Result<Buffers, GpuError> {
         let n = n.max(1);
         let sizes: [(&str, usize); BINDINGS] = [
             ("fp", layout::f::LEN * 8),

@@ -210,8 +210,7 @@ impl GpuBackend {
         }
         let cells = self.grid.n_cells();
         let blocks = n.div_ceil(WG as usize);
-        let bodies = 64;
-        self.buffers = Some(self.gpu.allocate(n, cells, blocks, bodies)?);
+        self.buffers = Some(self.gpu.allocate(n, cells, blocks)?);
         self.capacity = n;
         Ok(())
     }
@@ -252,7 +251,13 @@ impl Backend for GpuBackend {
         "gpu"
     }
 
-    fn reserve(&mut self, n: usize) -> Result<(), String> {
+    fn reserve(&mut self, n: usize, bodies: usize) -> Result<(), String> {
+        if bodies > device::MAX_BODIES {
+            return Err(format!(
+                "the gpu backend takes at most {} bodies, the case has {bodies}",
+                device::MAX_BODIES
+            ));
+        }
         self.allocate(n).map_err(|e| e.to_string())
     }
 

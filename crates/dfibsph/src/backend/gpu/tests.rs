@@ -19,7 +19,7 @@ fn open(s: Setting) -> GpuBackend {
 
 /// The state after an upload, whose level-n rates are the rates of the state.
 fn rates_on(b: &mut dyn Backend, p: &Particles, bodies: &[BodyKinematics]) -> Particles {
-    b.reserve(p.len()).unwrap();
+    b.reserve(p.len(), bodies.len()).unwrap();
     b.upload(p.clone(), bodies, true);
     let mut out = b.download();
     let order = out.id_order();
@@ -162,12 +162,16 @@ fn a_state_too_large_is_refused_with_its_size() {
     let mut g = open(s);
     // the correction matrices take 96 bytes a particle, the largest array
     let n = (g.gpu.max_binding() / 96 + 1) as usize;
-    let e = g.reserve(n).unwrap_err();
+    let e = g.reserve(n, 1).unwrap_err();
     assert!(
         e.starts_with(&format!("out of GPU memory: {n} particles ask for ")),
         "{e}"
     );
     assert!(e.contains("MiB") && !e.contains('\n'), "{e}");
     // and a state that fits is still taken afterwards
-    g.reserve(1000).unwrap();
+    g.reserve(1000, 1).unwrap();
+    assert!(g
+        .reserve(1000, 17)
+        .unwrap_err()
+        .contains("at most 16 bodies"));
 }
