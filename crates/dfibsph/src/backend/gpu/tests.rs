@@ -175,3 +175,50 @@ fn a_state_too_large_is_refused_with_its_size() {
         .unwrap_err()
         .contains("at most 16 bodies"));
 }
+
+/// The elementwise stages after a step (`after_step`): damping layers
+/// (`boundary::damping`, its decay function through the series for exp), the removal of
+/// particles that left the domain, the volume of solid and the capture of fluid inside a
+/// body, against the host backend's.
+#[test]
+fn after_step_agrees_with_the_host_backend() {
+    let (n, dx) = (30, 0.04);
+    let mut p = particles(n, dx);
+    // two particles out of the domain (removed), one inside the body's outline (captured)
+    p.x[100] = DVec2::new(-0.5, 0.3);
+    p.x[400] = DVec2::new(0.3, 5.0);
+    let bodies = body(n, dx);
+    let s = setting(dx, n, CorrectionMode::None, BodyNoSlip::Plain, DVec2::ZERO);
+    let length = n as f64 * dx;
+    let layers = crate::boundary::damping::DampingLayer::pair(0, length, 0.3 * length);
+    let mut cpu = HostBackend::new(s, ReferenceEvaluator::new(&s));
+    let mut gpu = open(s);
+    let after = |b: &mut dyn Backend| {
+        b.reserve(p.len(), 1).unwrap();
+        b.upload(p.clone(), &bodies, true);
+        let counts = b.after_step(&layers, &bodies, Forcing::Volume);
+        let mut q = b.download();
+        let mut order: Vec<u32> = (0..q.len() as u32).collect();
+        order.sort_by_key(|&k| q.id[k as usize]);
+        q.permute(&order);
+        (counts, b.counts(), q)
+    };
+    let (c_cpu, k_cpu, q_cpu) = after(&mut cpu);
+    let (c_gpu, k_gpu, q_gpu) = after(&mut gpu);
+    assert_eq!(c_cpu, c_gpu);
+    assert_eq!(c_cpu.0, 2);
+    assert!(c_cpu.1 > 0, "no fluid captured");
+    assert_eq!(k_cpu, k_gpu);
+    assert_eq!(q_cpu.id, q_gpu.id);
+    assert_eq!(q_cpu.kind, q_gpu.kind);
+    assert_eq!(q_cpu.owner, q_gpu.owner);
+    assert_eq!(q_cpu.eta, q_gpu.eta);
+    let damped = (0..q_cpu.len())
+        .filter(|&i| q_cpu.v[i] != p.v[q_cpu.id[i] as usize])
+        .count();
+    assert!(damped > 100, "{damped} damped");
+    for i in 0..q_cpu.len() {
+        assert!((q_cpu.v[i] - q_gpu.v[i]).length() < 1e-14, "{i}");
+        assert_eq!(q_cpu.x[i], q_gpu.x[i]);
+    }
+}
