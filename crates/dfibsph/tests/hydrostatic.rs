@@ -43,8 +43,9 @@ fn tank_at_rest_keeps_hydrostatic_pressure() {
 }
 
 /// The same tank on the GPU backend (`tests/gpu.rs` says what it needs). On Mesa's
-/// software adapter it runs for about 40 minutes, past the suite's budget, so it runs
-/// with `cargo test --release --test hydrostatic -- --ignored`.
+/// software adapter it ran for 2,257 s, past the suite's budget, so it runs with
+/// `cargo test --release --test hydrostatic -- --ignored`; measured there: 0.066 %,
+/// 0.009 %, 0.852 %, 0.009 %, 0.066 % of rho g L, as on the CPU.
 #[test]
 #[ignore]
 fn tank_at_rest_keeps_hydrostatic_pressure_on_the_gpu() {
