@@ -26,8 +26,14 @@ for c in munged slurmctld slurmd sbatch squeue sinfo scontrol scancel; do
     command -v "$c" >/dev/null || fail "$c not found: apt-get install slurmctld slurmd slurm-client munge"
 done
 
-cargo build --release -p dfibsph-cli >&2
-bin=$(realpath "${CARGO_TARGET_DIR:-target}/release/dfibsph")
+# DFIBSPH_BIN: an already built binary of this checkout (.ci/run passes the one its test
+# build made); else build it here
+if [ -n "${DFIBSPH_BIN:-}" ]; then
+    bin=$(realpath "$DFIBSPH_BIN")
+else
+    cargo build --release -p dfibsph-cli >&2
+    bin=$(realpath "${CARGO_TARGET_DIR:-target}/release/dfibsph")
+fi
 [ -x "$bin" ] || fail "no dfibsph binary at $bin"
 
 t=$(mktemp -d /tmp/dfibsph-slurm-test.XXXXXX)
