@@ -49,7 +49,6 @@ pub struct GpuBackend {
     fp: Vec<f64>,
     ip: Vec<u32>,
     rows: Vec<f64>,
-    n_bodies: usize,
     /// Bytes moved between host and device since the upload, and steps since.
     traffic: std::cell::Cell<(u64, u64)>,
 }
@@ -107,7 +106,6 @@ impl GpuBackend {
             fp,
             ip,
             rows: Vec::new(),
-            n_bodies: 0,
             traffic: std::cell::Cell::new((0, 0)),
         })
     }
@@ -275,7 +273,6 @@ impl Backend for GpuBackend {
             particles.count(Kind::Wall),
             particles.count(Kind::Body),
         ];
-        self.n_bodies = bodies.len();
         self.rows = vec![0.0; body::STRIDE * bodies.len().max(1)];
         self.ip[i::N] = n as u32;
         self.ip[i::N_BODIES] = bodies.len() as u32;
