@@ -161,6 +161,8 @@ fn join_window_values(mut args: Vec<std::ffi::OsString>) -> Vec<std::ffi::OsStri
 
 fn main() -> ExitCode {
     default_sigpipe();
+    #[cfg(feature = "gpu")]
+    dfibsph_gpu::provide();
     let cli = Cli::parse_from(join_window_values(std::env::args_os().collect()));
     match cli.command {
         Command::Run {

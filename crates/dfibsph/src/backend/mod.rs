@@ -19,20 +19,21 @@
 //!   the scheme's passes one by one (`scheme::Scheme::evaluate`); the plain reading of
 //!   the equations, kept to test the fast backend against.
 //!
-//! - `gpu` (`gpu/`, with the cargo feature `gpu`): the whole step on a GPU through
-//!   wgpu, the state on the device between outputs.
+//! - `gpu` (the crate `dfibsph-gpu`): the whole step on a GPU through wgpu, the state on
+//!   the device between outputs. It lives in a crate of its own so that what does not
+//!   run on a GPU does not link wgpu; a program offers it by calling `provide_gpu` once
+//!   (`dfibsph_gpu::provide()`), and until then `gpu` answers that this build has none.
 //!
 //! The first two run on the host (`host::HostBackend`, which holds what they share: the particle
 //! arrays and the elementwise stages); they differ in their `host::Evaluator`.
 
 pub mod fast;
-#[cfg(feature = "gpu")]
-pub mod gpu;
 pub mod host;
 pub mod profile;
 pub mod reference;
-#[cfg(test)]
-pub(crate) mod testing;
+#[cfg(any(test, feature = "testing"))]
+#[doc(hidden)]
+pub mod testing;
 
 use crate::body::forcing::{BodyForce, Forcing, PredictorBody};
 pub use crate::body::shape::Outline;
@@ -248,26 +249,36 @@ impl BackendKind {
     }
 }
 
-#[cfg(feature = "gpu")]
-fn gpu_adapter() -> Result<String, String> {
-    gpu::probe().map_err(|e| e.to_string())
+/// A GPU backend that another crate supplies: how to name the adapter it would run on,
+/// and how to open one for a case's setting. Each says why, in one line, when it can't.
+#[derive(Clone, Copy, Debug)]
+pub struct GpuProvider {
+    pub probe: fn() -> Result<String, String>,
+    pub open: fn(Setting) -> Result<Box<dyn Backend>, String>,
 }
 
-#[cfg(not(feature = "gpu"))]
-fn gpu_adapter() -> Result<String, String> {
-    Err("this build of dfibsph has no gpu backend (cargo feature `gpu`)".into())
+static GPU_PROVIDER: std::sync::OnceLock<GpuProvider> = std::sync::OnceLock::new();
+
+/// Offers a GPU backend to `BackendKind::Gpu` and `Auto` for the rest of the process.
+/// The first provider stays; later calls change nothing.
+pub fn provide_gpu(provider: GpuProvider) {
+    let _ = GPU_PROVIDER.set(provider);
 }
 
-#[cfg(feature = "gpu")]
+const NO_GPU_BACKEND: &str = "this build of dfibsph has no gpu backend (the crate dfibsph-gpu)";
+
+fn gpu_adapter() -> Result<String, String> {
+    GPU_PROVIDER
+        .get()
+        .ok_or_else(|| NO_GPU_BACKEND.to_string())
+        .and_then(|p| (p.probe)())
+}
+
 fn make_gpu(setting: Setting) -> Result<Box<dyn Backend>, String> {
-    gpu::GpuBackend::open(setting)
-        .map(|b| Box::new(b) as Box<dyn Backend>)
-        .map_err(|e| e.to_string())
-}
-
-#[cfg(not(feature = "gpu"))]
-fn make_gpu(_setting: Setting) -> Result<Box<dyn Backend>, String> {
-    Err("this build of dfibsph has no gpu backend (cargo feature `gpu`)".into())
+    GPU_PROVIDER
+        .get()
+        .ok_or_else(|| NO_GPU_BACKEND.to_string())
+        .and_then(|p| (p.open)(setting))
 }
 
 impl std::str::FromStr for BackendKind {

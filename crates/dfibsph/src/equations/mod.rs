@@ -127,8 +127,9 @@ pub fn kernel_gradient<V: Vector>(f: V::S, x_ij: V) -> V {
     x_ij * -f
 }
 
-#[cfg(test)]
-pub(crate) mod testing {
+#[cfg(any(test, feature = "testing"))]
+#[doc(hidden)]
+pub mod testing {
     //! Hand-made particle sets for the equations' exact-result tests.
     use crate::kernel::Wendland;
     use crate::neighbours::{CellGrid, CellList, NeighbourList};

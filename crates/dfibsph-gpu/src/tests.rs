@@ -5,11 +5,11 @@
 //! is one, and `.ci/run` installs it.
 
 use super::*;
-use crate::backend::host::HostBackend;
-use crate::backend::reference::ReferenceEvaluator;
-use crate::backend::testing::{body, particles, setting};
-use crate::equations::correction::CorrectionMode;
-use crate::equations::momentum::BodyNoSlip;
+use dfibsph::backend::host::HostBackend;
+use dfibsph::backend::reference::ReferenceEvaluator;
+use dfibsph::backend::testing::{body, particles, setting};
+use dfibsph::equations::correction::CorrectionMode;
+use dfibsph::equations::momentum::BodyNoSlip;
 
 fn open(s: Setting) -> GpuBackend {
     GpuBackend::open(s).unwrap_or_else(|e| {
@@ -190,7 +190,7 @@ fn after_step_agrees_with_the_host_backend() {
     let bodies = body(n, dx);
     let s = setting(dx, n, CorrectionMode::None, BodyNoSlip::Plain, DVec2::ZERO);
     let length = n as f64 * dx;
-    let layers = crate::boundary::damping::DampingLayer::pair(0, length, 0.3 * length);
+    let layers = dfibsph::boundary::damping::DampingLayer::pair(0, length, 0.3 * length);
     let mut cpu = HostBackend::new(s, ReferenceEvaluator::new(&s));
     let mut gpu = open(s);
     let after = |b: &mut dyn Backend| {

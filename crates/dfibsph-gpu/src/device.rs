@@ -1,11 +1,11 @@
 //! The wgpu side of the GPU backend: the adapter and device, the compiled kernels, the
 //! device buffers of a particle state and the transfers to and from them.
 
-use super::kind_of;
-use super::layout::{self, WG};
-use crate::equations::correction::CorrectionMode;
-use crate::equations::momentum::BodyNoSlip;
-use crate::particles::Particles;
+use crate::kind_of;
+use crate::layout::{self, WG};
+use dfibsph::equations::correction::CorrectionMode;
+use dfibsph::equations::momentum::BodyNoSlip;
+use dfibsph::particles::Particles;
 use glam::DVec2;
 use std::collections::HashMap;
 

@@ -1,6 +1,7 @@
 //! The GPU backend against the CPU backend, on small cases: the validation case's
 //! in-line force and Morison coefficients, a tank at rest, the same run twice on the
-//! same adapter, and checkpoints carried between backends. They need a GPU adapter
+//! same adapter, and checkpoints carried between backends (the tank at rest on the GPU is
+//! `tests/hydrostatic.rs`). They need a GPU adapter
 //! with f64 shaders; Mesa's lavapipe (`mesa-vulkan-drivers`, installed by `.ci/run`)
 //! is one, and runs these at about 3e4 particle-steps/s.
 
@@ -26,6 +27,7 @@ fn dutsch(dx: f64) -> Case {
 }
 
 fn solver(c: &Case, kind: BackendKind) -> Solver {
+    dfibsph_gpu::provide();
     Solver::with_backend(c, kind).unwrap_or_else(|e| {
         panic!("{e}: the GPU tests need an adapter (Mesa's lavapipe: mesa-vulkan-drivers)")
     })

@@ -14,18 +14,23 @@
 //!   gradients (Eq. 6) with the wall curvature, and the rates (Eqs. 5-7).
 //! - The scheme options (kernel correction, no-slip) are constants of the compiled
 //!   kernels (`layout::header`).
+//!
+//! A program offers this backend to `dfibsph::backend::BackendKind::{Gpu, Auto}` by
+//! calling `provide()` once at its start; the dfibsph binary does.
 
 mod device;
 pub mod layout;
 
-use super::profile::Profile;
-use super::{Backend, BadParticle, BodyKinematics, FastestParticle, Reductions, Setting, Stage};
-use crate::body::forcing::{BodyForce, Forcing, PredictorBody};
-use crate::boundary::damping::DampingLayer;
-use crate::neighbours::CellGrid;
-use crate::particles::{Kind, Particles};
 pub use device::{probe, GpuError};
 use device::{Buffers, Gpu};
+use dfibsph::backend::profile::Profile;
+use dfibsph::backend::{
+    Backend, BadParticle, BodyKinematics, FastestParticle, Reductions, Setting, Stage,
+};
+use dfibsph::body::forcing::{BodyForce, Forcing, PredictorBody};
+use dfibsph::boundary::damping::DampingLayer;
+use dfibsph::neighbours::CellGrid;
+use dfibsph::particles::{Kind, Particles};
 use glam::DVec2;
 use layout::{body, f, i, WG};
 
@@ -169,7 +174,7 @@ impl GpuBackend {
             row[body::VELOCITY..body::VELOCITY + 2].copy_from_slice(&k.velocity.to_array());
             row[body::ACCELERATION..body::ACCELERATION + 2]
                 .copy_from_slice(&k.acceleration.to_array());
-            let crate::backend::Outline::Circle { radius } = k.outline;
+            let dfibsph::backend::Outline::Circle { radius } = k.outline;
             row[body::RADIUS] = radius;
         }
         self.write_rows();
@@ -459,7 +464,7 @@ impl Backend for GpuBackend {
     }
 
     fn fastest(&self) -> Option<FastestParticle> {
-        crate::backend::host::fastest_of(&self.download())
+        dfibsph::backend::host::fastest_of(&self.download())
     }
 
     fn bytes_per_particle(&self) -> f64 {
@@ -478,6 +483,19 @@ impl Backend for GpuBackend {
         let (b, s) = self.traffic.get();
         Some(b as f64 / s.max(1) as f64)
     }
+}
+
+/// Offers this backend to `BackendKind::Gpu` and `BackendKind::Auto` for the rest of the
+/// process (`dfibsph::backend::provide_gpu`).
+pub fn provide() {
+    dfibsph::backend::provide_gpu(dfibsph::backend::GpuProvider {
+        probe: || probe().map_err(|e| e.to_string()),
+        open: |setting| {
+            GpuBackend::open(setting)
+                .map(|b| Box::new(b) as Box<dyn Backend>)
+                .map_err(|e| e.to_string())
+        },
+    });
 }
 
 /// The particle kind of a kind tag of the kernels (`GONE` slots are filtered out

@@ -3,8 +3,8 @@
 //! fixed at compile time. `header` writes them as WGSL constants ahead of the kernels,
 //! so that each index has one definition, here.
 
-use crate::equations::correction::{CorrectionMode, RENORMALISATION_MIN_EIGENVALUE};
-use crate::equations::momentum::BodyNoSlip;
+use dfibsph::equations::correction::{CorrectionMode, RENORMALISATION_MIN_EIGENVALUE};
+use dfibsph::equations::momentum::BodyNoSlip;
 use std::fmt::Write;
 
 /// Invocations per workgroup.
