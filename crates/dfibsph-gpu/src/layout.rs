@@ -38,11 +38,13 @@ pub mod f {
     pub const DT: usize = 23;
     pub const BAND_LO: usize = 24;
     pub const BAND_HI: usize = 25;
-    /// Damping layers, three slots each: axis, inner edge, wall.
+    /// Damping layers, four slots each: axis, inner edge, wall, and the strength: the
+    /// rate times the step (`Strength::Rate`), or -1 for the paper's factor per step.
     pub const LAYERS: usize = 26;
+    pub const LAYER_SLOTS: usize = 4;
     pub const MAX_LAYERS: usize = 8;
-    pub const LEN: usize = LAYERS + 3 * MAX_LAYERS;
-    pub const NAMES: [(&str, usize); 27] = [
+    pub const LEN: usize = LAYERS + LAYER_SLOTS * MAX_LAYERS;
+    pub const NAMES: [(&str, usize); 28] = [
         ("H", H),
         ("INV_H", INV_H),
         ("NORM", NORM),
@@ -70,6 +72,7 @@ pub mod f {
         ("BAND_LO", BAND_LO),
         ("BAND_HI", BAND_HI),
         ("LAYERS", LAYERS),
+        ("LAYER_SLOTS", LAYER_SLOTS),
     ];
 }
 

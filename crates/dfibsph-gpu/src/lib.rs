@@ -28,7 +28,7 @@ use dfibsph::backend::{
     Backend, BadParticle, BodyKinematics, FastestParticle, Reductions, Setting, Stage,
 };
 use dfibsph::body::forcing::{BodyForce, Forcing, PredictorBody};
-use dfibsph::boundary::damping::DampingLayer;
+use dfibsph::boundary::damping::{DampingLayer, Strength};
 use dfibsph::neighbours::CellGrid;
 use dfibsph::particles::{Kind, Particles};
 use glam::DVec2;
@@ -372,6 +372,7 @@ impl Backend for GpuBackend {
     fn after_step(
         &mut self,
         damping: &[DampingLayer],
+        dt: f64,
         bodies: &[BodyKinematics],
         forcing: Forcing,
     ) -> (usize, usize) {
@@ -381,10 +382,14 @@ impl Backend for GpuBackend {
             f::MAX_LAYERS
         );
         for (k, l) in damping.iter().enumerate() {
-            let s = f::LAYERS + 3 * k;
+            let s = f::LAYERS + f::LAYER_SLOTS * k;
             self.fp[s] = l.axis as f64;
             self.fp[s + 1] = l.inner;
             self.fp[s + 2] = l.wall;
+            self.fp[s + 3] = match l.strength {
+                Strength::PerStep => -1.0,
+                Strength::Rate(r) => r * dt,
+            };
         }
         self.write_fp(f::LAYERS..f::LEN);
         self.ip[i::N_LAYERS] = damping.len() as u32;

@@ -591,8 +591,8 @@ fn sum_final() {
 }
 
 // ---- boundary::damping::apply_damping, host::remove_escaped ----
-// damping::decay: 1 - (exp(s^3.5) - 1) / (e - 1), with exp by its Taylor series
-// (Vulkan has no f64 exp), exact to rounding on [0, 1]
+// damping::ramp: (exp(s^3.5) - 1) / (e - 1) = 1 - Gamma(s), with exp by its Taylor
+// series (Vulkan has no f64 exp), exact to rounding on [-1, 1]
 fn exp_unit(y: f64) -> f64 {
     var term = 1.0lf;
     var sum = 1.0lf;
@@ -602,10 +602,28 @@ fn exp_unit(y: f64) -> f64 {
     }
     return sum;
 }
-fn decay(s0: f64) -> f64 {
+// exp(-y) for y >= 0: halve y into [0, 1], then square back
+fn exp_neg(y0: f64) -> f64 {
+    var y = y0;
+    var n = 0u;
+    loop {
+        if (y <= 1.0lf || n >= 64u) { break; }
+        y = 0.5lf * y;
+        n++;
+    }
+    var e = exp_unit(-y);
+    for (var k = 0u; k < n; k++) { e = e * e; }
+    return e;
+}
+fn ramp(s0: f64) -> f64 {
     let s = clamp(s0, 0.0lf, 1.0lf);
     let s35 = s * s * s * sqrt(s);
-    return 1.0lf - (exp_unit(s35) - 1.0lf) / (2.718281828459045lf - 1.0lf);
+    return (exp_unit(s35) - 1.0lf) / (2.718281828459045lf - 1.0lf);
+}
+// damping::DampingLayer::factor: Gamma(s) per step, or exp(-r dt (1 - Gamma(s)))
+fn layer_factor(s: f64, strength: f64) -> f64 {
+    if (strength < 0.0lf) { return 1.0lf - ramp(s); }
+    return exp_neg(strength * ramp(s));
 }
 
 @compute @workgroup_size(WG)
@@ -617,12 +635,13 @@ fn damp_and_remove(@builtin(global_invocation_id) g: vec3<u32>) {
     var s = xv[i];
     if (m.y == FLUID) {
         for (var k = 0u; k < ip[I_N_LAYERS]; k++) {
-            let axis = u32(fp[F_LAYERS + 3u * k]);
-            let inner = fp[F_LAYERS + 3u * k + 1u];
-            let wall = fp[F_LAYERS + 3u * k + 2u];
+            let row = F_LAYERS + F_LAYER_SLOTS * k;
+            let axis = u32(fp[row]);
+            let inner = fp[row + 1u];
+            let wall = fp[row + 2u];
             let sl = (s[axis] - inner) / (wall - inner);
             if (sl > 0.0lf) {
-                let f = decay(sl);
+                let f = layer_factor(sl, fp[row + 3u]);
                 s = vec4<f64>(s.xy, s.zw * f);
             }
         }

@@ -177,7 +177,7 @@ fn a_state_too_large_is_refused_with_its_size() {
 }
 
 /// The elementwise stages after a step (`after_step`): damping layers
-/// (`boundary::damping`, its decay function through the series for exp), the removal of
+/// (`boundary::damping`, per step and as a rate, through the series for exp), the removal of
 /// particles that left the domain, the volume of solid and the capture of fluid inside a
 /// body, against the host backend's.
 #[test]
@@ -190,13 +190,22 @@ fn after_step_agrees_with_the_host_backend() {
     let bodies = body(n, dx);
     let s = setting(dx, n, CorrectionMode::None, BodyNoSlip::Plain, DVec2::ZERO);
     let length = n as f64 * dx;
-    let layers = dfibsph::boundary::damping::DampingLayer::pair(0, length, 0.3 * length);
+    use dfibsph::boundary::damping::{DampingLayer, Strength};
+    // the paper's layer on x, a rate layer on y (steep: r dt up to 3, so exp_neg halves)
+    let mut layers = DampingLayer::pair(0, length, 0.3 * length, Strength::PerStep).to_vec();
+    layers.extend(DampingLayer::pair(
+        1,
+        length,
+        0.3 * length,
+        Strength::Rate(3e3),
+    ));
+    let dt = 1e-3;
     let mut cpu = HostBackend::new(s, ReferenceEvaluator::new(&s));
     let mut gpu = open(s);
     let after = |b: &mut dyn Backend| {
         b.reserve(p.len(), 1).unwrap();
         b.upload(p.clone(), &bodies, true);
-        let counts = b.after_step(&layers, &bodies, Forcing::Volume);
+        let counts = b.after_step(&layers, dt, &bodies, Forcing::Volume);
         let mut q = b.download();
         let mut order: Vec<u32> = (0..q.len() as u32).collect();
         order.sort_by_key(|&k| q.id[k as usize]);

@@ -1,9 +1,12 @@
 //! The GPU backend against the CPU backend, on small cases: the validation case's
 //! in-line force and Morison coefficients, a tank at rest, the same run twice on the
-//! same adapter, and checkpoints carried between backends (the tank at rest on the GPU is
-//! `tests/hydrostatic.rs`). They need a GPU adapter
+//! same adapter, and checkpoints carried between backends (and, with `--ignored`, the library's
+//! tank at rest). They need a GPU adapter
 //! with f64 shaders; Mesa's lavapipe (`mesa-vulkan-drivers`, installed by `.ci/run`)
 //! is one, and runs these at about 3e4 particle-steps/s.
+
+#[path = "../../dfibsph/tests/shared/tank_at_rest.rs"]
+mod tank_at_rest;
 
 use dfibsph::backend::BackendKind;
 use dfibsph::case::{self, Case};
@@ -165,4 +168,15 @@ fn validation_case_agrees_with_the_cpu() {
     assert!((gpu.c_d / cpu.c_d - 1.0).abs() < 0.01);
     assert!((gpu.c_i / cpu.c_i - 1.0).abs() < 0.01);
     let _ = std::fs::remove_dir_all(&base);
+}
+
+/// The same tank on the GPU backend (what the tests here need is said at the top). On Mesa's
+/// software adapter it ran for 2,257 s, past the suite's budget, so it runs with
+/// `cargo test --release -p dfibsph-gpu --test gpu -- --ignored`; measured there: 0.066 %,
+/// 0.009 %, 0.852 %, 0.009 %, 0.066 % of rho g L, as on the CPU.
+#[test]
+#[ignore]
+fn tank_at_rest_keeps_hydrostatic_pressure_on_the_gpu() {
+    dfibsph_gpu::provide();
+    tank_at_rest::tank_at_rest_on(BackendKind::Gpu);
 }

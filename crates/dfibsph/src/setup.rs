@@ -4,7 +4,7 @@
 
 use crate::body::shape::FillParticle;
 use crate::body::{Body, BodyLayout, Circle, Motion, Oscillation, Stationary};
-use crate::boundary::damping::DampingLayer;
+use crate::boundary::damping::{DampingLayer, Strength};
 use crate::case::{BodyMotion, Case};
 use crate::particles::{Kind, Particles};
 use glam::DVec2;
@@ -177,11 +177,15 @@ pub fn initial_state(case: &Case) -> Initial {
 
     let lz = case.tank.damping_length;
     let mut damping = Vec::new();
+    let strength = match case.tank.damping_rate {
+        Some(r) => Strength::Rate(r),
+        None => Strength::PerStep,
+    };
     if lz > 0.0 {
-        damping.extend(DampingLayer::pair(0, length, lz));
+        damping.extend(DampingLayer::pair(0, length, lz, strength));
         // a cell periodic in y as well gets the frame on all four sides (tank.damping_length)
         if case.tank.periodic_y {
-            damping.extend(DampingLayer::pair(1, height, lz));
+            damping.extend(DampingLayer::pair(1, height, lz, strength));
         }
     }
     let band = (layers as f64 + 1.0) * dx;

@@ -353,7 +353,7 @@ impl Solver {
         let bodies = kinematics(&self.bodies, t_new);
         let (left, captured) = self
             .backend
-            .after_step(&self.damping, &bodies, self.forcing);
+            .after_step(&self.damping, dt, &bodies, self.forcing);
         self.progress.left_domain += left;
         self.progress.captured += captured;
         // 7: rates at the new state for the next step

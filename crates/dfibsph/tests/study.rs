@@ -157,7 +157,28 @@ fn layout_sizes_the_tank_and_refuses_bad_values() {
         };
         let (ra, rb) = (rel(a), rel(b));
         assert!(ra.iter().zip(&rb).all(|(x, y)| (x - y).abs() < 1e-9));
+        assert_eq!(a.tank.damping_rate, None);
     }
+    // damping_rate is in units of the forcing's omega = 2 pi / KC
+    let rated = load(&study_text(
+        "damping_wavelengths = 1\ngauge_offset = 5\ndamping_rate = 4",
+        "",
+    ))
+    .unwrap();
+    for (c, kc) in rated.cases.iter().zip([3.0, 10.0]) {
+        let want = 4.0 * std::f64::consts::TAU / kc;
+        assert!((c.case.tank.damping_rate.unwrap() - want).abs() < 1e-12);
+    }
+    // without it in [layout], overrides.tank.damping_rate stays the user's
+    let own = load(&study_text(
+        "damping_wavelengths = 1\ngauge_offset = 5",
+        "[overrides.tank]\ndamping_rate = 1.5\n",
+    ))
+    .unwrap();
+    assert!(own
+        .cases
+        .iter()
+        .all(|c| c.case.tank.damping_rate == Some(1.5)));
     let bad = [
         (
             "damping_wavelengths = 0\ngauge_offset = 5",
@@ -195,6 +216,16 @@ fn layout_sizes_the_tank_and_refuses_bad_values() {
             "damping_wavelengths = 1\ngauge_offset = 5",
             "[overrides.tank]\nlength = 50\n",
             "overrides.tank.length",
+        ),
+        (
+            "damping_wavelengths = 1\ngauge_offset = 5\ndamping_rate = 0",
+            "",
+            "layout.damping_rate",
+        ),
+        (
+            "damping_wavelengths = 1\ngauge_offset = 5\ndamping_rate = 4",
+            "[overrides.tank]\ndamping_rate = 1.5\n",
+            "overrides.tank.damping_rate",
         ),
         (
             "damping_wavelengths = 1\ngauge_offset = 5\nfoo = 1",

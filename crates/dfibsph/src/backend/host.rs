@@ -203,11 +203,12 @@ impl<E: Evaluator> Backend for HostBackend<E> {
     fn after_step(
         &mut self,
         damping: &[DampingLayer],
+        dt: f64,
         bodies: &[BodyKinematics],
         forcing: Forcing,
     ) -> (usize, usize) {
         let t = Instant::now();
-        apply_damping(&mut self.particles, damping);
+        apply_damping(&mut self.particles, damping, dt);
         let left = remove_escaped(
             &mut self.particles,
             self.setting.domain,

@@ -157,12 +157,13 @@ pub trait Backend: Send {
     /// Virtual force (Eqs. 22-24) with body velocities `u` and displacements `dx`; the
     /// force on each body (Eq. 11), summed in id order.
     fn force_bodies(&mut self, u: &[DVec2], dx: &[DVec2], dt: f64) -> Vec<BodyForce>;
-    /// Damping layers, removal of escaped particles (returned: how many), volume of
-    /// solid at the bodies' new positions and, with volume forcing, capture of the fluid
-    /// inside them (returned: how many).
+    /// Damping layers (after a step of length `dt`), removal of escaped particles
+    /// (returned: how many), volume of solid at the bodies' new positions and, with
+    /// volume forcing, capture of the fluid inside them (returned: how many).
     fn after_step(
         &mut self,
         damping: &[DampingLayer],
+        dt: f64,
         bodies: &[BodyKinematics],
         forcing: Forcing,
     ) -> (usize, usize);

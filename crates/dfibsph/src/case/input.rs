@@ -95,6 +95,7 @@ pub struct TankSection {
     pub water_depth: Option<f64>,
     pub lid: Option<bool>,
     pub damping_length: Option<f64>,
+    pub damping_rate: Option<f64>,
     pub periodic_x: Option<bool>,
     pub periodic_y: Option<bool>,
 }

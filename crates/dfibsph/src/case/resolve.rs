@@ -72,6 +72,10 @@ pub struct ResolvedTank {
     pub water_depth: f64,
     pub lid: bool,
     pub damping_length: f64,
+    /// The damping layers' relaxation rate at the wall, per unit time
+    /// (`boundary::damping::Strength::Rate`); None: the paper's factor per step.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub damping_rate: Option<f64>,
     /// Periodic along x (no side walls) / along y (no bottom wall or lid).
     pub periodic_x: bool,
     pub periodic_y: bool,
@@ -543,6 +547,18 @@ fn resolve_tank(
             format!("must be less than half the tank height in a cell periodic in y, got {damping_length}"),
         );
     }
+    let damping_rate = tank.damping_rate;
+    if let Some(r) = damping_rate {
+        if !(r.is_finite() && r > 0.0) {
+            return err("tank.damping_rate", format!("must be positive, got {r}"));
+        }
+        if damping_length == 0.0 {
+            return err(
+                "tank.damping_rate",
+                "needs damping layers (tank.damping_length > 0)",
+            );
+        }
+    }
     let closed_and_full = lid && blocks.is_empty() && water_depth >= height;
     let free_surface = !(periodic_y || closed_and_full);
     if dx > 0.25 * height.min(length) {
@@ -557,6 +573,7 @@ fn resolve_tank(
         water_depth,
         lid,
         damping_length,
+        damping_rate,
         periodic_x,
         periodic_y,
     };

@@ -422,3 +422,29 @@ fn predictor_body_default_and_choices() {
     let bad = with(&[("dx = 0.1", "dx = 0.1\npredictor_body = \"ahead\"")]);
     assert!(refusal(&bad).contains("unknown variant"));
 }
+
+#[test]
+fn damping_rate_must_be_positive_and_needs_layers() {
+    let case = |rate: &str, length: &str| {
+        with(&[(
+            "damping_length = 4",
+            &format!("damping_length = {length}\ndamping_rate = {rate}"),
+        )])
+    };
+    let c = parse(&case("2.5", "4"), "t.toml").unwrap();
+    assert_eq!(c.tank.damping_rate, Some(2.5));
+    for bad in ["0", "-1", "nan"] {
+        let msg = refusal(&case(bad, "4"));
+        assert!(
+            msg.starts_with("tank.damping_rate: must be positive"),
+            "{msg}"
+        );
+    }
+    let msg = refusal(&case("2.5", "0"));
+    assert!(
+        msg.starts_with("tank.damping_rate: needs damping layers"),
+        "{msg}"
+    );
+    // without it the layers keep the paper's factor per step
+    assert_eq!(parse(&with(&[]), "t.toml").unwrap().tank.damping_rate, None);
+}

@@ -47,6 +47,11 @@ struct GridSection {
 pub struct Layout {
     /// Width of each damping layer, in wavelengths.
     pub damping_wavelengths: f64,
+    /// The layers' relaxation rate at the wall, in units of the forcing's angular
+    /// frequency (`tank.damping_rate = damping_rate x 2 pi / T`); None: the paper's
+    /// factor per step.
+    #[serde(default)]
+    pub damping_rate: Option<f64>,
     /// From the body's mean x to the inner gauge of each reflection pair, in D.
     pub gauge_offset: f64,
     /// From the inner to the outer gauge of a pair, in wavelengths.
@@ -106,6 +111,14 @@ impl Layout {
                 return Err(StudyError::invalid(
                     key,
                     format!("must be positive, got {v}"),
+                ));
+            }
+        }
+        if let Some(r) = self.damping_rate {
+            if !(r.is_finite() && r > 0.0) {
+                return Err(StudyError::invalid(
+                    "layout.damping_rate",
+                    format!("must be positive, got {r}"),
                 ));
             }
         }
@@ -300,10 +313,15 @@ pub fn parse(text: &str, file: &str, dir: &Path, dx: Option<f64>) -> Result<Stud
             ));
         }
         let tank = input.overrides.as_ref().and_then(|o| o.get("tank"));
-        for key in ["length", "damping_length"] {
+        let sized: &[&str] = if l.damping_rate.is_some() {
+            &["length", "damping_length", "damping_rate"]
+        } else {
+            &["length", "damping_length"]
+        };
+        for key in sized {
             if tank
                 .and_then(Value::as_table)
-                .is_some_and(|t| t.contains_key(key))
+                .is_some_and(|t| t.contains_key(*key))
             {
                 return Err(StudyError::invalid(
                     &format!("overrides.tank.{key}"),
@@ -478,6 +496,10 @@ fn apply_layout(t: &mut Table, layout: &Layout, case: &Case, kc: f64) -> Result<
     let tank = section(t, "tank")?;
     tank.insert("length".into(), Value::Float(plan.length));
     tank.insert("damping_length".into(), Value::Float(plan.damping_length));
+    if let Some(r) = layout.damping_rate {
+        let omega = std::f64::consts::TAU / case.derived.period;
+        tank.insert("damping_rate".into(), Value::Float(r * omega));
+    }
     let body = first_body(t)?;
     body.insert("center_x".into(), Value::Float(plan.body_x));
     let gauge = |name: &str, x: f64| {
