@@ -19,6 +19,13 @@
 //! band), where the error of a measured amplitude is amplified at most 1/sin(0.1 pi) =
 //! 3.2 times.
 //!
+//! The method takes k from linear theory. A wave train whose wavenumber k' differs from
+//! it (numerical dispersion of a coarse run, say) reads as reflection even where there
+//! is none: a lone incident wave gives K_r = |sin((k - k') s/2)| / |sin((k + k') s/2)|,
+//! 0.08 for k' = 0.9 k at s = L/4. Each component therefore also gives the wavenumber
+//! the phase difference between the gauges implies, -arg(Z2/Z1)/s, over the linear one
+//! (`Component::apparent_k_over_linear`): the lone incident wave's k'/k.
+//!
 //! The components are the Fourier coefficients at the frequencies j / Tw of a window of
 //! Tw = a whole number of forcing periods, so every harmonic of the forcing lies on one;
 //! they are integrals of the piecewise-linear interpolant of the samples
@@ -51,6 +58,9 @@ pub struct Component {
     pub phase: f64,
     /// Whether the spacing is in the valid band ([`MIN_SPACING_FRACTION`]).
     pub valid: bool,
+    /// The wavenumber the phase lag from gauge 1 to gauge 2 implies, over the linear one
+    /// (the branch nearest the linear k s): k'/k for a lone incident wave of k'.
+    pub apparent_k_over_linear: f64,
 }
 
 impl Component {
@@ -170,6 +180,8 @@ pub fn separate(
         let zr = mul(z1, e_minus);
         let r = over((z2.0 - zr.0, z2.1 - zr.1));
         let s_over_l = spacing / wave.wavelength;
+        let lag = -(z2.1 * z1.0 - z2.0 * z1.1).atan2(z2.0 * z1.0 + z2.1 * z1.1);
+        let turns = ((ks - lag) / TAU).round();
         components.push(Component {
             f_over_f0: j as f64 / periods as f64,
             spacing_over_wavelength: s_over_l,
@@ -178,6 +190,7 @@ pub fn separate(
             phase: (r.1.atan2(r.0) - i.1.atan2(i.0) + std::f64::consts::PI).rem_euclid(TAU)
                 - std::f64::consts::PI,
             valid: spacing_is_valid(s_over_l) && d.abs() > 0.0,
+            apparent_k_over_linear: (lag + TAU * turns) / ks,
         });
     }
     Some(Separation {
@@ -232,6 +245,30 @@ mod tests {
         let (g, depth, period) = (1.0 / 0.35f64.powi(2), 7.0, 3.0);
         let l = LinearWave::of_period(period, g, depth).unwrap().wavelength;
         (g, depth, period, 0.25 * l)
+    }
+
+    /// A lone incident wave 10 % longer than linear theory reads as K_r =
+    /// |sin((k - k') s/2)| / |sin((k + k') s/2)|, and its apparent wavenumber is k'.
+    #[test]
+    fn a_wave_off_the_linear_wavenumber_reads_as_reflection() {
+        let (g, depth, period, s) = setup();
+        let w = LinearWave::of_period(period, g, depth).unwrap();
+        let k1 = 0.9 * w.k;
+        let mut t = Vec::new();
+        for j in 0..=2400 {
+            t.push(3.0 * period + j as f64 * 6.0 * period / 2400.0);
+        }
+        let e1: Vec<f64> = t.iter().map(|&ti| 0.05 * (w.omega * ti).cos()).collect();
+        let e2: Vec<f64> = t
+            .iter()
+            .map(|&ti| 0.05 * (k1 * s - w.omega * ti).cos())
+            .collect();
+        let sep = separate(&t, &e1, &e2, s, period, g, depth).unwrap();
+        let f0 = sep.at_forcing().unwrap();
+        let want = (0.5 * (w.k - k1) * s).sin().abs() / (0.5 * (w.k + k1) * s).sin().abs();
+        assert_relative_eq!(f0.coefficient(), want, max_relative = 1e-3);
+        assert!((want - 0.079).abs() < 1e-3, "{want}");
+        assert_relative_eq!(f0.apparent_k_over_linear, 0.9, max_relative = 1e-4);
     }
 
     #[test]

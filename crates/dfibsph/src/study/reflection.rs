@@ -27,6 +27,9 @@ pub struct SideReflection {
     pub incident_height: f64,
     /// K_r at the forcing frequency (NaN where not measured).
     pub kr_forcing: f64,
+    /// The wavenumber at f0 that the phase lag between the gauges implies, over the
+    /// linear one (1 for a lone incident wave as linear theory has it).
+    pub k_over_linear: f64,
     /// Energy-weighted K_r over the valid components up to
     /// [`crate::analysis::reflection::BAND_MAX_F_OVER_F0`] f0.
     pub kr_band: f64,
@@ -111,6 +114,7 @@ pub fn side_reflection(
         spacing_over_wavelength: spacing / wavelength,
         incident_height: at.map_or(f64::NAN, |c| 2.0 * c.incident),
         kr_forcing: at.map_or(f64::NAN, |c| c.coefficient()),
+        k_over_linear: at.map_or(f64::NAN, |c| c.apparent_k_over_linear),
         kr_band: sep.as_ref().map_or(f64::NAN, |s| s.kr_band()),
         return_time,
         window_end: end,

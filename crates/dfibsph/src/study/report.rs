@@ -323,7 +323,11 @@ fn measured_reflection(rows: &[CaseRow]) -> String {
          up to {BAND_MAX_F_OVER_F0} f0. **Target: K_r <= {} %** on each side. \
          \"not resolved\": a wave at f0 reflected at the layer's inner edge cannot be back \
          at the gauges (return time at the group speed, from t = 0) before the window \
-         ends, or the window holds no whole period.\n\n",
+         ends, or the window holds no whole period. \
+         \"k / k_lin\": the wavenumber at f0 that the phase lag from the inner to the outer \
+         gauge implies, over linear theory's; the method takes the linear one, so a wave \
+         train off it by a fraction d reads as K_r of about |sin(d k s / 2)| with nothing \
+         reflected (0.08 for d = 0.1 at s = L/4).\n\n",
         fmt_num(100.0 * TARGET_KR)
     );
     s += &table_row(
@@ -335,13 +339,14 @@ fn measured_reflection(rows: &[CaseRow]) -> String {
             "H_i at f0",
             "K_r at f0",
             "K_r band",
+            "k / k_lin",
             "return time / T",
             "window",
             "K_r <= 5 %",
         ]
         .map(String::from),
     );
-    s += &table_row(&["---"; 10].map(String::from));
+    s += &table_row(&["---"; 11].map(String::from));
     for r in with {
         for x in &r.reflection {
             let verdict = if !x.resolved() {
@@ -359,6 +364,7 @@ fn measured_reflection(rows: &[CaseRow]) -> String {
                 fmt_num(x.incident_height),
                 fmt_num(x.kr_forcing),
                 fmt_num(x.kr_band),
+                fmt_num(x.k_over_linear),
                 fmt_num(x.return_time / r.period),
                 format!(
                     "last {} T, to t = {} T",
