@@ -5,7 +5,7 @@
 //! with f64 shaders; Mesa's lavapipe (`mesa-vulkan-drivers`, installed by `.ci/run`)
 //! is one, and runs these at about 3e4 particle-steps/s.
 
-#[path = "../../dfibsph/tests/shared/tank_at_rest.rs"]
+#[path = "../../dfibsph/tests/suite/tank_at_rest.rs"]
 mod tank_at_rest;
 
 use dfibsph::backend::BackendKind;

@@ -7,7 +7,7 @@ use dfibsph::study::{self, run_study, Event, StudyOptions};
 use std::path::{Path, PathBuf};
 
 /// A tiny free-surface case (about a second on one core).
-const TINY_BASE: &str = include_str!("data/tiny-study-base.toml");
+const TINY_BASE: &str = include_str!("../data/tiny-study-base.toml");
 
 const TINY_STUDY: &str = r#"
 [study]

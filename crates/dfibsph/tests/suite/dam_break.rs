@@ -6,7 +6,7 @@
 //! origin, until it reaches the wall.
 //!
 //! The test runs at dx = a/25 (a/50 in the shipped case) to stay within the suite's time;
-//! `cargo test --release --test dam_break -- --ignored` runs the shipped resolution and
+//! `cargo test --release -p dfibsph --test suite dam_break -- --ignored` runs the shipped resolution and
 //! prints the comparison that docs/validation.md quotes.
 
 use dfibsph::case;

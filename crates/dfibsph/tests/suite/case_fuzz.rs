@@ -18,9 +18,9 @@ use proptest::test_runner::{Config, TestRunner};
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 const SHIPPED: [&str; 3] = [
-    include_str!("../../../cases/dutsch-kc5-quick.toml"),
-    include_str!("../../../cases/dutsch-kc5.toml"),
-    include_str!("../../../cases/paper-kc10-h0.5.toml"),
+    include_str!("../../../../cases/dutsch-kc5-quick.toml"),
+    include_str!("../../../../cases/dutsch-kc5.toml"),
+    include_str!("../../../../cases/paper-kc10-h0.5.toml"),
 ];
 
 /// Sections and their keys, as in docs/case-format.md (plus a few unknown ones).

@@ -2,7 +2,7 @@
 //! about 179k particles): checkpoint size and write time, the copy of the state kept
 //! before each step, and a step for comparison. Slow (a few steps of the full case), so
 //! ignored by default; docs/reliability.md gives the numbers measured with
-//!     cargo test --release -p dfibsph --test checkpoint_cost -- --ignored --nocapture
+//!     cargo test --release -p dfibsph --test suite checkpoint_cost -- --ignored --nocapture
 
 use dfibsph::case;
 use dfibsph::checkpoint::{self, Checkpoint, RunnerState};
