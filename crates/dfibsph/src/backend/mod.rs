@@ -268,18 +268,16 @@ pub fn provide_gpu(provider: GpuProvider) {
 
 const NO_GPU_BACKEND: &str = "this build of dfibsph has no gpu backend (the crate dfibsph-gpu)";
 
+fn gpu_provider() -> Result<&'static GpuProvider, String> {
+    GPU_PROVIDER.get().ok_or_else(|| NO_GPU_BACKEND.to_string())
+}
+
 fn gpu_adapter() -> Result<String, String> {
-    GPU_PROVIDER
-        .get()
-        .ok_or_else(|| NO_GPU_BACKEND.to_string())
-        .and_then(|p| (p.probe)())
+    gpu_provider().and_then(|p| (p.probe)())
 }
 
 fn make_gpu(setting: Setting) -> Result<Box<dyn Backend>, String> {
-    GPU_PROVIDER
-        .get()
-        .ok_or_else(|| NO_GPU_BACKEND.to_string())
-        .and_then(|p| (p.open)(setting))
+    gpu_provider().and_then(|p| (p.open)(setting))
 }
 
 impl std::str::FromStr for BackendKind {

@@ -136,8 +136,9 @@ pub fn long_wave_reflection(rate: impl Fn(f64) -> f64, width: f64) -> f64 {
         eta += h / 6.0 * (k1.0 + 2.0 * k2.0 + 2.0 * k3.0 + k4.0);
         q += h / 6.0 * (k1.1 + 2.0 * k2.1 + 2.0 * k3.1 + k4.1);
     }
-    // outside the layer (lambda = 0): eta = a e^{ikx} + b e^{-ikx}, k = omega
-    let along = -i * omega * q / (i * omega);
+    // outside the layer (lambda = 0): eta = a e^{ikx} + b e^{-ikx}, k = omega, and
+    // eta' = -i omega q there, so a - b = eta' / (i k) = -q
+    let along = -q;
     let (incoming, reflected) = (0.5 * (eta + along), 0.5 * (eta - along));
     reflected.norm() / incoming.norm()
 }

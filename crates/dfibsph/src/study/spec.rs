@@ -98,6 +98,7 @@ pub struct TankPlan {
 impl Layout {
     /// Refuse values that cannot make a tank (one line naming the key).
     fn check(&self) -> Result<(), StudyError> {
+        let given_rate = self.damping_rate.map(|r| ("layout.damping_rate", r));
         let positive = [
             ("layout.damping_wavelengths", self.damping_wavelengths),
             ("layout.gauge_offset", self.gauge_offset),
@@ -106,19 +107,11 @@ impl Layout {
                 self.gauge_spacing_wavelengths,
             ),
         ];
-        for (key, v) in positive {
+        for (key, v) in positive.into_iter().chain(given_rate) {
             if !(v.is_finite() && v > 0.0) {
                 return Err(StudyError::invalid(
                     key,
                     format!("must be positive, got {v}"),
-                ));
-            }
-        }
-        if let Some(r) = self.damping_rate {
-            if !(r.is_finite() && r > 0.0) {
-                return Err(StudyError::invalid(
-                    "layout.damping_rate",
-                    format!("must be positive, got {r}"),
                 ));
             }
         }
