@@ -1,29 +1,39 @@
-//! Incident and reflected waves from two wave gauges: the two-gauge method of Goda &
-//! Suzuki (1976), per frequency component.
+//! Incident and reflected waves from wave gauges along a line: the two-gauge method of
+//! Goda & Suzuki (1976) and, with three or more gauges, the least-squares method of
+//! Mansard & Funke (1980) with the wavenumber fitted; per frequency component.
 //!
-//! Along a line with the two gauges at `x1` and `x2 = x1 + spacing`, the elevation is
-//! taken as two linear wave trains of each frequency, one travelling from gauge 1
-//! towards gauge 2 (the "incident" wave) and one the other way (the "reflected" wave):
+//! Along a line with the gauges at `x_m` (measured from the first gauge, in the
+//! direction the incident wave travels), the elevation is taken as two linear wave
+//! trains of each frequency, one travelling away from the first gauge (the "incident"
+//! wave) and one towards it (the "reflected" wave):
 //!
-//!   eta(x, t) = Re[(I e^{-ik(x - x1)} + R e^{ik(x - x1)}) e^{i omega t}],
+//!   eta(x, t) = Re[(I e^{-ikx} + R e^{ikx}) e^{i omega t}].
 //!
-//! with k from the linear dispersion relation ([`super::waves`]). The complex amplitude
-//! of each gauge record at omega, Z = a - i b for a record a cos(omega t) + b sin(omega t),
-//! gives Z1 = I + R and Z2 = I e^{-ik s} + R e^{ik s} (s the spacing), so
+//! The complex amplitude of each gauge record at omega, Z = a - i b for a record
+//! a cos(omega t) + b sin(omega t), gives Z_m = I e^{-ik x_m} + R e^{ik x_m}.
 //!
-//!   I = (Z1 e^{iks} - Z2) / (2i sin ks),   R = (Z2 - Z1 e^{-iks}) / (2i sin ks).
+//! - **Two gauges** (Goda & Suzuki): k from the linear dispersion relation
+//!   ([`super::waves`]); the two equations give I and R exactly,
+//!   I = (Z1 e^{iks} - Z2) / (2i sin ks), R = (Z2 - Z1 e^{-iks}) / (2i sin ks) (s the
+//!   spacing). A wave train whose wavenumber k' differs from the linear one (numerical
+//!   dispersion of a coarse run, say) reads as reflection even where there is none: a
+//!   lone incident wave gives K_r = |sin((k - k') s/2)| / |sin((k + k') s/2)|, 0.08 for
+//!   k' = 0.9 k at s = L/4.
+//! - **Three or more gauges** (Mansard & Funke): I and R minimise
+//!   sum_m |Z_m - I e^{-ik x_m} - R e^{ik x_m}|^2 (the normal equations, [`least_squares`]),
+//!   and k is the wavenumber of least residual ([`fit_wavenumber`]), so a wave train off
+//!   linear theory is separated with its own k: a lone incident wave of any k' reads
+//!   K_r = 0.
 //!
-//! The solution is singular where the spacing is a whole number of half wavelengths
-//! (sin ks = 0); like Goda & Suzuki a component is used only where s/L lies at least
-//! [`MIN_SPACING_FRACTION`] from every multiple of 1/2 (0.05 <= s/L <= 0.45 in the first
-//! band), where the error of a measured amplitude is amplified at most 1/sin(0.1 pi) =
-//! 3.2 times.
+//! Either way a component is solved only where its system is well conditioned: with
+//! n gauges and S = sum_m e^{2ik x_m}, the determinant of the normal equations over n^2,
+//! 1 - |S|^2/n^2, is sin^2 ks for two gauges, and a component counts where it is at least
+//! sin^2(2 pi [`MIN_SPACING_FRACTION`]): for two gauges Goda & Suzuki's band, s/L at least
+//! 0.05 from every multiple of 1/2 (0.05 <= s/L <= 0.45 in the first band), where the
+//! error of a measured amplitude is amplified at most 1/sin(0.1 pi) = 3.2 times.
 //!
-//! The method takes k from linear theory. A wave train whose wavenumber k' differs from
-//! it (numerical dispersion of a coarse run, say) reads as reflection even where there
-//! is none: a lone incident wave gives K_r = |sin((k - k') s/2)| / |sin((k + k') s/2)|,
-//! 0.08 for k' = 0.9 k at s = L/4. Each component therefore also gives the wavenumber
-//! the phase difference between the gauges implies, -arg(Z2/Z1)/s, over the linear one
+//! Each component also gives the wavenumber the phase difference between the first two
+//! gauges implies, -arg(Z2/Z1)/x_2, over the linear one
 //! (`Component::apparent_k_over_linear`): the lone incident wave's k'/k.
 //!
 //! The components are the Fourier coefficients at the frequencies j / Tw of a window of
@@ -34,33 +44,42 @@
 
 use super::first_harmonic;
 use super::waves::LinearWave;
-use std::f64::consts::TAU;
+use realfft::num_complex::Complex64 as C;
+use std::f64::consts::{PI, TAU};
 
-/// A component is used only where the gauge spacing over its wavelength lies at least
-/// this far from every multiple of 1/2 (Goda & Suzuki's 0.05 <= s/L <= 0.45).
+/// A component is used only where its system is at least as well conditioned as two
+/// gauges whose spacing over the wavelength lies this far from every multiple of 1/2
+/// (Goda & Suzuki's 0.05 <= s/L <= 0.45).
 pub const MIN_SPACING_FRACTION: f64 = 0.05;
 /// The band of the energy-weighted reflection coefficient: components up to this many
 /// times the forcing frequency.
 pub const BAND_MAX_F_OVER_F0: f64 = 3.0;
+/// The fitted wavenumber is sought within this factor of the linear one, either way.
+pub const K_FIT_RANGE: (f64, f64) = (0.6, 1.5);
 
 /// Incident and reflected amplitude of one frequency component.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Component {
     /// Frequency over the forcing frequency.
     pub f_over_f0: f64,
-    /// Spacing over the component's wavelength.
+    /// The spacing from the first to the last gauge over the component's linear
+    /// wavelength.
     pub spacing_over_wavelength: f64,
     /// Amplitudes (half the wave heights) of the incident and reflected waves.
     pub incident: f64,
     pub reflected: f64,
-    /// Phase of the reflected wave relative to the incident one at gauge 1 (radians):
-    /// arg(R / I).
+    /// Phase of the reflected wave relative to the incident one at the first gauge
+    /// (radians): arg(R / I).
     pub phase: f64,
-    /// Whether the spacing is in the valid band ([`MIN_SPACING_FRACTION`]).
+    /// Whether the system is well conditioned ([`MIN_SPACING_FRACTION`]).
     pub valid: bool,
-    /// The wavenumber the phase lag from gauge 1 to gauge 2 implies, over the linear one
-    /// (the branch nearest the linear k s): k'/k for a lone incident wave of k'.
+    /// The wavenumber the phase lag from the first to the second gauge implies, over the
+    /// linear one (the branch nearest the linear k x_2): k'/k for a lone incident wave
+    /// of k'.
     pub apparent_k_over_linear: f64,
+    /// The wavenumber the separation used, over the linear one: 1 with two gauges, the
+    /// fitted one with three or more.
+    pub k_over_linear: f64,
 }
 
 impl Component {
@@ -70,7 +89,7 @@ impl Component {
     }
 }
 
-/// The two-gauge separation of one pair of records.
+/// The separation of one line of gauge records.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Separation {
     /// Every component from f0 / n (n the periods in the window) up to
@@ -81,7 +100,7 @@ pub struct Separation {
 }
 
 impl Separation {
-    /// The component at the forcing frequency, if its spacing is valid.
+    /// The component at the forcing frequency, if its system is well conditioned.
     pub fn at_forcing(&self) -> Option<&Component> {
         self.components
             .iter()
@@ -89,7 +108,7 @@ impl Separation {
             .filter(|c| c.valid)
     }
 
-    /// K_r at the forcing frequency (NaN where its spacing is not valid).
+    /// K_r at the forcing frequency (NaN where not valid).
     pub fn kr_forcing(&self) -> f64 {
         self.at_forcing().map_or(f64::NAN, Component::coefficient)
     }
@@ -112,41 +131,115 @@ impl Separation {
     }
 }
 
-/// Whether `s/L` lies at least [`MIN_SPACING_FRACTION`] from every multiple of 1/2.
+/// Whether two gauges `s/L` apart are in Goda & Suzuki's band: at least
+/// [`MIN_SPACING_FRACTION`] from every multiple of 1/2.
 pub fn spacing_is_valid(spacing_over_wavelength: f64) -> bool {
     let r = (2.0 * spacing_over_wavelength).rem_euclid(1.0) / 2.0;
     // (a hair of tolerance, so that 0.45 itself counts)
     r.min(0.5 - r) >= MIN_SPACING_FRACTION - 1e-12
 }
 
-/// Complex amplitude (re, im) = a - i b of a cos(wt) + b sin(wt) in the record.
-fn complex_amplitude(t: &[f64], y: &[f64], omega: f64) -> (f64, f64) {
+/// The conditioning of the system for gauges at `x` and wavenumber `k`: the determinant
+/// of the normal equations over n^2, 1 - |sum_m e^{2ik x_m}|^2 / n^2 (sin^2 ks for two
+/// gauges s apart), in [0, 1].
+pub fn conditioning(x: &[f64], k: f64) -> f64 {
+    let n = x.len() as f64;
+    let s: C = x.iter().map(|&xm| C::from_polar(1.0, 2.0 * k * xm)).sum();
+    (1.0 - s.norm_sqr() / (n * n)).max(0.0)
+}
+
+/// Whether a system of this [`conditioning`] is solved (a hair of tolerance, so that
+/// two gauges 0.05 or 0.45 wavelengths apart count).
+fn well_conditioned(c: f64) -> bool {
+    c >= (TAU * MIN_SPACING_FRACTION).sin().powi(2) * (1.0 - 1e-9)
+}
+
+/// The least-squares incident and reflected amplitudes (I, R) of gauge amplitudes `z`
+/// at `x` for wavenumber `k`, and the residual sum_m |Z_m - I e^{-ik x_m} - R e^{ik x_m}|^2.
+/// With two gauges this is the exact solution (residual 0).
+pub fn least_squares(x: &[f64], z: &[C], k: f64) -> (C, C, f64) {
+    let n = x.len() as f64;
+    let a: Vec<C> = x.iter().map(|&xm| C::from_polar(1.0, -k * xm)).collect();
+    // normal equations [[n, S], [conj S, n]] (I, R) = (sum conj(a) Z, sum a Z), since
+    // |a_m| = 1 and the reflected wave's factor is conj(a_m)
+    let s: C = a.iter().map(|am| am.conj() * am.conj()).sum();
+    let (pa, pb): (C, C) = a
+        .iter()
+        .zip(z)
+        .fold((C::default(), C::default()), |(pa, pb), (am, zm)| {
+            (pa + am.conj() * zm, pb + am * zm)
+        });
+    let det = n * n - s.norm_sqr();
+    let i = (pa * n - s * pb) / det;
+    let r = (pb * n - s.conj() * pa) / det;
+    let residual = a
+        .iter()
+        .zip(z)
+        .map(|(am, zm)| (zm - i * am - r * am.conj()).norm_sqr())
+        .sum();
+    (i, r, residual)
+}
+
+/// The wavenumber within [`K_FIT_RANGE`] of `k_lin` that gives the least residual of
+/// [`least_squares`], among the well-conditioned ones: a scan on a fine grid, then a
+/// golden-section search in the best cell. None where no k of the range is well
+/// conditioned.
+pub fn fit_wavenumber(x: &[f64], z: &[C], k_lin: f64) -> Option<f64> {
+    const STEPS: usize = 900;
+    let (lo, hi) = (K_FIT_RANGE.0 * k_lin, K_FIT_RANGE.1 * k_lin);
+    let dk = (hi - lo) / STEPS as f64;
+    let cost = |k: f64| {
+        if well_conditioned(conditioning(x, k)) {
+            least_squares(x, z, k).2
+        } else {
+            f64::INFINITY
+        }
+    };
+    let best = (0..=STEPS)
+        .map(|j| (lo + j as f64 * dk, cost(lo + j as f64 * dk)))
+        .filter(|(_, c)| c.is_finite())
+        .min_by(|a, b| a.1.total_cmp(&b.1))?;
+    let (mut a, mut b) = ((best.0 - dk).max(lo), (best.0 + dk).min(hi));
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    for _ in 0..60 {
+        let (c, d) = (b - g * (b - a), a + g * (b - a));
+        if cost(c) <= cost(d) {
+            b = d;
+        } else {
+            a = c;
+        }
+    }
+    let k = 0.5 * (a + b);
+    Some(if cost(k) <= best.1 { k } else { best.0 })
+}
+
+/// Complex amplitude a - i b of a cos(wt) + b sin(wt) in the record.
+fn complex_amplitude(t: &[f64], y: &[f64], omega: f64) -> C {
     let (a, b) = first_harmonic(t, y, omega);
-    (a, -b)
+    C::new(a, -b)
 }
 
-fn mul(a: (f64, f64), b: (f64, f64)) -> (f64, f64) {
-    (a.0 * b.0 - a.1 * b.1, a.0 * b.1 + a.1 * b.0)
-}
-
-/// Separate incident (travelling from gauge 1 to gauge 2) and reflected waves in the
-/// records `eta1`, `eta2` sampled at the times `t`, gauges `spacing` apart (positive),
-/// forcing period `period`, gravity `gravity`, depth `depth`. The window is the last
-/// whole number of periods of the record (the record should start and end on the
-/// forcing's phase for the harmonics to fall exactly on components; the samples are
-/// used from `t_end - n period`). None if the record holds less than one period, a
-/// sample is not finite, or the parameters are not positive.
+/// Separate incident and reflected waves in the gauge `records` sampled at the times
+/// `t`, the gauges at `x` (from the first gauge, increasing in the direction the
+/// incident wave travels; two or more), forcing period `period`, gravity `gravity`,
+/// depth `depth`. Two gauges: Goda & Suzuki with the linear k; three or more: Mansard &
+/// Funke with k fitted per component. The window is the last whole number of periods of
+/// the record (the record should start and end on the forcing's phase for the harmonics
+/// to fall exactly on components; the samples are used from `t_end - n period`). None if
+/// the record holds less than one period, a sample is not finite, or the gauges or
+/// parameters are not usable.
 pub fn separate(
     t: &[f64],
-    eta1: &[f64],
-    eta2: &[f64],
-    spacing: f64,
+    records: &[&[f64]],
+    x: &[f64],
     period: f64,
     gravity: f64,
     depth: f64,
 ) -> Option<Separation> {
-    assert!(t.len() == eta1.len() && t.len() == eta2.len());
-    if !(spacing > 0.0 && period > 0.0 && spacing.is_finite()) || t.len() < 2 {
+    assert!(records.len() == x.len() && records.iter().all(|r| r.len() == t.len()));
+    let ordered = x.windows(2).all(|w| w[1] > w[0]) && x.iter().all(|v| v.is_finite());
+    let period_ok = period.is_finite() && period > 0.0;
+    if x.len() < 2 || !ordered || !period_ok || t.len() < 2 {
         return None;
     }
     let (t0, t1) = (t[0], t[t.len() - 1]);
@@ -157,8 +250,9 @@ pub fn separate(
     }
     let start = (t1 - periods as f64 * period).max(t0);
     let w = super::window(t, start - 1e-9 * period, t1);
-    let (t, eta1, eta2) = (&t[w.clone()], &eta1[w.clone()], &eta2[w]);
-    if eta1.iter().chain(eta2).any(|v| !v.is_finite()) {
+    let t = &t[w.clone()];
+    let records: Vec<&[f64]> = records.iter().map(|r| &r[w.clone()]).collect();
+    if records.iter().any(|r| r.iter().any(|v| !v.is_finite())) {
         return None;
     }
     let span = periods as f64 * period;
@@ -167,31 +261,17 @@ pub fn separate(
     for j in 1..=top {
         let omega = TAU * j as f64 / span;
         let wave = LinearWave::new(omega, gravity, depth)?;
-        let z1 = complex_amplitude(t, eta1, omega);
-        let z2 = complex_amplitude(t, eta2, omega);
-        let ks = wave.k * spacing;
-        let e = (ks.cos(), ks.sin());
-        let e_minus = (e.0, -e.1);
-        // 1 / (2i sin ks) = -i / (2 sin ks)
-        let d = 2.0 * ks.sin();
-        let over = |z: (f64, f64)| (z.1 / d, -z.0 / d);
-        let zi = mul(z1, e);
-        let i = over((zi.0 - z2.0, zi.1 - z2.1));
-        let zr = mul(z1, e_minus);
-        let r = over((z2.0 - zr.0, z2.1 - zr.1));
-        let s_over_l = spacing / wave.wavelength;
-        let lag = -(z2.1 * z1.0 - z2.0 * z1.1).atan2(z2.0 * z1.0 + z2.1 * z1.1);
-        let turns = ((ks - lag) / TAU).round();
-        components.push(Component {
-            f_over_f0: j as f64 / periods as f64,
-            spacing_over_wavelength: s_over_l,
-            incident: i.0.hypot(i.1),
-            reflected: r.0.hypot(r.1),
-            phase: (r.1.atan2(r.0) - i.1.atan2(i.0) + std::f64::consts::PI).rem_euclid(TAU)
-                - std::f64::consts::PI,
-            valid: spacing_is_valid(s_over_l) && d.abs() > 0.0,
-            apparent_k_over_linear: (lag + TAU * turns) / ks,
-        });
+        let z: Vec<C> = records
+            .iter()
+            .map(|r| complex_amplitude(t, r, omega))
+            .collect();
+        components.push(component(
+            x,
+            &z,
+            wave.k,
+            j as f64 / periods as f64,
+            (x[x.len() - 1] - x[0]) / wave.wavelength,
+        ));
     }
     Some(Separation {
         components,
@@ -199,20 +279,50 @@ pub fn separate(
     })
 }
 
+/// One component from the gauge amplitudes `z` at `x`, the linear wavenumber `k_lin`.
+fn component(x: &[f64], z: &[C], k_lin: f64, f_over_f0: f64, span_over_l: f64) -> Component {
+    let k = if x.len() > 2 {
+        fit_wavenumber(x, z, k_lin)
+    } else {
+        Some(k_lin)
+    };
+    let (i, r) = k.map_or((C::new(f64::NAN, 0.0), C::new(f64::NAN, 0.0)), |k| {
+        let (i, r, _) = least_squares(x, z, k);
+        (i, r)
+    });
+    let valid = k.is_some_and(|k| well_conditioned(conditioning(x, k)));
+    // the phase lag from the first to the second gauge, on the branch nearest k_lin x_2
+    let s = x[1] - x[0];
+    let lag = -(z[1] / z[0]).arg();
+    let turns = ((k_lin * s - lag) / TAU).round();
+    Component {
+        f_over_f0,
+        spacing_over_wavelength: span_over_l,
+        incident: i.norm(),
+        reflected: r.norm(),
+        phase: ((r / i).arg() + PI).rem_euclid(TAU) - PI,
+        valid,
+        apparent_k_over_linear: (lag + TAU * turns) / (k_lin * s),
+        k_over_linear: k.map_or(f64::NAN, |k| k / k_lin),
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use approx::assert_relative_eq;
 
-    /// Incident a_i cos(k x - w t) plus reflected a_r cos(k x + w t + phase) (x from
-    /// gauge 1) at several frequencies, sampled unevenly at the two gauges.
-    fn records(
+    /// Incident a_i cos(k' x - w t) plus reflected a_r cos(k' x + w t + phase) (x from
+    /// the first gauge, k' = k_factor times the linear k) at several frequencies,
+    /// sampled unevenly at gauges `x`.
+    fn records_at(
         waves: &[(f64, f64, f64, f64)], // (f/f0, a_i, a_r, phase)
-        spacing: f64,
+        x: &[f64],
+        k_factor: f64,
         period: f64,
         g: f64,
         depth: f64,
-    ) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+    ) -> (Vec<f64>, Vec<Vec<f64>>) {
         // uneven times, 6 periods starting at t = 3.3 T
         let mut t = Vec::new();
         let (t0, t1) = (3.3 * period, 9.3 * period);
@@ -229,14 +339,42 @@ mod tests {
                 .iter()
                 .map(|&(f, ai, ar, ph)| {
                     let w = LinearWave::of_period(period / f, g, depth).unwrap();
-                    let (k, om) = (w.k, w.omega);
+                    let (k, om) = (k_factor * w.k, w.omega);
                     ai * (k * x - om * ti).cos() + ar * (k * x + om * ti + ph).cos()
                 })
                 .sum()
         };
-        let e1 = t.iter().map(|&ti| eta(0.0, ti)).collect();
-        let e2 = t.iter().map(|&ti| eta(spacing, ti)).collect();
-        (t, e1, e2)
+        let e = x
+            .iter()
+            .map(|&xm| t.iter().map(|&ti| eta(xm, ti)).collect())
+            .collect();
+        (t, e)
+    }
+
+    /// `records_at` two gauges `spacing` apart, on linear theory's k.
+    fn records(
+        waves: &[(f64, f64, f64, f64)],
+        spacing: f64,
+        period: f64,
+        g: f64,
+        depth: f64,
+    ) -> (Vec<f64>, Vec<f64>, Vec<f64>) {
+        let (t, mut e) = records_at(waves, &[0.0, spacing], 1.0, period, g, depth);
+        let e2 = e.pop().unwrap();
+        (t, e.pop().unwrap(), e2)
+    }
+
+    /// Two gauges `s` apart.
+    fn two(
+        t: &[f64],
+        e1: &[f64],
+        e2: &[f64],
+        s: f64,
+        period: f64,
+        g: f64,
+        depth: f64,
+    ) -> Option<Separation> {
+        separate(t, &[e1, e2], &[0.0, s], period, g, depth)
     }
 
     /// In the study's units: g = 1/0.35^2, depth 7, KC = 3, gauges a quarter of the
@@ -263,7 +401,7 @@ mod tests {
             .iter()
             .map(|&ti| 0.05 * (k1 * s - w.omega * ti).cos())
             .collect();
-        let sep = separate(&t, &e1, &e2, s, period, g, depth).unwrap();
+        let sep = two(&t, &e1, &e2, s, period, g, depth).unwrap();
         let f0 = sep.at_forcing().unwrap();
         let want = (0.5 * (w.k - k1) * s).sin().abs() / (0.5 * (w.k + k1) * s).sin().abs();
         assert_relative_eq!(f0.coefficient(), want, max_relative = 1e-3);
@@ -282,7 +420,7 @@ mod tests {
             (2.0, 0.03, 0.003, 2.0),
         ];
         let (t, e1, e2) = records(&waves, s, period, g, depth);
-        let sep = separate(&t, &e1, &e2, s, period, g, depth).unwrap();
+        let sep = two(&t, &e1, &e2, s, period, g, depth).unwrap();
         assert_eq!(sep.periods, 6);
         let f0 = sep.at_forcing().unwrap();
         // the linear interpolant of 400 samples a period: error ~ (w dt)^2 / 12 = 2e-5
@@ -337,12 +475,12 @@ mod tests {
             g,
             depth,
         );
-        let sep = separate(&t, &e1, &e2, s, period, g, depth).unwrap();
+        let sep = two(&t, &e1, &e2, s, period, g, depth).unwrap();
         assert!(sep.kr_forcing() < 1e-4, "{}", sep.kr_forcing());
         assert!(sep.kr_band() < 1e-4, "{}", sep.kr_band());
         assert_relative_eq!(sep.at_forcing().unwrap().incident, 0.1, max_relative = 1e-4);
         // the same wave read with the gauges the other way round is wholly "reflected"
-        let back = separate(&t, &e2, &e1, s, period, g, depth).unwrap();
+        let back = two(&t, &e2, &e1, s, period, g, depth).unwrap();
         assert!(back.kr_forcing() > 1e3, "{}", back.kr_forcing());
     }
 
@@ -355,7 +493,7 @@ mod tests {
         // gauges half a forcing wavelength apart: no valid component at f0
         let (g, depth, period, s) = setup();
         let (t, e1, e2) = records(&[(1.0, 0.1, 0.02, 0.0)], 2.0 * s, period, g, depth);
-        let sep = separate(&t, &e1, &e2, 2.0 * s, period, g, depth).unwrap();
+        let sep = two(&t, &e1, &e2, 2.0 * s, period, g, depth).unwrap();
         assert!(sep.at_forcing().is_none() && sep.kr_forcing().is_nan());
     }
 
@@ -363,10 +501,99 @@ mod tests {
     fn short_or_broken_records_give_none() {
         let (g, depth, period, s) = setup();
         let t = [0.0, 0.5 * period];
-        assert!(separate(&t, &[0.0, 0.1], &[0.0, 0.1], s, period, g, depth).is_none());
+        assert!(two(&t, &[0.0, 0.1], &[0.0, 0.1], s, period, g, depth).is_none());
         let t = [0.0, 0.5 * period, period];
         let bad = [0.0, f64::NAN, 0.0];
-        assert!(separate(&t, &bad, &[0.0; 3], s, period, g, depth).is_none());
-        assert!(separate(&t, &[0.0; 3], &[0.0; 3], 0.0, period, g, depth).is_none());
+        assert!(two(&t, &bad, &[0.0; 3], s, period, g, depth).is_none());
+        assert!(two(&t, &[0.0; 3], &[0.0; 3], 0.0, period, g, depth).is_none());
+    }
+
+    /// Mansard & Funke's layout: gauges at 0, L/10 and L/4.
+    fn three_gauges() -> (f64, f64, f64, [f64; 3]) {
+        let (g, depth, period, s) = setup();
+        (g, depth, period, [0.0, 0.4 * s, s])
+    }
+
+    /// A wave train 10 % longer than linear theory, with K_r 0.2 at f0 and 0.1 at 2 f0,
+    /// is recovered by three gauges with k fitted; two gauges misread it.
+    #[test]
+    fn three_gauges_fit_the_wavenumber_of_a_wave_off_linear_theory() {
+        let (g, depth, period, x) = three_gauges();
+        let waves = [(1.0, 0.05, 0.01, 1.1), (2.0, 0.03, 0.003, 2.0)];
+        let (t, e) = records_at(&waves, &x, 0.9, period, g, depth);
+        let rec: Vec<&[f64]> = e.iter().map(Vec::as_slice).collect();
+        let sep = separate(&t, &rec, &x, period, g, depth).unwrap();
+        let f0 = sep.at_forcing().unwrap();
+        assert_relative_eq!(f0.k_over_linear, 0.9, max_relative = 1e-4);
+        assert_relative_eq!(f0.incident, 0.05, max_relative = 1e-3);
+        assert_relative_eq!(f0.coefficient(), 0.2, max_relative = 2e-3);
+        assert!((f0.phase - 1.1).abs() < 1e-3, "{}", f0.phase);
+        let c2 = sep
+            .components
+            .iter()
+            .find(|c| (c.f_over_f0 - 2.0).abs() < 1e-9)
+            .unwrap();
+        assert!(c2.valid);
+        assert_relative_eq!(c2.k_over_linear, 0.9, max_relative = 1e-3);
+        assert_relative_eq!(c2.coefficient(), 0.1, max_relative = 1e-2);
+        // the first and last gauge alone, with the linear k, read another K_r
+        let pair = separate(&t, &[rec[0], rec[2]], &[0.0, x[2]], period, g, depth).unwrap();
+        let off = pair.kr_forcing();
+        assert!((off - 0.2).abs() > 0.02, "{off}");
+        assert_eq!(pair.at_forcing().unwrap().k_over_linear, 1.0);
+    }
+
+    /// A lone incident wave off linear theory reads K_r = 0 with three gauges, where two
+    /// read |sin((k - k') s/2)| / |sin((k + k') s/2)| (the test above it).
+    #[test]
+    fn three_gauges_read_no_reflection_in_a_lone_wave_off_linear_theory() {
+        let (g, depth, period, x) = three_gauges();
+        for factor in [0.8, 0.87, 1.0, 1.2] {
+            let (t, e) = records_at(&[(1.0, 0.05, 0.0, 0.0)], &x, factor, period, g, depth);
+            let rec: Vec<&[f64]> = e.iter().map(Vec::as_slice).collect();
+            let f0 = *separate(&t, &rec, &x, period, g, depth)
+                .unwrap()
+                .at_forcing()
+                .unwrap();
+            assert!(f0.coefficient() < 1e-3, "{factor}: {}", f0.coefficient());
+            assert_relative_eq!(f0.k_over_linear, factor, max_relative = 1e-4);
+            assert_relative_eq!(f0.apparent_k_over_linear, factor, max_relative = 1e-4);
+        }
+    }
+
+    /// With two gauges the least squares is the exact solution, and the conditioning is
+    /// sin^2 ks.
+    #[test]
+    fn two_gauge_least_squares_is_goda_and_suzukis_solution() {
+        let (k, s) = (0.7, 2.1);
+        let (i0, r0) = (C::new(0.3, -0.2), C::new(-0.05, 0.04));
+        let z = [
+            i0 + r0,
+            i0 * C::from_polar(1.0, -k * s) + r0 * C::from_polar(1.0, k * s),
+        ];
+        let (i, r, res) = least_squares(&[0.0, s], &z, k);
+        assert!((i - i0).norm() < 1e-12 && (r - r0).norm() < 1e-12 && res < 1e-24);
+        // Goda & Suzuki's closed form
+        let d = C::new(0.0, 2.0 * (k * s).sin());
+        let gs = (z[0] * C::from_polar(1.0, k * s) - z[1]) / d;
+        assert!((gs - i0).norm() < 1e-12);
+        assert_relative_eq!(
+            conditioning(&[0.0, s], k),
+            (k * s).sin().powi(2),
+            epsilon = 1e-12
+        );
+        // Mansard & Funke's layout is well conditioned where a pair 0.5 L apart is not
+        let l = TAU / k;
+        assert!(conditioning(&[0.0, 0.5 * l], k) < 1e-20);
+        assert!(well_conditioned(conditioning(&[0.0, 0.2 * l, 0.5 * l], k)));
+    }
+
+    #[test]
+    fn unordered_or_single_gauges_give_none() {
+        let (g, depth, period, s) = setup();
+        let (t, e1, e2) = records(&[(1.0, 0.1, 0.0, 0.0)], s, period, g, depth);
+        assert!(separate(&t, &[&e1], &[0.0], period, g, depth).is_none());
+        assert!(separate(&t, &[&e1, &e2], &[s, 0.0], period, g, depth).is_none());
+        assert!(separate(&t, &[&e1, &e2], &[0.0, 0.0], period, g, depth).is_none());
     }
 }

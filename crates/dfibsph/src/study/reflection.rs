@@ -1,9 +1,10 @@
-//! The reflection coefficient of each side of a finished case, from the gauge pairs a
-//! study's `[layout]` places ([`REFLECTION_PAIRS`]) and `gauges.csv`, by the two-gauge
-//! method ([`crate::analysis::reflection`]) over the case's analysis window.
+//! The reflection coefficient of each side of a finished case, from the gauges a study's
+//! `[layout]` places ([`REFLECTION_GAUGES`]) and `gauges.csv`, by the two-gauge method
+//! or, with a middle gauge, the three-gauge method with the wavenumber fitted
+//! ([`crate::analysis::reflection`]), over the case's analysis window.
 
-use super::spec::REFLECTION_PAIRS;
-use crate::analysis::reflection::separate;
+use super::spec::REFLECTION_GAUGES;
+use crate::analysis::reflection::{separate, Component};
 use crate::analysis::waves::LinearWave;
 use crate::analysis::window;
 use crate::case::Case;
@@ -18,17 +19,18 @@ pub const TARGET_KR: f64 = 0.05;
 pub struct SideReflection {
     /// `left` or `right`.
     pub side: String,
-    /// x of the inner (nearer the body) and outer gauge.
-    pub inner_x: f64,
-    pub outer_x: f64,
-    /// Gauge spacing over the wavelength at the forcing frequency.
+    /// x of the gauges, from the one nearest the body outwards (two, or three with the
+    /// middle one).
+    pub gauges_x: Vec<f64>,
+    /// From the inner to the outer gauge over the wavelength at the forcing frequency.
     pub spacing_over_wavelength: f64,
     /// Height (twice the amplitude) of the incident wave at the forcing frequency.
     pub incident_height: f64,
     /// K_r at the forcing frequency (NaN where not measured).
     pub kr_forcing: f64,
-    /// The wavenumber at f0 that the phase lag between the gauges implies, over the
-    /// linear one (1 for a lone incident wave as linear theory has it).
+    /// The wavenumber at f0 over the linear one: with two gauges, the one the phase lag
+    /// between them implies (1 for a lone incident wave as linear theory has it); with
+    /// three, the fitted one that the separation used.
     pub k_over_linear: f64,
     /// Energy-weighted K_r over the valid components up to
     /// [`crate::analysis::reflection::BAND_MAX_F_OVER_F0`] f0.
@@ -57,34 +59,42 @@ pub fn read_case(run_dir: &Path) -> Result<Vec<SideReflection>, String> {
     let case = crate::case::read_resolved(&run_dir.join("case.resolved.toml"))
         .map_err(|e| e.to_string())?;
     let index = |name: &str| case.gauges.iter().position(|g| g.name == name);
-    let pairs: Vec<_> = REFLECTION_PAIRS
+    let sides: Vec<_> = REFLECTION_GAUGES
         .iter()
-        .filter_map(|&(side, a, b)| Some((side, index(a)?, index(b)?)))
+        .filter_map(|&(side, inner, middle, outer)| {
+            let (a, b) = (index(inner)?, index(outer)?);
+            Some((side, [Some(a), index(middle), Some(b)]))
+        })
         .collect();
     let g = -case.derived.gravity[1];
-    if pairs.is_empty() || !case.derived.free_surface || g <= 0.0 {
+    if sides.is_empty() || !case.derived.free_surface || g <= 0.0 {
         return Ok(Vec::new());
     }
     let rec = read_gauges(&run_dir.join(GAUGES_FILE), &case).map_err(|e| e.to_string())?;
-    Ok(pairs
+    Ok(sides
         .into_iter()
-        .map(|(side, a, b)| side_reflection(&case, side, a, b, &rec.gauge_t, &rec.gauge_eta))
+        .map(|(side, gauges)| {
+            let gauges: Vec<usize> = gauges.into_iter().flatten().collect();
+            side_reflection(&case, side, &gauges, &rec.gauge_t, &rec.gauge_eta)
+        })
         .collect())
 }
 
-/// The reflection on one side from gauges `a` (inner) and `b` (outer) of `case`.
+/// The reflection on one side from `gauges` of `case`, the one nearest the body first
+/// and the outermost last (two or three).
 pub fn side_reflection(
     case: &Case,
     side: &str,
-    a: usize,
-    b: usize,
+    gauges: &[usize],
     t: &[f64],
     eta: &[Vec<f64>],
 ) -> SideReflection {
     let (d, run, tank) = (&case.derived, &case.run, &case.tank);
     let g = -d.gravity[1];
-    let (xa, xb) = (case.gauges[a].x, case.gauges[b].x);
-    let spacing = (xb - xa).abs();
+    let gauges_x: Vec<f64> = gauges.iter().map(|&m| case.gauges[m].x).collect();
+    let (xa, xb) = (gauges_x[0], gauges_x[gauges_x.len() - 1]);
+    // distances from the inner gauge, in the direction the outgoing wave travels
+    let along: Vec<f64> = gauges_x.iter().map(|x| (x - xa).abs()).collect();
     let body_x = case.bodies.first().map_or(f64::NAN, |b| b.center[0]);
     let wave = LinearWave::of_period(d.period, g, tank.water_depth);
     let (wavelength, cg) = wave.map_or((f64::NAN, f64::NAN), |w| (w.wavelength, w.group_speed));
@@ -97,24 +107,30 @@ pub fn side_reflection(
     let return_time = (2.0 * edge - (xa - body_x).abs()) / cg;
     let end = run.end_time;
     let w = window(t, end - run.analysis_periods * d.period, end);
+    let records: Vec<&[f64]> = gauges.iter().map(|&m| &eta[m][w.clone()]).collect();
     let sep = separate(
         &t[w.clone()],
-        &eta[a][w.clone()],
-        &eta[b][w],
-        spacing,
+        &records,
+        &along,
         d.period,
         g,
         tank.water_depth,
     );
     let at = sep.as_ref().and_then(|s| s.at_forcing());
+    let k_over_linear = |c: &Component| {
+        if gauges.len() > 2 {
+            c.k_over_linear
+        } else {
+            c.apparent_k_over_linear
+        }
+    };
     SideReflection {
         side: side.to_string(),
-        inner_x: xa,
-        outer_x: xb,
-        spacing_over_wavelength: spacing / wavelength,
+        spacing_over_wavelength: along[along.len() - 1] / wavelength,
+        gauges_x,
         incident_height: at.map_or(f64::NAN, |c| 2.0 * c.incident),
         kr_forcing: at.map_or(f64::NAN, |c| c.coefficient()),
-        k_over_linear: at.map_or(f64::NAN, |c| c.apparent_k_over_linear),
+        k_over_linear: at.map_or(f64::NAN, k_over_linear),
         kr_band: sep.as_ref().map_or(f64::NAN, |s| s.kr_band()),
         return_time,
         window_end: end,

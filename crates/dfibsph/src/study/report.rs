@@ -313,21 +313,24 @@ fn measured_reflection(rows: &[CaseRow]) -> String {
             .into();
     }
     let mut s = format!(
-        "K_r = H_r / H_i by the two-gauge method of Goda & Suzuki (1976): the elevation at \
-         the two gauges of a pair, split per frequency component of the analysis window \
-         into a wave travelling away from the cylinder (incident) and one travelling \
-         towards it (reflected), with the linear dispersion relation; a component counts \
-         where the gauge spacing s lies at least {MIN_SPACING_FRACTION} wavelengths from \
-         every multiple of half a wavelength. \"at f0\": the forcing frequency; \
+        "K_r = H_r / H_i: the elevation at a side's gauges, split per frequency component \
+         of the analysis window into a wave travelling away from the cylinder (incident) \
+         and one travelling towards it (reflected). With two gauges a side, by the method \
+         of Goda & Suzuki (1976) with the linear dispersion relation's wavenumber; with \
+         three, by the least squares of Mansard & Funke (1980) with the wavenumber fitted \
+         per component. A component counts where its system is as well conditioned as two \
+         gauges at least {MIN_SPACING_FRACTION} wavelengths from every multiple of half a \
+         wavelength apart. \"at f0\": the forcing frequency; \
          \"band\": energy-weighted, sqrt(sum H_r^2 / sum H_i^2) over the valid components \
          up to {BAND_MAX_F_OVER_F0} f0. **Target: K_r <= {} %** on each side. \
          \"not resolved\": a wave at f0 reflected at the layer's inner edge cannot be back \
          at the gauges (return time at the group speed, from t = 0) before the window \
          ends, or the window holds no whole period. \
-         \"k / k_lin\": the wavenumber at f0 that the phase lag from the inner to the outer \
-         gauge implies, over linear theory's; the method takes the linear one, so a wave \
-         train off it by a fraction d reads as K_r of about |sin(d k s / 2)| with nothing \
-         reflected (0.08 for d = 0.1 at s = L/4).\n\n",
+         \"k / k_lin\" at f0, over linear theory's: with three gauges the fitted \
+         wavenumber; with two, the one the phase lag from the inner to the outer gauge \
+         implies, while the method takes the linear one, so a wave train off it by a \
+         fraction d reads as K_r of about |sin(d k s / 2)| with nothing reflected (0.08 \
+         for d = 0.1 at s = L/4).\n\n",
         fmt_num(100.0 * TARGET_KR)
     );
     s += &table_row(
@@ -359,7 +362,11 @@ fn measured_reflection(rows: &[CaseRow]) -> String {
             s += &table_row(&[
                 r.name.clone(),
                 x.side.clone(),
-                format!("{}, {}", fmt_num(x.inner_x), fmt_num(x.outer_x)),
+                x.gauges_x
+                    .iter()
+                    .map(|&v| fmt_num(v))
+                    .collect::<Vec<_>>()
+                    .join(", "),
                 fmt_num(x.spacing_over_wavelength),
                 fmt_num(x.incident_height),
                 fmt_num(x.kr_forcing),

@@ -57,6 +57,11 @@ pub struct Layout {
     /// From the inner to the outer gauge of a pair, in wavelengths.
     #[serde(default = "default_spacing")]
     pub gauge_spacing_wavelengths: f64,
+    /// From the inner gauge to a third, middle gauge of each side, in wavelengths; None:
+    /// two gauges a side. With it the reflection is separated by three gauges with the
+    /// wavenumber fitted (`analysis::reflection`).
+    #[serde(default)]
+    pub middle_gauge_wavelengths: Option<f64>,
     /// From the outer gauge to the inner edge of the damping layer, in D.
     #[serde(default)]
     pub clearance: f64,
@@ -73,12 +78,13 @@ fn default_factor() -> f64 {
     1.0
 }
 
-/// The gauges a `[layout]` places: one above the body's mean position and a pair on each
-/// side, `(side, inner gauge, outer gauge)`, the inner one nearer the body.
+/// The gauges a `[layout]` places: one above the body's mean position and two or three
+/// on each side, `(side, inner gauge, middle gauge, outer gauge)`, the inner one nearest
+/// the body; the middle one only with `middle_gauge_wavelengths`.
 pub const ABOVE_BODY_GAUGE: &str = "above_cylinder";
-pub const REFLECTION_PAIRS: [(&str, &str, &str); 2] = [
-    ("left", "left_inner", "left_outer"),
-    ("right", "right_inner", "right_outer"),
+pub const REFLECTION_GAUGES: [(&str, &str, &str, &str); 2] = [
+    ("left", "left_inner", "left_middle", "left_outer"),
+    ("right", "right_inner", "right_middle", "right_outer"),
 ];
 
 /// Where a `[layout]` puts things for one case (lengths in D).
@@ -90,8 +96,10 @@ pub struct TankPlan {
     pub damping_length: f64,
     /// The body's mean x (the middle of the tank).
     pub body_x: f64,
-    /// Distance of the inner and the outer gauges from the body's mean x.
+    /// Distance of the inner, the middle (if any) and the outer gauges from the body's
+    /// mean x.
     pub inner: f64,
+    pub middle: Option<f64>,
     pub outer: f64,
 }
 
@@ -99,6 +107,9 @@ impl Layout {
     /// Refuse values that cannot make a tank (one line naming the key).
     fn check(&self) -> Result<(), StudyError> {
         let given_rate = self.damping_rate.map(|r| ("layout.damping_rate", r));
+        let given_middle = self
+            .middle_gauge_wavelengths
+            .map(|m| ("layout.middle_gauge_wavelengths", m));
         let positive = [
             ("layout.damping_wavelengths", self.damping_wavelengths),
             ("layout.gauge_offset", self.gauge_offset),
@@ -107,7 +118,7 @@ impl Layout {
                 self.gauge_spacing_wavelengths,
             ),
         ];
-        for (key, v) in positive.into_iter().chain(given_rate) {
+        for (key, v) in positive.into_iter().chain(given_rate).chain(given_middle) {
             if !(v.is_finite() && v > 0.0) {
                 return Err(StudyError::invalid(
                     key,
@@ -127,7 +138,17 @@ impl Layout {
                 format!("must be at least 1, got {}", self.length_factor),
             ));
         }
-        if !crate::analysis::reflection::spacing_is_valid(self.gauge_spacing_wavelengths) {
+        if let Some(m) = self.middle_gauge_wavelengths {
+            if m >= self.gauge_spacing_wavelengths {
+                return Err(StudyError::invalid(
+                    "layout.middle_gauge_wavelengths",
+                    format!(
+                        "must lie between the inner and the outer gauge (below gauge_spacing_wavelengths = {}), got {m}",
+                        self.gauge_spacing_wavelengths
+                    ),
+                ));
+            }
+        } else if !crate::analysis::reflection::spacing_is_valid(self.gauge_spacing_wavelengths) {
             return Err(StudyError::invalid(
                 "layout.gauge_spacing_wavelengths",
                 format!(
@@ -145,6 +166,9 @@ impl Layout {
         let damping_length = self.damping_wavelengths * wavelength;
         let inner = self.gauge_offset;
         let outer = inner + self.gauge_spacing_wavelengths * wavelength;
+        let middle = self
+            .middle_gauge_wavelengths
+            .map(|m| inner + m * wavelength);
         let half = outer + self.clearance + damping_length;
         let length = self.length_factor * 2.0 * half;
         TankPlan {
@@ -153,6 +177,7 @@ impl Layout {
             damping_length,
             body_x: 0.5 * length,
             inner,
+            middle,
             outer,
         }
     }
@@ -501,14 +526,19 @@ fn apply_layout(t: &mut Table, layout: &Layout, case: &Case, kc: f64) -> Result<
         g.insert("x".into(), Value::Float(x));
         Value::Table(g)
     };
-    let [(_, li, lo), (_, ri, ro)] = REFLECTION_PAIRS;
-    let gauges = vec![
-        gauge(ABOVE_BODY_GAUGE, plan.body_x),
-        gauge(lo, plan.body_x - plan.outer),
-        gauge(li, plan.body_x - plan.inner),
-        gauge(ri, plan.body_x + plan.inner),
-        gauge(ro, plan.body_x + plan.outer),
+    // above the body, then the left side's and the right side's in x order
+    let [(_, li, lm, lo), (_, ri, rm, ro)] = REFLECTION_GAUGES;
+    let at = |d: Option<f64>, name: &str| d.map(|d| gauge(name, plan.body_x + d));
+    let gauges = [
+        Some(gauge(ABOVE_BODY_GAUGE, plan.body_x)),
+        at(Some(-plan.outer), lo),
+        at(plan.middle.map(|m| -m), lm),
+        at(Some(-plan.inner), li),
+        at(Some(plan.inner), ri),
+        at(plan.middle, rm),
+        at(Some(plan.outer), ro),
     ];
+    let gauges = gauges.into_iter().flatten().collect();
     t.insert("gauges".into(), Value::Array(gauges));
     Ok(())
 }

@@ -169,6 +169,46 @@ fn layout_sizes_the_tank_and_refuses_bad_values() {
         let want = 4.0 * std::f64::consts::TAU / kc;
         assert!((c.case.tank.damping_rate.unwrap() - want).abs() < 1e-12);
     }
+    // a middle gauge a tenth of L beyond the inner one on each side, in x order
+    let three = load(&study_text(
+        "damping_wavelengths = 1\ngauge_offset = 5\nmiddle_gauge_wavelengths = 0.1",
+        "",
+    ))
+    .unwrap();
+    for (a, b) in one.cases.iter().zip(&three.cases) {
+        let (a, b) = (&a.case, &b.case);
+        assert_eq!(a.tank.length, b.tank.length);
+        let l = LinearWave::of_period(b.derived.period, 1.0 / 0.35f64.powi(2), 7.0)
+            .unwrap()
+            .wavelength;
+        let x0 = b.bodies[0].center[0];
+        let names: Vec<&str> = b.gauges.iter().map(|g| g.name.as_str()).collect();
+        assert_eq!(
+            names,
+            [
+                "above_cylinder",
+                "left_outer",
+                "left_middle",
+                "left_inner",
+                "right_inner",
+                "right_middle",
+                "right_outer"
+            ]
+        );
+        assert!((b.gauges[2].x - (x0 - 5.0 - 0.1 * l)).abs() < 1e-9);
+        assert!((b.gauges[5].x - (x0 + 5.0 + 0.1 * l)).abs() < 1e-9);
+        // the other gauges where two a side put them
+        let kept: Vec<f64> = [0, 1, 3, 4, 6].iter().map(|&m| b.gauges[m].x).collect();
+        let two_x: Vec<f64> = a.gauges.iter().map(|g| g.x).collect();
+        assert_eq!(kept, two_x);
+    }
+    // with three gauges a side, an outer spacing of L/2 is allowed
+    assert!(load(&study_text(
+        "damping_wavelengths = 1\ngauge_offset = 5\ngauge_spacing_wavelengths = 0.5\n\
+         middle_gauge_wavelengths = 0.2",
+        "",
+    ))
+    .is_ok());
     // without it in [layout], overrides.tank.damping_rate stays the user's
     let own = load(&study_text(
         "damping_wavelengths = 1\ngauge_offset = 5",
@@ -228,6 +268,16 @@ fn layout_sizes_the_tank_and_refuses_bad_values() {
             "overrides.tank.damping_rate",
         ),
         (
+            "damping_wavelengths = 1\ngauge_offset = 5\nmiddle_gauge_wavelengths = 0.3",
+            "",
+            "layout.middle_gauge_wavelengths",
+        ),
+        (
+            "damping_wavelengths = 1\ngauge_offset = 5\nmiddle_gauge_wavelengths = -0.1",
+            "",
+            "layout.middle_gauge_wavelengths",
+        ),
+        (
             "damping_wavelengths = 1\ngauge_offset = 5\nfoo = 1",
             "",
             "unknown field",
@@ -237,6 +287,76 @@ fn layout_sizes_the_tank_and_refuses_bad_values() {
         let e = load(&study_text(layout, extra)).unwrap_err().to_string();
         assert_eq!(e.lines().count(), 1, "{e}");
         assert!(e.contains(key), "{e} (expected {key:?})");
+    }
+}
+
+/// A side's reflection from a study case's gauges: a wave train with K_r = 0.04
+/// travelling out from the body on each side reads K_r = 0.04 with two gauges where its
+/// wavenumber is linear theory's, and with three (k fitted) where it is 10 % longer.
+#[test]
+fn a_sides_reflection_is_read_from_the_layouts_gauges() {
+    use dfibsph::study::reflection::side_reflection;
+    let base = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../cases/paper-kc10-h0.5.toml"
+    );
+    let text = |middle: &str| {
+        format!(
+            "[study]\nbase_case = \"{base}\"\n[grid]\nkeulegan_carpenter = [3]\n\
+             submergence = [0.5]\n[layout]\ndamping_wavelengths = 1.5\ngauge_offset = 7\n\
+             {middle}\n[overrides.run]\nperiods = 10\nanalysis_periods = 4\n"
+        )
+    };
+    let read = |middle: &str| {
+        let s = study::parse(&text(middle), "t.toml", Path::new("/"), None).unwrap();
+        s.cases.into_iter().next().unwrap().case
+    };
+    for (middle, gauges_a_side, k_factor) in
+        [("middle_gauge_wavelengths = 0.1", 3, 0.9), ("", 2, 1.0)]
+    {
+        let case = read(middle);
+        let (period, x0) = (case.derived.period, case.bodies[0].center[0]);
+        let wave = LinearWave::of_period(period, 1.0 / 0.35f64.powi(2), 7.0).unwrap();
+        let (k, om) = (k_factor * wave.k, wave.omega);
+        // outgoing 0.05 cos(k r - w t) and incoming 0.002 cos(k r + w t + 0.7), r = |x - x0|
+        let eta = |x: f64, t: f64| {
+            let r = (x - x0).abs();
+            0.05 * (k * r - om * t).cos() + 0.002 * (k * r + om * t + 0.7).cos()
+        };
+        let t: Vec<f64> = (0..=2000)
+            .map(|j| j as f64 * 10.0 * period / 2000.0)
+            .collect();
+        let records: Vec<Vec<f64>> = case
+            .gauges
+            .iter()
+            .map(|g| t.iter().map(|&ti| eta(g.x, ti)).collect())
+            .collect();
+        let index = |n: &str| case.gauges.iter().position(|g| g.name == n).unwrap();
+        for side in ["left", "right"] {
+            let mut names = vec![format!("{side}_inner")];
+            if gauges_a_side == 3 {
+                names.push(format!("{side}_middle"));
+            }
+            names.push(format!("{side}_outer"));
+            let at: Vec<usize> = names.iter().map(|n| index(n)).collect();
+            let x = side_reflection(&case, side, &at, &t, &records);
+            assert_eq!(x.gauges_x.len(), gauges_a_side);
+            assert_eq!(x.window_periods, 4);
+            assert!(
+                (x.kr_forcing - 0.04).abs() < 1e-3,
+                "{side}: {}",
+                x.kr_forcing
+            );
+            assert!((x.incident_height - 0.1).abs() < 1e-3);
+            // the fitted k with three gauges; with two the phase lag's, which the
+            // incoming wave moves off the truth by up to about 2 K_r / (k s) = 0.05
+            let tol = if gauges_a_side == 3 { 1e-3 } else { 0.06 };
+            assert!(
+                (x.k_over_linear - k_factor).abs() < tol,
+                "{}",
+                x.k_over_linear
+            );
+        }
     }
 }
 
