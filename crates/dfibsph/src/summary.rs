@@ -3,7 +3,7 @@
 
 use crate::analysis::{
     morison_coefficients, morison_fits, morison_fits_per_period, peak_f_over_f0, spectrum,
-    standard_error_over_periods, time_mean, time_rms, window, Morison,
+    standard_error_by_period, standard_error_over_periods, time_mean, time_rms, window, Morison,
 };
 use crate::case::Case;
 use crate::records::Records;
@@ -91,6 +91,15 @@ pub struct BodySummary {
     pub cl_rms: f64,
     #[serde(deserialize_with = "nan_if_null")]
     pub cl_mean: f64,
+    /// Standard errors of cd_rms, cl_rms and cl_mean from their period-to-period scatter
+    /// (`analysis::standard_error_by_period`): how far each may move by that noise alone;
+    /// null (not available) with fewer than two analysed periods.
+    #[serde(default = "nan", deserialize_with = "nan_if_null")]
+    pub cd_rms_standard_error: f64,
+    #[serde(default = "nan", deserialize_with = "nan_if_null")]
+    pub cl_rms_standard_error: f64,
+    #[serde(default = "nan", deserialize_with = "nan_if_null")]
+    pub cl_mean_standard_error: f64,
     /// Morison c_d, c_i from F = F_ib + M_in a_s (the force on the body).
     pub morison: MorisonFit,
     /// The same from F_ib alone (without the inertia of the fluid inside the body).
@@ -121,7 +130,15 @@ pub struct GaugeSummary {
     pub x: f64,
     #[serde(deserialize_with = "nan_if_null")]
     pub eta_rms: f64,
+    /// Standard error of eta_rms from its period-to-period scatter, as for the forces.
+    #[serde(default = "nan", deserialize_with = "nan_if_null")]
+    pub eta_rms_standard_error: f64,
     pub peak_f_over_f0: Option<f64>,
+}
+
+/// A field that a summary of an earlier version does not have.
+fn nan() -> f64 {
+    f64::NAN
 }
 
 /// serde_json writes a NaN as null; read null back as NaN.
@@ -158,7 +175,8 @@ pub struct RunTotals {
 pub fn summarise(case: &Case, rec: &Records, totals: &RunTotals) -> Summary {
     let end = totals.time;
     let t0 = (end - case.run.analysis_periods * case.derived.period).max(0.0);
-    let f0 = 1.0 / case.derived.period;
+    let period = case.derived.period;
+    let f0 = 1.0 / period;
     // KC = U T / D (U = 1)
     let kc = case.derived.period / case.derived.reference_length;
     let q = 0.5 * case.derived.reference_length;
@@ -182,6 +200,9 @@ pub fn summarise(case: &Case, rec: &Records, totals: &RunTotals) -> Summary {
                 cd_rms: time_rms(t, &cd),
                 cl_rms: time_rms(t, &cl),
                 cl_mean: time_mean(t, &cl),
+                cd_rms_standard_error: standard_error_by_period(t, &cd, period, time_rms),
+                cl_rms_standard_error: standard_error_by_period(t, &cl, period, time_rms),
+                cl_mean_standard_error: standard_error_by_period(t, &cl, period, time_mean),
                 morison: harmonic.into(),
                 morison_ib: morison_coefficients(t, &cd_ib, kc).into(),
                 morison_least_squares: least_squares.into(),
@@ -217,6 +238,7 @@ pub fn summarise(case: &Case, rec: &Records, totals: &RunTotals) -> Summary {
                 name: spec.name.clone(),
                 x: spec.x,
                 eta_rms: time_rms(&t, &y),
+                eta_rms_standard_error: standard_error_by_period(&t, &y, period, time_rms),
                 peak_f_over_f0: peak_f_over_f0(&spectrum(&t, &y, f0), MIN_PEAK_F),
             }
         })
@@ -245,5 +267,23 @@ pub fn summarise(case: &Case, rec: &Records, totals: &RunTotals) -> Summary {
         analysis_window: [t0, end],
         bodies,
         gauges,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A summary written before the standard errors existed still reads, with them NaN.
+    #[test]
+    fn a_gauge_summary_without_its_standard_error_reads_as_nan() {
+        let old = r#"{"name": "g", "x": 1.5, "eta_rms": 0.07, "peak_f_over_f0": 1.0}"#;
+        let g: GaugeSummary = serde_json::from_str(old).unwrap();
+        assert_eq!(g.eta_rms, 0.07);
+        assert!(g.eta_rms_standard_error.is_nan());
+        let new = r#"{"name": "g", "x": 1.5, "eta_rms": 0.07, "eta_rms_standard_error": 0.004,
+                      "peak_f_over_f0": null}"#;
+        let g: GaugeSummary = serde_json::from_str(new).unwrap();
+        assert_eq!(g.eta_rms_standard_error, 0.004);
     }
 }

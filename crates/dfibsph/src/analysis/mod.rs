@@ -277,40 +277,48 @@ pub struct PeriodFits {
 /// still count as whole in [`morison_fits_per_period`].
 const PERIOD_SHORTFALL: f64 = 0.01;
 
-/// The three Morison fits of each whole period `[t0 + k KC, t0 + (k+1) KC]` of the
-/// record (`t0` its first sample; a part period left at the end is dropped), so that
-/// the period-to-period scatter of a coefficient can be told from a difference between
-/// runs. Same units and model as [`morison_coefficients`]. A period runs from its
-/// first sample at or after its start to the next period's first sample, which both
-/// share, so the periods tile the record with no interval counted twice.
-pub fn morison_fits_per_period(t: &[f64], c_inline: &[f64], kc: f64) -> Vec<PeriodFits> {
-    check_len(t, c_inline);
+/// The whole periods `[t0 + k T, t0 + (k+1) T]` of a record sampled at `t` (`t0` its
+/// first sample; a part period left at the end is dropped): each period's start and the
+/// range of its samples. A period runs from its first sample at or after its start to
+/// the next period's first sample, which both share, so the periods tile the record
+/// with no interval counted twice.
+pub fn whole_periods(t: &[f64], period: f64) -> Vec<(f64, Range<usize>)> {
     let (Some(&t0), Some(&t1)) = (t.first(), t.last()) else {
         return Vec::new();
     };
-    // a record of n periods cut at sample times falls short of n KC by up to a sample
+    if !(period.is_finite() && period > 0.0) {
+        return Vec::new();
+    }
+    // a record of n periods cut at sample times falls short of n T by up to a sample
     // interval: up to 1 % of a period short still counts as a whole period
-    let periods = ((t1 - t0) / kc + PERIOD_SHORTFALL).floor() as usize;
+    let periods = ((t1 - t0) / period + PERIOD_SHORTFALL).floor() as usize;
     // index of the first sample at or after the start of period k (the last sample
     // for the end of a record that ends within PERIOD_SHORTFALL before it)
     let first_at = |k: usize| {
-        t.partition_point(|&ti| ti < t0 + k as f64 * kc)
+        t.partition_point(|&ti| ti < t0 + k as f64 * period)
             .min(t.len() - 1)
     };
     (0..periods)
-        .map(|k| {
-            let w = first_at(k)..first_at(k + 1) + 1;
-            PeriodFits {
-                start: t0 + k as f64 * kc,
-                fits: morison_fits(&t[w.clone()], &c_inline[w], kc),
-            }
+        .map(|k| (t0 + k as f64 * period, first_at(k)..first_at(k + 1) + 1))
+        .collect()
+}
+
+/// The three Morison fits of each whole period of the record ([`whole_periods`], the
+/// period KC), so that the period-to-period scatter of a coefficient can be told from a
+/// difference between runs. Same units and model as [`morison_coefficients`].
+pub fn morison_fits_per_period(t: &[f64], c_inline: &[f64], kc: f64) -> Vec<PeriodFits> {
+    check_len(t, c_inline);
+    whole_periods(t, kc)
+        .into_iter()
+        .map(|(start, w)| PeriodFits {
+            start,
+            fits: morison_fits(&t[w.clone()], &c_inline[w], kc),
         })
         .collect()
 }
 
-/// Standard error of the mean over the periods of each fit's `cd` and `ci`
-/// ([`mean_and_standard_error`]), in the order of [`PeriodFits::fits`]; none for fewer
-/// than two periods, where the scatter from period to period is not known.
+/// Standard error of the mean of each coefficient of each fit over the periods; None
+/// for fewer than two periods.
 pub fn standard_error_over_periods(periods: &[PeriodFits]) -> Option<[Morison; 3]> {
     if periods.len() < 2 {
         return None;
@@ -325,6 +333,25 @@ pub fn standard_error_over_periods(periods: &[PeriodFits]) -> Option<[Morison; 3
             ci: of(|m| m.ci),
         }
     }))
+}
+
+/// Standard error of a quantity of a record from its period-to-period scatter: the
+/// standard error of the mean ([`mean_and_standard_error`]) of `quantity(t, y)` over
+/// each whole period ([`whole_periods`]); NaN for fewer than two whole periods. For a
+/// time mean or rms over the whole record it is how far the value may move by the noise
+/// from period to period alone.
+pub fn standard_error_by_period(
+    t: &[f64],
+    y: &[f64],
+    period: f64,
+    quantity: impl Fn(&[f64], &[f64]) -> f64,
+) -> f64 {
+    check_len(t, y);
+    let v: Vec<f64> = whole_periods(t, period)
+        .into_iter()
+        .map(|(_, w)| quantity(&t[w.clone()], &y[w]))
+        .collect();
+    mean_and_standard_error(&v).1
 }
 
 /// Mean and standard error of the mean, `s/sqrt(n)` with the sample standard deviation
@@ -874,5 +901,41 @@ mod tests {
             amplitude: vec![0.0, 0.0],
         };
         assert_eq!(peak_f_over_f0(&s, 0.0), None);
+    }
+
+    /// Four periods of a_k sin(2 pi t / T), a_k = 1, 2, 3, 4: the per-period rms are
+    /// a_k / sqrt 2 and the per-period means 0, so the standard errors are
+    /// sd(a_k) / (sqrt 2 sqrt 4) and 0; the periods tile the record.
+    #[test]
+    fn standard_error_by_period_is_that_of_the_per_period_values() {
+        let period = 2.5;
+        let t: Vec<f64> = (0..=4000)
+            .map(|j| 1.0 + j as f64 * 4.0 * period / 4000.0)
+            .collect();
+        let y: Vec<f64> = t
+            .iter()
+            .map(|&ti| {
+                let k = (((ti - 1.0) / period).floor()).min(3.0);
+                (k + 1.0) * (std::f64::consts::TAU * (ti - 1.0) / period).sin()
+            })
+            .collect();
+        let periods = whole_periods(&t, period);
+        assert_eq!(periods.len(), 4);
+        for (k, (start, w)) in periods.iter().enumerate() {
+            assert!((start - (1.0 + k as f64 * period)).abs() < 1e-12);
+            assert_eq!(w.start, k * 1000);
+            assert_eq!(w.end, (k + 1) * 1000 + 1);
+        }
+        let a = [1.0, 2.0, 3.0, 4.0f64];
+        let mean = 2.5;
+        let sd = (a.iter().map(|v| (v - mean) * (v - mean)).sum::<f64>() / 3.0).sqrt();
+        let want = sd / (2.0f64.sqrt() * 2.0);
+        let se = standard_error_by_period(&t, &y, period, time_rms);
+        assert_relative_eq!(se, want, max_relative = 1e-5);
+        assert!(standard_error_by_period(&t, &y, period, time_mean).abs() < 1e-6);
+        // one period is not enough
+        let one = &t[..1001];
+        assert!(standard_error_by_period(one, &y[..1001], period, time_rms).is_nan());
+        assert!(whole_periods(&t, 0.0).is_empty() && whole_periods(&[], period).is_empty());
     }
 }

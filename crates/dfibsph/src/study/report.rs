@@ -245,6 +245,16 @@ fn table_row(cells: &[String]) -> String {
     format!("| {} |\n", cells.join(" | "))
 }
 
+/// `v ± se` (the standard error to two significant figures, v to its last digit), or
+/// `v` alone where the error is not available.
+fn with_error(v: f64, se: f64) -> String {
+    if !(v.is_finite() && se.is_finite() && se > 0.0) {
+        return fmt_num(v);
+    }
+    let digits = (1 - se.log10().floor() as i32).clamp(0, 6) as usize;
+    format!("{v:.digits$} ± {se:.digits$}")
+}
+
 fn results_table(rows: &[CaseRow]) -> String {
     let head = [
         "case",
@@ -275,10 +285,14 @@ fn results_table(rows: &[CaseRow]) -> String {
             fmt_num(r.periods),
             r.status.replace('|', "/"),
         ];
-        for v in [
-            r.cd_rms, r.cl_rms, r.cl_mean, r.c_d, r.c_i, r.eta_rms, r.cd_peak, r.cl_peak,
-            r.eta_peak,
-        ] {
+        let [se_cd, se_cl, se_mean, se_eta] = r.standard_errors;
+        for (v, se) in [(r.cd_rms, se_cd), (r.cl_rms, se_cl), (r.cl_mean, se_mean)] {
+            c.push(with_error(v, se));
+        }
+        c.push(fmt_num(r.c_d));
+        c.push(fmt_num(r.c_i));
+        c.push(with_error(r.eta_rms, se_eta));
+        for v in [r.cd_peak, r.cl_peak, r.eta_peak] {
             c.push(fmt_num(v));
         }
         c.push(format!("{:.0}", r.wall_seconds));
@@ -517,7 +531,11 @@ pub fn report_text(
         wall
     );
     s += "## Results\n\nElevation: the gauge nearest the mean cylinder position. Peaks: \
-          largest spectral amplitude at f/f0 >= 0.25 over the analysis window.\n\n";
+          largest spectral amplitude at f/f0 >= 0.25 over the analysis window. `± se`: the \
+          standard error of the value from its scatter over the window's whole periods \
+          (the standard deviation of the per-period values over the square root of their \
+          number); a difference between two runs smaller than about twice the two errors \
+          combined cannot be told from that scatter.\n\n";
     s += &results_table(rows);
     s += "\n## The paper's findings (Sec. 3.2, items 1-11)\n\n";
     s += &findings_table(findings);

@@ -28,6 +28,9 @@ pub struct CaseRow {
     pub c_i: f64,
     /// Elevation rms at the gauge nearest the body's mean x.
     pub eta_rms: f64,
+    /// Standard errors of cd_rms, cl_rms, cl_mean and eta_rms from their
+    /// period-to-period scatter over the analysis window.
+    pub standard_errors: [f64; 4],
     pub cd_peak: f64,
     pub cl_peak: f64,
     pub eta_peak: f64,
@@ -71,6 +74,7 @@ pub fn read_row(out: &Path, name: &str, kc: f64, h: f64) -> CaseRow {
         c_d: f64::NAN,
         c_i: f64::NAN,
         eta_rms: f64::NAN,
+        standard_errors: [f64::NAN; 4],
         cd_peak: f64::NAN,
         cl_peak: f64::NAN,
         eta_peak: f64::NAN,
@@ -112,6 +116,11 @@ fn fill_summary(row: &mut CaseRow, s: &Summary) {
         row.cl_peak = b.cl_peak_f_over_f0.unwrap_or(f64::NAN);
         row.c_d = b.morison.c_d;
         row.c_i = b.morison.c_i;
+        row.standard_errors[..3].copy_from_slice(&[
+            b.cd_rms_standard_error,
+            b.cl_rms_standard_error,
+            b.cl_mean_standard_error,
+        ]);
     }
     row.wall_seconds = s.wall_seconds;
     row.gauges = s
@@ -128,6 +137,7 @@ fn fill_summary(row: &mut CaseRow, s: &Summary) {
     if let Some(g) = nearest {
         row.main_gauge = g.name.clone();
         row.eta_rms = g.eta_rms;
+        row.standard_errors[3] = g.eta_rms_standard_error;
         row.eta_peak = g.peak_f_over_f0.unwrap_or(f64::NAN);
     }
 }
@@ -147,7 +157,7 @@ pub fn read_rows(out: &Path, m: &Manifest) -> Vec<CaseRow> {
 }
 
 /// The header of `study.csv`.
-pub const CSV_HEADER: &str = "case,kc,h_over_d,dx,periods,analysis_periods,status,cd_rms,cl_rms,cl_mean,c_d,c_i,eta_rms,cd_peak_f_over_f0,cl_peak_f_over_f0,eta_peak_f_over_f0,wall_seconds,kr_left_f0,kr_right_f0,kr_left_band,kr_right_band";
+pub const CSV_HEADER: &str = "case,kc,h_over_d,dx,periods,analysis_periods,status,cd_rms,cl_rms,cl_mean,c_d,c_i,eta_rms,cd_peak_f_over_f0,cl_peak_f_over_f0,eta_peak_f_over_f0,wall_seconds,kr_left_f0,kr_right_f0,kr_left_band,kr_right_band,cd_rms_se,cl_rms_se,cl_mean_se,eta_rms_se";
 
 /// `study.csv` as text: the header and one row per case.
 pub fn csv_text(rows: &[CaseRow]) -> String {
@@ -184,7 +194,7 @@ pub fn csv_text(rows: &[CaseRow]) -> String {
             side("left").map_or(f64::NAN, |x| x.kr_band),
             side("right").map_or(f64::NAN, |x| x.kr_band),
         ];
-        for v in nums.into_iter().chain(kr) {
+        for v in nums.into_iter().chain(kr).chain(r.standard_errors) {
             s.push(',');
             s.push_str(&fmt_num(v));
         }

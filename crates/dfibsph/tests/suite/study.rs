@@ -85,8 +85,8 @@ fn paper_study_expands_to_the_paper_grid() {
         let top = case.bodies[0].center[1] + 0.5;
         assert!((7.0 - top - c.submergence).abs() < 1e-12);
         assert_eq!(case.numerics.dx, 0.04);
-        // [layout]: layers 1.5 L wide, gauges 7 D and 7 D + L/4 either side, 2 D to the
-        // layer, the body in the middle; L from omega^2 = g k tanh(k h)
+        // [layout]: layers 1.5 L wide, gauges 7 D, 7 D + L/10 and 7 D + L/4 either side,
+        // 2 D to the layer, the body in the middle; L from omega^2 = g k tanh(k h)
         let l = LinearWave::of_period(t, 1.0 / 0.35f64.powi(2), 7.0)
             .unwrap()
             .wavelength;
@@ -103,8 +103,10 @@ fn paper_study_expands_to_the_paper_grid() {
         let want = [
             ("above_cylinder", 0.0),
             ("left_outer", -7.0 - 0.25 * l),
+            ("left_middle", -7.0 - 0.1 * l),
             ("left_inner", -7.0),
             ("right_inner", 7.0),
+            ("right_middle", 7.0 + 0.1 * l),
             ("right_outer", 7.0 + 0.25 * l),
         ];
         assert_eq!(at.len(), want.len());

@@ -1,0 +1,71 @@
+#!/usr/bin/env python3
+"""The tank check: the study quantities of the same cases in two tanks (two study
+directories, or their study.csv files), for example a tank against one twice as long.
+
+    scripts/tank-check.py STUDY_A STUDY_B [--tolerance 0.05]
+
+For every case both hold and each of cd_rms, cl_rms, cl_mean and eta_rms it prints A, B,
+the difference B - A relative to |B| (B is the reference), the combined standard error
+sqrt(se_A^2 + se_B^2) of the two values from their period-to-period scatter (the
+`*_se` columns of study.csv), and the difference over it. A quantity passes where the
+relative difference is within the tolerance; where it is not, but the difference is
+within two combined standard errors, it is marked "within scatter": the analysis window
+cannot tell the tanks apart there. cl_mean is also given relative to B's cl_rms, since a
+mean near zero makes a relative difference meaningless.
+"""
+import csv
+import math
+import sys
+
+QUANTITIES = ["cd_rms", "cl_rms", "cl_mean", "eta_rms"]
+
+
+def rows(path):
+    if not path.endswith(".csv"):
+        path = path.rstrip("/") + "/study.csv"
+    with open(path) as f:
+        return {r["case"]: r for r in csv.DictReader(f) if r["status"] == "ok"}
+
+
+def num(row, key):
+    v = row.get(key, "")
+    return float(v) if v not in ("", None) else math.nan
+
+
+def main(argv):
+    tol = 0.05
+    if "--tolerance" in argv:
+        k = argv.index("--tolerance")
+        tol = float(argv[k + 1])
+        del argv[k : k + 2]
+    if len(argv) != 3:
+        sys.exit(__doc__)
+    a, b = rows(argv[1]), rows(argv[2])
+    common = [c for c in a if c in b]
+    if not common:
+        sys.exit("no finished case in both studies")
+    print(f"A = {argv[1]}, B = {argv[2]} (reference), tolerance {100 * tol:g} %")
+    print("case | quantity | A | B | (B - A)/|B| | combined se | |B - A|/se | verdict")
+    for case in common:
+        ra, rb = a[case], b[case]
+        for q in QUANTITIES:
+            va, vb = num(ra, q), num(rb, q)
+            se = math.hypot(num(ra, q + "_se"), num(rb, q + "_se"))
+            rel = (vb - va) / abs(vb) if vb != 0 else math.nan
+            z = abs(vb - va) / se if se > 0 else math.nan
+            if abs(rel) <= tol:
+                verdict = "within tolerance"
+            elif z <= 2:
+                verdict = "within scatter"
+            else:
+                verdict = "differs"
+            extra = ""
+            if q == "cl_mean":
+                extra = f" (difference {abs(vb - va) / num(rb, 'cl_rms'):.1%} of B's cl_rms)"
+            print(
+                f"{case} | {q} | {va:.4g} | {vb:.4g} | {rel:+.1%} | {se:.2g} | {z:.1f} | {verdict}{extra}"
+            )
+
+
+if __name__ == "__main__":
+    main(sys.argv)
