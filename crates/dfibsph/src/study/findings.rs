@@ -20,7 +20,9 @@ pub enum Verdict {
     Partly,
     DoesNotHold,
     /// The runs cannot decide it: a spectral finding with an analysis window shorter
-    /// than [`MIN_SPECTRAL_PERIODS`], or a trend with a point of its line not finished.
+    /// than [`MIN_SPECTRAL_PERIODS`], a trend with a point of its line not finished, or
+    /// a trend that no pair breaks by more than the period-to-period scatter while some
+    /// pair lies within it ([`SCATTER_SIGMAS`]).
     NotResolved,
     /// No finished case bears on it.
     NoData,
@@ -248,38 +250,103 @@ fn distinct(rows: &[&CaseRow], key: fn(&CaseRow) -> f64) -> Vec<f64> {
     v
 }
 
+/// A value of a row with its standard error from the period-to-period scatter (NaN
+/// where not known).
+type Measured = fn(&CaseRow) -> (f64, f64);
+
+/// A pair's values differ by no more than this many combined standard errors: the
+/// analysis window cannot tell them apart.
+pub const SCATTER_SIGMAS: f64 = 2.0;
+
+/// The neighbouring pairs of the lines of a trend.
+#[derive(Debug, Default)]
+struct Trend {
+    /// Pairs told apart from their scatter, and how many of them follow the trend.
+    passed: usize,
+    total: usize,
+    /// Those that break it.
+    breaks: Vec<String>,
+    /// Pairs whose difference lies within [`SCATTER_SIGMAS`] combined standard errors,
+    /// whichever way it goes.
+    within_scatter: Vec<String>,
+}
+
+impl Trend {
+    /// The verdict on the pairs told apart from their scatter, with `passed` of `total`
+    /// further checks; "not resolved" when no such pair breaks the trend but some pair
+    /// lies within the scatter.
+    fn verdict(&self, passed: usize, total: usize) -> Verdict {
+        if self.breaks.is_empty() && !self.within_scatter.is_empty() {
+            Verdict::NotResolved
+        } else {
+            Verdict::of(self.passed + passed, self.total + total)
+        }
+    }
+
+    fn summary(&self, what: &str) -> String {
+        let mut s = format!(
+            "{what} in {} of {} neighbouring pairs",
+            self.passed, self.total
+        );
+        if !self.breaks.is_empty() {
+            s += &format!("; not: {}", self.breaks.join("; "));
+        }
+        if !self.within_scatter.is_empty() {
+            s += &format!(
+                "; within {SCATTER_SIGMAS} standard errors of their scatter (not resolved): {}",
+                self.within_scatter.join("; ")
+            );
+        }
+        s
+    }
+}
+
 /// Along each line of constant `group`, with `along` increasing, count neighbouring
-/// pairs where `value` falls; the breaks are listed.
+/// pairs where `value` falls; pairs within the scatter are set apart, the breaks listed.
 fn falls_along(
     rows: &[&CaseRow],
     group: fn(&CaseRow) -> f64,
     along: fn(&CaseRow) -> f64,
-    value: fn(&CaseRow) -> f64,
+    value: Measured,
     names: (&str, &str),
-) -> (usize, usize, Vec<String>) {
-    let (mut passed, mut total, mut breaks) = (0, 0, Vec::new());
+) -> Trend {
+    let mut trend = Trend::default();
     for g in distinct(rows, group) {
         let mut line: Vec<&&CaseRow> = rows.iter().filter(|r| group(r) == g).collect();
         line.sort_by(|a, b| along(a).total_cmp(&along(b)));
         for w in line.windows(2) {
-            let (a, b) = (value(w[0]), value(w[1]));
-            total += 1;
+            let ((a, se_a), (b, se_b)) = (value(w[0]), value(w[1]));
+            let pair = format!(
+                "{} = {g}: {} {} -> {}: {} -> {}",
+                names.0,
+                names.1,
+                along(w[0]),
+                along(w[1]),
+                fmt_num(a),
+                fmt_num(b)
+            );
+            // NaN errors (not known) compare false: the pair counts as told apart
+            if (b - a).abs() <= SCATTER_SIGMAS * se_a.hypot(se_b) {
+                trend.within_scatter.push(pair);
+                continue;
+            }
+            trend.total += 1;
             if b < a {
-                passed += 1;
+                trend.passed += 1;
             } else {
-                breaks.push(format!(
-                    "{} = {g}: {} {} -> {}: {} -> {}",
-                    names.0,
-                    names.1,
-                    along(w[0]),
-                    along(w[1]),
-                    fmt_num(a),
-                    fmt_num(b)
-                ));
+                trend.breaks.push(pair);
             }
         }
     }
-    (passed, total, breaks)
+    trend
+}
+
+/// C_l rms and |C_l mean| with their standard errors.
+fn cl_rms(r: &CaseRow) -> (f64, f64) {
+    (r.cl_rms, r.standard_errors[1])
+}
+fn cl_mean_abs(r: &CaseRow) -> (f64, f64) {
+    (r.cl_mean.abs(), r.standard_errors[2])
 }
 
 fn kc(r: &CaseRow) -> f64 {
@@ -289,17 +356,9 @@ fn hd(r: &CaseRow) -> f64 {
     r.submergence
 }
 
-fn summary_of(passed: usize, total: usize, what: &str, breaks: &[String]) -> String {
-    let mut s = format!("{what} in {passed} of {total} neighbouring pairs");
-    if !breaks.is_empty() {
-        s += &format!("; not: {}", breaks.join("; "));
-    }
-    s
-}
-
 fn f5(rows: &[&CaseRow]) -> (Verdict, String) {
-    let (p, t, b) = falls_along(rows, kc, hd, |r| r.cl_rms, ("KC", "H/D"));
-    let mut s = summary_of(p, t, "C_l rms falls as H/D grows", &b);
+    let trend = falls_along(rows, kc, hd, cl_rms, ("KC", "H/D"));
+    let mut s = trend.summary("C_l rms falls as H/D grows");
     // the drop from H/D = 1 to 2 at each KC
     let drops: Vec<String> = distinct(rows, kc)
         .into_iter()
@@ -315,14 +374,14 @@ fn f5(rows: &[&CaseRow]) -> (Verdict, String) {
     if !drops.is_empty() {
         s += &format!(". Drop of C_l rms from H/D = 1 to 2: {}", drops.join(", "));
     }
-    (Verdict::of(p, t), s)
+    (trend.verdict(0, 0), s)
 }
 
 fn f6(rows: &[&CaseRow]) -> (Verdict, String) {
-    let (p, t, b) = falls_along(rows, hd, kc, |r| r.cl_rms, ("H/D", "KC"));
+    let trend = falls_along(rows, hd, kc, cl_rms, ("H/D", "KC"));
     (
-        Verdict::of(p, t),
-        summary_of(p, t, "C_l rms falls as KC grows", &b),
+        trend.verdict(0, 0),
+        trend.summary("C_l rms falls as KC grows"),
     )
 }
 
@@ -342,8 +401,8 @@ fn f7(rows: &[&CaseRow]) -> (Verdict, String) {
 
 fn f8(rows: &[&CaseRow]) -> (Verdict, String) {
     let low = select(rows, &[], |h| h <= 1.0);
-    let (p, t, b) = falls_along(&low, kc, hd, |r| r.cl_mean.abs(), ("KC", "H/D"));
-    let mut s = summary_of(p, t, "up to H/D = 1, |C_l mean| falls", &b);
+    let trend = falls_along(&low, kc, hd, cl_mean_abs, ("KC", "H/D"));
+    let mut s = trend.summary("up to H/D = 1, |C_l mean| falls");
     let (mut flat, mut groups) = (0, 0);
     let mut spreads = Vec::new();
     for k in distinct(rows, kc) {
@@ -369,7 +428,7 @@ fn f8(rows: &[&CaseRow]) -> (Verdict, String) {
             spreads.join(", ")
         );
     }
-    (Verdict::of(p + flat, t + groups), s)
+    (trend.verdict(flat, groups), s)
 }
 
 /// Least-squares line y = a + b x: (slope b, R^2).
@@ -542,5 +601,28 @@ mod tests {
             r.status = "not run".into();
         }
         assert_eq!(verdict(&rows, 5).0, Verdict::NoData);
+    }
+
+    /// C_l rms along KC = 3 rising from H/D = 1 to 2 (item 5 breaks) by less than twice
+    /// the two standard errors combined: "not resolved"; with errors small enough to tell
+    /// the cases apart, "does not hold"; unknown errors count as told apart.
+    #[test]
+    fn a_trend_within_the_period_scatter_is_not_resolved() {
+        let mut rows = vec![row(3.0, 1.0, 4.0, 1.0, 0.70), row(3.0, 2.0, 4.0, 1.0, 0.75)];
+        assert_eq!(verdict(&rows, 5).0, Verdict::DoesNotHold);
+        rows[0].standard_errors[1] = 0.03;
+        rows[1].standard_errors[1] = 0.02;
+        let (v, e) = verdict(&rows, 5);
+        assert_eq!(v, Verdict::NotResolved, "{e}");
+        assert!(e.contains("within 2 standard errors"), "{e}");
+        assert!(e.contains("0.7 -> 0.75"), "{e}");
+        // 0.05 > 2 sqrt(0.01^2 + 0.01^2) = 0.028
+        rows[0].standard_errors[1] = 0.01;
+        rows[1].standard_errors[1] = 0.01;
+        assert_eq!(verdict(&rows, 5).0, Verdict::DoesNotHold);
+        // a pair that falls clearly beside one within the scatter: still not resolved
+        rows.push(row(3.0, 0.5, 4.0, 1.0, 1.5));
+        rows[0].standard_errors[1] = 0.03;
+        assert_eq!(verdict(&rows, 5).0, Verdict::NotResolved);
     }
 }
