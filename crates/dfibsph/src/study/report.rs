@@ -535,7 +535,8 @@ pub fn report_text(
           standard error of the value from its scatter over the window's whole periods \
           (the standard deviation of the per-period values over the square root of their \
           number); a difference between two runs smaller than about twice the two errors \
-          combined cannot be told from that scatter.\n\n";
+          combined cannot be told from that scatter. It takes the periods as independent: \
+          where a value wanders over several periods it understates the uncertainty.\n\n";
     s += &results_table(rows);
     s += "\n## The paper's findings (Sec. 3.2, items 1-11)\n\n";
     s += &findings_table(findings);
