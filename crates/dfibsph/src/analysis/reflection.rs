@@ -148,6 +148,12 @@ pub fn conditioning(x: &[f64], k: f64) -> f64 {
     (1.0 - s.norm_sqr() / (n * n)).max(0.0)
 }
 
+/// Whether gauges at `x` (in wavelengths) can separate a wave of that wavelength: the
+/// [`conditioning`] at k = 2 pi is that of two gauges in Goda & Suzuki's band or better.
+pub fn gauges_are_valid(x_over_wavelength: &[f64]) -> bool {
+    well_conditioned(conditioning(x_over_wavelength, TAU))
+}
+
 /// Whether a system of this [`conditioning`] is solved (a hair of tolerance, so that
 /// two gauges 0.05 or 0.45 wavelengths apart count).
 fn well_conditioned(c: f64) -> bool {
@@ -586,6 +592,15 @@ mod tests {
         let l = TAU / k;
         assert!(conditioning(&[0.0, 0.5 * l], k) < 1e-20);
         assert!(well_conditioned(conditioning(&[0.0, 0.2 * l, 0.5 * l], k)));
+        // in wavelengths: the same as Goda & Suzuki's band for two gauges
+        for s_over_l in [0.02, 0.05, 0.25, 0.45, 0.5, 0.55, 0.97] {
+            assert_eq!(
+                gauges_are_valid(&[0.0, s_over_l]),
+                spacing_is_valid(s_over_l)
+            );
+        }
+        assert!(gauges_are_valid(&[0.0, 0.1, 0.25]) && gauges_are_valid(&[0.0, 0.25, 0.5]));
+        assert!(!gauges_are_valid(&[0.0, 0.5, 1.0]));
     }
 
     #[test]

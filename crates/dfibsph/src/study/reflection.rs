@@ -89,6 +89,10 @@ pub fn side_reflection(
     t: &[f64],
     eta: &[Vec<f64>],
 ) -> SideReflection {
+    assert!(
+        gauges.len() >= 2,
+        "a side's reflection needs two gauges or more"
+    );
     let (d, run, tank) = (&case.derived, &case.run, &case.tank);
     let g = -d.gravity[1];
     let gauges_x: Vec<f64> = gauges.iter().map(|&m| case.gauges[m].x).collect();

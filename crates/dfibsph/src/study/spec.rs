@@ -138,22 +138,29 @@ impl Layout {
                 format!("must be at least 1, got {}", self.length_factor),
             ));
         }
+        let spacing = self.gauge_spacing_wavelengths;
         if let Some(m) = self.middle_gauge_wavelengths {
-            if m >= self.gauge_spacing_wavelengths {
+            if m >= spacing {
                 return Err(StudyError::invalid(
                     "layout.middle_gauge_wavelengths",
                     format!(
-                        "must lie between the inner and the outer gauge (below gauge_spacing_wavelengths = {}), got {m}",
-                        self.gauge_spacing_wavelengths
+                        "must lie between the inner and the outer gauge (below gauge_spacing_wavelengths = {spacing}), got {m}"
                     ),
                 ));
             }
-        } else if !crate::analysis::reflection::spacing_is_valid(self.gauge_spacing_wavelengths) {
+            if !crate::analysis::reflection::gauges_are_valid(&[0.0, m, spacing]) {
+                return Err(StudyError::invalid(
+                    "layout.middle_gauge_wavelengths",
+                    format!(
+                        "gauges at 0, {m} and {spacing} wavelengths cannot separate the waves at the forcing frequency (every pair a whole number of half wavelengths apart, or nearly)"
+                    ),
+                ));
+            }
+        } else if !crate::analysis::reflection::spacing_is_valid(spacing) {
             return Err(StudyError::invalid(
                 "layout.gauge_spacing_wavelengths",
                 format!(
-                    "{} lies within {} of a multiple of 1/2, where the two-gauge separation is singular",
-                    self.gauge_spacing_wavelengths,
+                    "{spacing} lies within {} of a multiple of 1/2, where the two-gauge separation is singular",
                     crate::analysis::reflection::MIN_SPACING_FRACTION
                 ),
             ));

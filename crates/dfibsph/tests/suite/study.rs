@@ -275,6 +275,12 @@ fn layout_sizes_the_tank_and_refuses_bad_values() {
             "layout.middle_gauge_wavelengths",
         ),
         (
+            "damping_wavelengths = 1\ngauge_offset = 5\ngauge_spacing_wavelengths = 1\n\
+             middle_gauge_wavelengths = 0.5",
+            "",
+            "layout.middle_gauge_wavelengths",
+        ),
+        (
             "damping_wavelengths = 1\ngauge_offset = 5\nmiddle_gauge_wavelengths = -0.1",
             "",
             "layout.middle_gauge_wavelengths",
