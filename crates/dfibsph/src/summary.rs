@@ -174,11 +174,11 @@ pub struct RunTotals {
 /// `run.analysis_periods` periods before `totals.time`).
 pub fn summarise(case: &Case, rec: &Records, totals: &RunTotals) -> Summary {
     let end = totals.time;
-    let t0 = (end - case.run.analysis_periods * case.derived.period).max(0.0);
     let period = case.derived.period;
+    let t0 = (end - case.run.analysis_periods * period).max(0.0);
     let f0 = 1.0 / period;
     // KC = U T / D (U = 1)
-    let kc = case.derived.period / case.derived.reference_length;
+    let kc = period / case.derived.reference_length;
     let q = 0.5 * case.derived.reference_length;
     let bodies = case
         .bodies

@@ -275,7 +275,7 @@ pub struct PeriodFits {
 
 /// How much of a period (as a fraction) the last one of a record may fall short and
 /// still count as whole in [`morison_fits_per_period`].
-const PERIOD_SHORTFALL: f64 = 0.01;
+pub(crate) const PERIOD_SHORTFALL: f64 = 0.01;
 
 /// The whole periods `[t0 + k T, t0 + (k+1) T]` of a record sampled at `t` (`t0` its
 /// first sample; a part period left at the end is dropped): each period's start and the
@@ -317,8 +317,9 @@ pub fn morison_fits_per_period(t: &[f64], c_inline: &[f64], kc: f64) -> Vec<Peri
         .collect()
 }
 
-/// Standard error of the mean of each coefficient of each fit over the periods; None
-/// for fewer than two periods.
+/// Standard error of the mean over the periods of each fit's `cd` and `ci`
+/// ([`mean_and_standard_error`]), in the order of [`PeriodFits::fits`]; none for fewer
+/// than two periods, where the scatter from period to period is not known.
 pub fn standard_error_over_periods(periods: &[PeriodFits]) -> Option<[Morison; 3]> {
     if periods.len() < 2 {
         return None;

@@ -45,7 +45,7 @@
 use super::first_harmonic;
 use super::waves::LinearWave;
 use realfft::num_complex::Complex64 as C;
-use std::f64::consts::{PI, TAU};
+use std::f64::consts::TAU;
 
 /// A component is used only where its system is at least as well conditioned as two
 /// gauges whose spacing over the wavelength lies this far from every multiple of 1/2
@@ -132,11 +132,9 @@ impl Separation {
 }
 
 /// Whether two gauges `s/L` apart are in Goda & Suzuki's band: at least
-/// [`MIN_SPACING_FRACTION`] from every multiple of 1/2.
+/// [`MIN_SPACING_FRACTION`] from every multiple of 1/2 ([`gauges_are_valid`] for two).
 pub fn spacing_is_valid(spacing_over_wavelength: f64) -> bool {
-    let r = (2.0 * spacing_over_wavelength).rem_euclid(1.0) / 2.0;
-    // (a hair of tolerance, so that 0.45 itself counts)
-    r.min(0.5 - r) >= MIN_SPACING_FRACTION - 1e-12
+    gauges_are_valid(&[0.0, spacing_over_wavelength])
 }
 
 /// The conditioning of the system for gauges at `x` and wavenumber `k`: the determinant
@@ -249,8 +247,8 @@ pub fn separate(
         return None;
     }
     let (t0, t1) = (t[0], t[t.len() - 1]);
-    // the last whole number of periods (1 % short still counts, as for the forces)
-    let periods = ((t1 - t0) / period + 0.01).floor() as usize;
+    // the last whole number of periods (a little short still counts, as for the forces)
+    let periods = ((t1 - t0) / period + super::PERIOD_SHORTFALL).floor() as usize;
     if periods == 0 {
         return None;
     }
@@ -306,7 +304,7 @@ fn component(x: &[f64], z: &[C], k_lin: f64, f_over_f0: f64, span_over_l: f64) -
         spacing_over_wavelength: span_over_l,
         incident: i.norm(),
         reflected: r.norm(),
-        phase: ((r / i).arg() + PI).rem_euclid(TAU) - PI,
+        phase: (r / i).arg(),
         valid,
         apparent_k_over_linear: (lag + TAU * turns) / (k_lin * s),
         k_over_linear: k.map_or(f64::NAN, |k| k / k_lin),

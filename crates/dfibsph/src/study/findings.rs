@@ -343,10 +343,10 @@ fn falls_along(
 
 /// C_l rms and |C_l mean| with their standard errors.
 fn cl_rms(r: &CaseRow) -> (f64, f64) {
-    (r.cl_rms, r.standard_errors[1])
+    (r.cl_rms, r.standard_errors.cl_rms)
 }
 fn cl_mean_abs(r: &CaseRow) -> (f64, f64) {
-    (r.cl_mean.abs(), r.standard_errors[2])
+    (r.cl_mean.abs(), r.standard_errors.cl_mean)
 }
 
 fn kc(r: &CaseRow) -> f64 {
@@ -610,19 +610,19 @@ mod tests {
     fn a_trend_within_the_period_scatter_is_not_resolved() {
         let mut rows = vec![row(3.0, 1.0, 4.0, 1.0, 0.70), row(3.0, 2.0, 4.0, 1.0, 0.75)];
         assert_eq!(verdict(&rows, 5).0, Verdict::DoesNotHold);
-        rows[0].standard_errors[1] = 0.03;
-        rows[1].standard_errors[1] = 0.02;
+        rows[0].standard_errors.cl_rms = 0.03;
+        rows[1].standard_errors.cl_rms = 0.02;
         let (v, e) = verdict(&rows, 5);
         assert_eq!(v, Verdict::NotResolved, "{e}");
         assert!(e.contains("within 2 standard errors"), "{e}");
         assert!(e.contains("0.7 -> 0.75"), "{e}");
         // 0.05 > 2 sqrt(0.01^2 + 0.01^2) = 0.028
-        rows[0].standard_errors[1] = 0.01;
-        rows[1].standard_errors[1] = 0.01;
+        rows[0].standard_errors.cl_rms = 0.01;
+        rows[1].standard_errors.cl_rms = 0.01;
         assert_eq!(verdict(&rows, 5).0, Verdict::DoesNotHold);
         // a pair that falls clearly beside one within the scatter: still not resolved
         rows.push(row(3.0, 0.5, 4.0, 1.0, 1.5));
-        rows[0].standard_errors[1] = 0.03;
+        rows[0].standard_errors.cl_rms = 0.03;
         assert_eq!(verdict(&rows, 5).0, Verdict::NotResolved);
     }
 }

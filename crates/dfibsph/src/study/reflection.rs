@@ -63,7 +63,11 @@ pub fn read_case(run_dir: &Path) -> Result<Vec<SideReflection>, String> {
         .iter()
         .filter_map(|&(side, inner, middle, outer)| {
             let (a, b) = (index(inner)?, index(outer)?);
-            Some((side, [Some(a), index(middle), Some(b)]))
+            let gauges: Vec<usize> = [Some(a), index(middle), Some(b)]
+                .into_iter()
+                .flatten()
+                .collect();
+            Some((side, gauges))
         })
         .collect();
     let g = -case.derived.gravity[1];
@@ -73,10 +77,7 @@ pub fn read_case(run_dir: &Path) -> Result<Vec<SideReflection>, String> {
     let rec = read_gauges(&run_dir.join(GAUGES_FILE), &case).map_err(|e| e.to_string())?;
     Ok(sides
         .into_iter()
-        .map(|(side, gauges)| {
-            let gauges: Vec<usize> = gauges.into_iter().flatten().collect();
-            side_reflection(&case, side, &gauges, &rec.gauge_t, &rec.gauge_eta)
-        })
+        .map(|(side, gauges)| side_reflection(&case, side, &gauges, &rec.gauge_t, &rec.gauge_eta))
         .collect())
 }
 

@@ -285,13 +285,13 @@ fn results_table(rows: &[CaseRow]) -> String {
             fmt_num(r.periods),
             r.status.replace('|', "/"),
         ];
-        let [se_cd, se_cl, se_mean, se_eta] = r.standard_errors;
-        for (v, se) in [(r.cd_rms, se_cd), (r.cl_rms, se_cl), (r.cl_mean, se_mean)] {
-            c.push(with_error(v, se));
-        }
+        let se = &r.standard_errors;
+        c.push(with_error(r.cd_rms, se.cd_rms));
+        c.push(with_error(r.cl_rms, se.cl_rms));
+        c.push(with_error(r.cl_mean, se.cl_mean));
         c.push(fmt_num(r.c_d));
         c.push(fmt_num(r.c_i));
-        c.push(with_error(r.eta_rms, se_eta));
+        c.push(with_error(r.eta_rms, se.eta_rms));
         for v in [r.cd_peak, r.cl_peak, r.eta_peak] {
             c.push(fmt_num(v));
         }

@@ -28,9 +28,8 @@ pub struct CaseRow {
     pub c_i: f64,
     /// Elevation rms at the gauge nearest the body's mean x.
     pub eta_rms: f64,
-    /// Standard errors of cd_rms, cl_rms, cl_mean and eta_rms from their
-    /// period-to-period scatter over the analysis window.
-    pub standard_errors: [f64; 4],
+    /// Standard errors of cd_rms, cl_rms, cl_mean and eta_rms.
+    pub standard_errors: StandardErrors,
     pub cd_peak: f64,
     pub cl_peak: f64,
     pub eta_peak: f64,
@@ -55,6 +54,30 @@ impl CaseRow {
     }
 }
 
+/// Standard errors of the study quantities from their period-to-period scatter over the
+/// analysis window (`analysis::standard_error_by_period`; NaN where not known).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StandardErrors {
+    pub cd_rms: f64,
+    pub cl_rms: f64,
+    pub cl_mean: f64,
+    pub eta_rms: f64,
+}
+
+impl StandardErrors {
+    pub const UNKNOWN: StandardErrors = StandardErrors {
+        cd_rms: f64::NAN,
+        cl_rms: f64::NAN,
+        cl_mean: f64::NAN,
+        eta_rms: f64::NAN,
+    };
+
+    /// In the order of study.csv's `*_se` columns.
+    fn columns(&self) -> [f64; 4] {
+        [self.cd_rms, self.cl_rms, self.cl_mean, self.eta_rms]
+    }
+}
+
 /// Read the row of `name` from its run directory; a case not (successfully) run gives a
 /// row of NaNs with its status.
 pub fn read_row(out: &Path, name: &str, kc: f64, h: f64) -> CaseRow {
@@ -74,7 +97,7 @@ pub fn read_row(out: &Path, name: &str, kc: f64, h: f64) -> CaseRow {
         c_d: f64::NAN,
         c_i: f64::NAN,
         eta_rms: f64::NAN,
-        standard_errors: [f64::NAN; 4],
+        standard_errors: StandardErrors::UNKNOWN,
         cd_peak: f64::NAN,
         cl_peak: f64::NAN,
         eta_peak: f64::NAN,
@@ -116,11 +139,9 @@ fn fill_summary(row: &mut CaseRow, s: &Summary) {
         row.cl_peak = b.cl_peak_f_over_f0.unwrap_or(f64::NAN);
         row.c_d = b.morison.c_d;
         row.c_i = b.morison.c_i;
-        row.standard_errors[..3].copy_from_slice(&[
-            b.cd_rms_standard_error,
-            b.cl_rms_standard_error,
-            b.cl_mean_standard_error,
-        ]);
+        row.standard_errors.cd_rms = b.cd_rms_standard_error;
+        row.standard_errors.cl_rms = b.cl_rms_standard_error;
+        row.standard_errors.cl_mean = b.cl_mean_standard_error;
     }
     row.wall_seconds = s.wall_seconds;
     row.gauges = s
@@ -137,7 +158,7 @@ fn fill_summary(row: &mut CaseRow, s: &Summary) {
     if let Some(g) = nearest {
         row.main_gauge = g.name.clone();
         row.eta_rms = g.eta_rms;
-        row.standard_errors[3] = g.eta_rms_standard_error;
+        row.standard_errors.eta_rms = g.eta_rms_standard_error;
         row.eta_peak = g.peak_f_over_f0.unwrap_or(f64::NAN);
     }
 }
@@ -194,7 +215,11 @@ pub fn csv_text(rows: &[CaseRow]) -> String {
             side("left").map_or(f64::NAN, |x| x.kr_band),
             side("right").map_or(f64::NAN, |x| x.kr_band),
         ];
-        for v in nums.into_iter().chain(kr).chain(r.standard_errors) {
+        for v in nums
+            .into_iter()
+            .chain(kr)
+            .chain(r.standard_errors.columns())
+        {
             s.push(',');
             s.push_str(&fmt_num(v));
         }
