@@ -22,7 +22,8 @@ pub enum Verdict {
     /// The runs cannot decide it: a spectral finding with an analysis window shorter
     /// than [`MIN_SPECTRAL_PERIODS`], a trend with a point of its line not finished, or
     /// a trend that no pair breaks by more than the period-to-period scatter while some
-    /// pair lies within it ([`SCATTER_SIGMAS`]).
+    /// pair lies within it ([`SCATTER_SIGMAS`]), or a count of checks whose verdict the
+    /// checks within the scatter could tip.
     NotResolved,
     /// No finished case bears on it.
     NoData,
@@ -326,7 +327,7 @@ fn falls_along(
                 fmt_num(b)
             );
             // NaN errors (not known) compare false: the pair counts as told apart
-            if (b - a).abs() <= SCATTER_SIGMAS * se_a.hypot(se_b) {
+            if within_scatter(a, se_a, b, se_b) {
                 trend.within_scatter.push(pair);
                 continue;
             }
@@ -447,8 +448,49 @@ pub fn linear_fit(x: &[f64], y: &[f64]) -> (f64, f64) {
     (slope, r2)
 }
 
+/// The standard error of the least-squares slope of y on x, from the standard errors
+/// of the y values (independent): sqrt(sum ((x_i - mean x) / S_xx)^2 se_i^2).
+pub fn slope_standard_error(x: &[f64], se: &[f64]) -> f64 {
+    let mx = x.iter().sum::<f64>() / x.len() as f64;
+    let sxx: f64 = x.iter().map(|a| (a - mx) * (a - mx)).sum();
+    x.iter()
+        .zip(se)
+        .map(|(a, e)| ((a - mx) / sxx * e).powi(2))
+        .sum::<f64>()
+        .sqrt()
+}
+
+/// Whether a and b, with standard errors se_a and se_b, differ by no more than
+/// [`SCATTER_SIGMAS`] combined standard errors (false where an error is not known).
+fn within_scatter(a: f64, se_a: f64, b: f64, se_b: f64) -> bool {
+    (b - a).abs() <= SCATTER_SIGMAS * se_a.hypot(se_b)
+}
+
+/// How the checks of a finding came out: passed, failed, and undecided (within the
+/// period-to-period scatter).
+#[derive(Debug, Default)]
+struct Tally {
+    passed: usize,
+    failed: usize,
+    undecided: usize,
+}
+
+impl Tally {
+    /// The verdict `rule` gives from (passed, total), where it is the same whichever way
+    /// the undecided checks go; else "not resolved".
+    fn verdict(&self, rule: fn(usize, usize) -> Verdict) -> Verdict {
+        let total = self.passed + self.failed + self.undecided;
+        let best = rule(self.passed + self.undecided, total);
+        if best == rule(self.passed, total) {
+            best
+        } else {
+            Verdict::NotResolved
+        }
+    }
+}
+
 fn f9(rows: &[&CaseRow]) -> (Verdict, String) {
-    let (mut p, mut t) = (0, 0);
+    let mut tally = Tally::default();
     let mut parts = Vec::new();
     for k in distinct(rows, kc) {
         let line: Vec<&CaseRow> = select(rows, &[k], |_| true)
@@ -460,54 +502,81 @@ fn f9(rows: &[&CaseRow]) -> (Verdict, String) {
         }
         let x: Vec<f64> = line.iter().map(|r| r.submergence).collect();
         let y: Vec<f64> = line.iter().map(|r| r.eta_rms).collect();
+        let se: Vec<f64> = line.iter().map(|r| r.standard_errors.eta_rms).collect();
         let (slope, r2) = linear_fit(&x, &y);
-        t += 1;
-        p += usize::from(slope < 0.0 && r2 >= LINEAR_R2);
-        parts.push(format!(
-            "KC = {k}: slope {}, R² {}",
+        let slope_se = slope_standard_error(&x, &se);
+        let mut part = format!(
+            "KC = {k}: slope {} ± {}, R² {}",
             fmt_num(slope),
+            fmt_num(slope_se),
             fmt_num(r2)
-        ));
+        );
+        if within_scatter(slope, slope_se, 0.0, 0.0) {
+            tally.undecided += 1;
+            part += &format!(" (slope within {SCATTER_SIGMAS} standard errors of 0: not resolved)");
+        } else if slope < 0.0 && r2 >= LINEAR_R2 {
+            tally.passed += 1;
+        } else {
+            tally.failed += 1;
+        }
+        parts.push(part);
     }
     let s = format!(
-        "falling and linear (slope < 0, R² >= {LINEAR_R2}) at {p} of {t} KC values: {}",
+        "falling and linear (slope < 0, R² >= {LINEAR_R2}) at {} of {} KC values: {}",
+        tally.passed,
+        tally.passed + tally.failed + tally.undecided,
         parts.join("; ")
     );
-    (Verdict::of(p, t), s)
+    (tally.verdict(Verdict::of), s)
+}
+
+/// "Generally": at least 3/4 of the checks.
+fn generally(passed: usize, total: usize) -> Verdict {
+    match (passed, total) {
+        (_, 0) => Verdict::NoData,
+        (p, t) if 4 * p >= 3 * t => Verdict::Holds,
+        (0, _) => Verdict::DoesNotHold,
+        _ => Verdict::Partly,
+    }
 }
 
 fn f10(rows: &[&CaseRow]) -> (Verdict, String) {
-    let (mut p, mut t) = (0, 0);
+    let mut tally = Tally::default();
     let mut parts = Vec::new();
     for h in distinct(rows, hd) {
         let at = |k: f64| {
             rows.iter()
                 .find(|r| r.keulegan_carpenter == k && r.submergence == h)
-                .map(|r| r.eta_rms)
+                .map(|r| (r.eta_rms, r.standard_errors.eta_rms))
         };
         let (Some(a), Some(b), Some(c)) = (at(3.0), at(7.0), at(10.0)) else {
             continue;
         };
-        t += 1;
-        p += usize::from(b < a && b < c);
-        parts.push(format!(
+        // KC = 7 against KC = 3 and against KC = 10: lower, higher, or within the scatter
+        let lower = [a, c].map(|o| (!within_scatter(b.0, b.1, o.0, o.1)).then_some(b.0 < o.0));
+        let mut part = format!(
             "H/D = {h}: {} / {} / {}",
-            fmt_num(a),
-            fmt_num(b),
-            fmt_num(c)
-        ));
+            fmt_num(a.0),
+            fmt_num(b.0),
+            fmt_num(c.0)
+        );
+        if lower.contains(&Some(false)) {
+            tally.failed += 1;
+        } else if lower.contains(&None) {
+            tally.undecided += 1;
+            part += &format!(" (within {SCATTER_SIGMAS} standard errors: not resolved)");
+        } else {
+            tally.passed += 1;
+        }
+        parts.push(part);
     }
-    let verdict = match (p, t) {
-        (_, 0) => Verdict::NoData,
-        (p, t) if 4 * p >= 3 * t => Verdict::Holds,
-        (0, _) => Verdict::DoesNotHold,
-        _ => Verdict::Partly,
-    };
     let s = format!(
-        "lowest at KC = 7 at {p} of {t} H/D values (\"generally\": at least 3/4); eta rms at KC = 3 / 7 / 10: {}",
+        "lowest at KC = 7 at {} of {} H/D values (\"generally\": at least 3/4); eta rms at KC = 3 / 7 / 10: {}",
+        tally.passed,
+        tally.passed + tally.failed + tally.undecided,
         parts.join("; ")
     );
-    (verdict, s)
+    (tally.verdict(generally), s)
 }
 
 fn f11(rows: &[&CaseRow]) -> (Verdict, String) {
@@ -624,5 +693,75 @@ mod tests {
         rows.push(row(3.0, 0.5, 4.0, 1.0, 1.5));
         rows[0].standard_errors.cl_rms = 0.03;
         assert_eq!(verdict(&rows, 5).0, Verdict::NotResolved);
+    }
+
+    /// Rows along KC = 3 and 7 with the given elevation rms and its standard error.
+    fn eta_rows(points: &[(f64, f64, f64, f64)]) -> Vec<CaseRow> {
+        points
+            .iter()
+            .map(|&(kc, h, eta, se)| {
+                let mut r = row(kc, h, 4.0, 1.0, 1.0);
+                r.eta_rms = eta;
+                r.standard_errors.eta_rms = se;
+                r
+            })
+            .collect()
+    }
+
+    /// Equal errors s on x = 0, 1, 2: the slope's error is s / sqrt 2.
+    #[test]
+    fn the_slope_error_of_three_equal_errors() {
+        let se = slope_standard_error(&[0.0, 1.0, 2.0], &[0.3; 3]);
+        assert!((se - 0.3 / 2f64.sqrt()).abs() < 1e-15, "{se}");
+    }
+
+    /// Elevation rms falling on a line at KC = 3 (item 9): holds where the slope -0.1
+    /// exceeds twice its error; with errors of 0.06 (slope error 0.056) it is not
+    /// resolved, also beside a KC that holds.
+    #[test]
+    fn a_linear_fall_within_the_scatter_is_not_resolved() {
+        let line = |kc, se| {
+            [
+                (kc, 0.5, 0.30, se),
+                (kc, 1.0, 0.25, se),
+                (kc, 2.0, 0.15, se),
+            ]
+        };
+        assert_eq!(verdict(&eta_rows(&line(3.0, 0.01)), 9).0, Verdict::Holds);
+        let (v, e) = verdict(&eta_rows(&line(3.0, 0.05)), 9);
+        assert_eq!(v, Verdict::Holds, "{e}");
+        let (v, e) = verdict(&eta_rows(&line(3.0, 0.06)), 9);
+        assert_eq!(v, Verdict::NotResolved, "{e}");
+        assert!(e.contains("within 2 standard errors of 0"), "{e}");
+        let both: Vec<_> = line(3.0, 0.01).into_iter().chain(line(7.0, 0.06)).collect();
+        assert_eq!(verdict(&eta_rows(&both), 9).0, Verdict::NotResolved);
+        // rising beyond the scatter at one KC: partly
+        let rising = [
+            (7.0, 0.5, 0.15, 0.01),
+            (7.0, 1.0, 0.25, 0.01),
+            (7.0, 2.0, 0.30, 0.01),
+        ];
+        let mixed: Vec<_> = line(3.0, 0.01).into_iter().chain(rising).collect();
+        assert_eq!(verdict(&eta_rows(&mixed), 9).0, Verdict::Partly);
+    }
+
+    /// Elevation rms lowest at KC = 7 (item 10): holds when KC = 7 lies below both
+    /// neighbours by more than the scatter, not resolved when within it, does not hold
+    /// when it lies above KC = 3 beyond it.
+    #[test]
+    fn lowest_at_kc7_within_the_scatter_is_not_resolved() {
+        let at = |se7, eta7| {
+            eta_rows(&[
+                (3.0, 1.0, 0.30, 0.01),
+                (7.0, 1.0, eta7, se7),
+                (10.0, 1.0, 0.35, 0.01),
+            ])
+        };
+        assert_eq!(verdict(&at(0.01, 0.2), 10).0, Verdict::Holds);
+        // |0.3 - 0.2| = 0.1 <= 2 hypot(0.01, 0.06) = 0.12
+        let (v, e) = verdict(&at(0.06, 0.2), 10);
+        assert_eq!(v, Verdict::NotResolved, "{e}");
+        assert!(e.contains("not resolved"), "{e}");
+        assert_eq!(verdict(&at(0.01, 0.34), 10).0, Verdict::DoesNotHold);
     }
 }
