@@ -14,23 +14,12 @@ analysis window cannot tell the two spacings apart). With three spacings or more
 constant refinement ratio r and a monotone sequence, it also prints the observed order
 of convergence p = ln(|f1 - f2| / |f2 - f3|) / ln r of the three finest.
 """
-import csv
 import math
 import sys
 
+from study_csv import num, rows
+
 QUANTITIES = ["cd_rms", "cl_rms", "cl_mean", "eta_rms", "kr_left_f0", "kr_right_f0"]
-
-
-def rows(path):
-    if not path.endswith(".csv"):
-        path = path.rstrip("/") + "/study.csv"
-    with open(path) as f:
-        return {r["case"]: r for r in csv.DictReader(f) if r["status"] == "ok"}
-
-
-def num(row, key):
-    v = row.get(key, "")
-    return float(v) if v not in ("", None) else math.nan
 
 
 def fmt(v):

@@ -13,23 +13,12 @@ within two combined standard errors, it is marked "within scatter": the analysis
 cannot tell the tanks apart there. cl_mean is also given relative to B's cl_rms, since a
 mean near zero makes a relative difference meaningless.
 """
-import csv
 import math
 import sys
 
+from study_csv import num, rows
+
 QUANTITIES = ["cd_rms", "cl_rms", "cl_mean", "eta_rms"]
-
-
-def rows(path):
-    if not path.endswith(".csv"):
-        path = path.rstrip("/") + "/study.csv"
-    with open(path) as f:
-        return {r["case"]: r for r in csv.DictReader(f) if r["status"] == "ok"}
-
-
-def num(row, key):
-    v = row.get(key, "")
-    return float(v) if v not in ("", None) else math.nan
 
 
 def main(argv):
