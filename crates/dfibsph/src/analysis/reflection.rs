@@ -102,9 +102,14 @@ pub struct Separation {
 impl Separation {
     /// The component at the forcing frequency, if its system is well conditioned.
     pub fn at_forcing(&self) -> Option<&Component> {
+        self.at_harmonic(1)
+    }
+
+    /// The component at n f0, if its system is well conditioned.
+    pub fn at_harmonic(&self, n: usize) -> Option<&Component> {
         self.components
             .iter()
-            .find(|c| (c.f_over_f0 - 1.0).abs() < 1e-9)
+            .find(|c| (c.f_over_f0 - n as f64).abs() < 1e-9)
             .filter(|c| c.valid)
     }
 
@@ -532,12 +537,9 @@ mod tests {
         assert_relative_eq!(f0.incident, 0.05, max_relative = 1e-3);
         assert_relative_eq!(f0.coefficient(), 0.2, max_relative = 2e-3);
         assert!((f0.phase - 1.1).abs() < 1e-3, "{}", f0.phase);
-        let c2 = sep
-            .components
-            .iter()
-            .find(|c| (c.f_over_f0 - 2.0).abs() < 1e-9)
-            .unwrap();
-        assert!(c2.valid);
+        let c2 = sep.at_harmonic(2).unwrap();
+        assert_relative_eq!(c2.f_over_f0, 2.0);
+        assert_relative_eq!(c2.incident, 0.03, max_relative = 1e-3);
         assert_relative_eq!(c2.k_over_linear, 0.9, max_relative = 1e-3);
         assert_relative_eq!(c2.coefficient(), 0.1, max_relative = 1e-2);
         // the first and last gauge alone, with the linear k, read another K_r

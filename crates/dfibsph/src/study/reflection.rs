@@ -28,6 +28,10 @@ pub struct SideReflection {
     pub incident_height: f64,
     /// K_r at the forcing frequency (NaN where not measured).
     pub kr_forcing: f64,
+    /// Height of the incident wave and K_r at twice the forcing frequency, where lift
+    /// and elevation peak in some cases (NaN where not measured).
+    pub incident_height_second: f64,
+    pub kr_second: f64,
     /// The wavenumber at f0 over the linear one: with two gauges, the one the phase lag
     /// between them implies (1 for a lone incident wave as linear theory has it); with
     /// three, the fitted one that the separation used.
@@ -122,6 +126,7 @@ pub fn side_reflection(
         tank.water_depth,
     );
     let at = sep.as_ref().and_then(|s| s.at_forcing());
+    let second = sep.as_ref().and_then(|s| s.at_harmonic(2));
     let k_over_linear = |c: &Component| {
         if gauges.len() > 2 {
             c.k_over_linear
@@ -135,6 +140,8 @@ pub fn side_reflection(
         gauges_x,
         incident_height: at.map_or(f64::NAN, |c| 2.0 * c.incident),
         kr_forcing: at.map_or(f64::NAN, |c| c.coefficient()),
+        incident_height_second: second.map_or(f64::NAN, |c| 2.0 * c.incident),
+        kr_second: second.map_or(f64::NAN, |c| c.coefficient()),
         k_over_linear: at.map_or(f64::NAN, k_over_linear),
         kr_band: sep.as_ref().map_or(f64::NAN, |s| s.kr_band()),
         return_time,

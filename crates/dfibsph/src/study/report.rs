@@ -334,7 +334,9 @@ fn measured_reflection(rows: &[CaseRow]) -> String {
          three, by the least squares of Mansard & Funke (1980) with the wavenumber fitted \
          per component. A component counts where its system is as well conditioned as two \
          gauges at least {MIN_SPACING_FRACTION} wavelengths from every multiple of half a \
-         wavelength apart. \"at f0\": the forcing frequency; \
+         wavelength apart. \"at f0\": the forcing frequency; \"at 2 f0\": its second \
+         harmonic, where lift and elevation peak in some cases (empty where that \
+         component does not count); \
          \"band\": energy-weighted, sqrt(sum H_r^2 / sum H_i^2) over the valid components \
          up to {BAND_MAX_F_OVER_F0} f0. **Target: K_r <= {} %** on each side. \
          \"not resolved\": a wave at f0 reflected at the layer's inner edge cannot be back \
@@ -355,6 +357,8 @@ fn measured_reflection(rows: &[CaseRow]) -> String {
             "s / L at f0",
             "H_i at f0",
             "K_r at f0",
+            "H_i at 2 f0",
+            "K_r at 2 f0",
             "K_r band",
             "k / k_lin",
             "return time / T",
@@ -363,7 +367,7 @@ fn measured_reflection(rows: &[CaseRow]) -> String {
         ]
         .map(String::from),
     );
-    s += &table_row(&["---"; 11].map(String::from));
+    s += &table_row(&["---"; 13].map(String::from));
     for r in with {
         for x in &r.reflection {
             let verdict = if !x.resolved() {
@@ -384,6 +388,8 @@ fn measured_reflection(rows: &[CaseRow]) -> String {
                 fmt_num(x.spacing_over_wavelength),
                 fmt_num(x.incident_height),
                 fmt_num(x.kr_forcing),
+                fmt_num(x.incident_height_second),
+                fmt_num(x.kr_second),
                 fmt_num(x.kr_band),
                 fmt_num(x.k_over_linear),
                 fmt_num(x.return_time / r.period),

@@ -298,9 +298,10 @@ fn layout_sizes_the_tank_and_refuses_bad_values() {
     }
 }
 
-/// A side's reflection from a study case's gauges: a wave train with K_r = 0.04
-/// travelling out from the body on each side reads K_r = 0.04 with two gauges where its
-/// wavenumber is linear theory's, and with three (k fitted) where it is 10 % longer.
+/// A side's reflection from a study case's gauges: a wave train with K_r = 0.04 at f0
+/// and 0.1 at 2 f0 travelling out from the body on each side reads K_r = 0.04 with two
+/// gauges where its wavenumber is linear theory's, and with three (k fitted) where it is
+/// 10 % longer; three gauges also read the 0.1 at 2 f0.
 #[test]
 fn a_sides_reflection_is_read_from_the_layouts_gauges() {
     use dfibsph::study::reflection::side_reflection;
@@ -324,12 +325,18 @@ fn a_sides_reflection_is_read_from_the_layouts_gauges() {
     {
         let case = read(middle);
         let (period, x0) = (case.derived.period, case.bodies[0].center[0]);
-        let wave = LinearWave::of_period(period, 1.0 / 0.35f64.powi(2), 7.0).unwrap();
+        let g = 1.0 / 0.35f64.powi(2);
+        let wave = LinearWave::of_period(period, g, 7.0).unwrap();
         let (k, om) = (k_factor * wave.k, wave.omega);
-        // outgoing 0.05 cos(k r - w t) and incoming 0.002 cos(k r + w t + 0.7), r = |x - x0|
+        let k2 = k_factor * LinearWave::of_period(period / 2.0, g, 7.0).unwrap().k;
+        // outgoing 0.05 cos(k r - w t) and incoming 0.002 cos(k r + w t + 0.7), r = |x - x0|,
+        // and at 2 f0 outgoing 0.02 and incoming 0.002 (K_r = 0.1)
         let eta = |x: f64, t: f64| {
             let r = (x - x0).abs();
-            0.05 * (k * r - om * t).cos() + 0.002 * (k * r + om * t + 0.7).cos()
+            0.05 * (k * r - om * t).cos()
+                + 0.002 * (k * r + om * t + 0.7).cos()
+                + 0.02 * (k2 * r - 2.0 * om * t).cos()
+                + 0.002 * (k2 * r + 2.0 * om * t + 0.3).cos()
         };
         let t: Vec<f64> = (0..=2000)
             .map(|j| j as f64 * 10.0 * period / 2000.0)
@@ -356,6 +363,14 @@ fn a_sides_reflection_is_read_from_the_layouts_gauges() {
                 x.kr_forcing
             );
             assert!((x.incident_height - 0.1).abs() < 1e-3);
+            // at 2 f0 the inner and outer gauges are a whole wavelength apart: two gauges
+            // cannot separate it, three can
+            if gauges_a_side == 3 {
+                assert!((x.kr_second - 0.1).abs() < 2e-3, "{side}: {}", x.kr_second);
+                assert!((x.incident_height_second - 0.04).abs() < 1e-3);
+            } else {
+                assert!(x.kr_second.is_nan(), "{}", x.kr_second);
+            }
             // the fitted k with three gauges; with two the phase lag's, which the
             // incoming wave moves off the truth by up to about 2 K_r / (k s) = 0.05
             let tol = if gauges_a_side == 3 { 1e-3 } else { 0.06 };
