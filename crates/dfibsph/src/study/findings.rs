@@ -432,12 +432,17 @@ fn f8(rows: &[&CaseRow]) -> (Verdict, String) {
     (trend.verdict(flat, groups), s)
 }
 
+/// The mean of x and S_xx, the sum of (x_i - mean x)^2.
+fn mean_and_sxx(x: &[f64]) -> (f64, f64) {
+    let mx = x.iter().sum::<f64>() / x.len() as f64;
+    (mx, x.iter().map(|a| (a - mx) * (a - mx)).sum())
+}
+
 /// Least-squares line y = a + b x: (slope b, R^2).
 pub fn linear_fit(x: &[f64], y: &[f64]) -> (f64, f64) {
-    let n = x.len() as f64;
-    let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
+    let (mx, sxx) = mean_and_sxx(x);
+    let my = y.iter().sum::<f64>() / y.len() as f64;
     let sxy: f64 = x.iter().zip(y).map(|(a, b)| (a - mx) * (b - my)).sum();
-    let sxx: f64 = x.iter().map(|a| (a - mx) * (a - mx)).sum();
     let syy: f64 = y.iter().map(|b| (b - my) * (b - my)).sum();
     let slope = sxy / sxx;
     let r2 = if syy > 0.0 {
@@ -451,8 +456,7 @@ pub fn linear_fit(x: &[f64], y: &[f64]) -> (f64, f64) {
 /// The standard error of the least-squares slope of y on x, from the standard errors
 /// of the y values (independent): sqrt(sum ((x_i - mean x) / S_xx)^2 se_i^2).
 pub fn slope_standard_error(x: &[f64], se: &[f64]) -> f64 {
-    let mx = x.iter().sum::<f64>() / x.len() as f64;
-    let sxx: f64 = x.iter().map(|a| (a - mx) * (a - mx)).sum();
+    let (mx, sxx) = mean_and_sxx(x);
     x.iter()
         .zip(se)
         .map(|(a, e)| ((a - mx) / sxx * e).powi(2))
@@ -476,10 +480,14 @@ struct Tally {
 }
 
 impl Tally {
+    fn total(&self) -> usize {
+        self.passed + self.failed + self.undecided
+    }
+
     /// The verdict `rule` gives from (passed, total), where it is the same whichever way
     /// the undecided checks go; else "not resolved".
     fn verdict(&self, rule: fn(usize, usize) -> Verdict) -> Verdict {
-        let total = self.passed + self.failed + self.undecided;
+        let total = self.total();
         let best = rule(self.passed + self.undecided, total);
         if best == rule(self.passed, total) {
             best
@@ -524,7 +532,7 @@ fn f9(rows: &[&CaseRow]) -> (Verdict, String) {
     let s = format!(
         "falling and linear (slope < 0, R² >= {LINEAR_R2}) at {} of {} KC values: {}",
         tally.passed,
-        tally.passed + tally.failed + tally.undecided,
+        tally.total(),
         parts.join("; ")
     );
     (tally.verdict(Verdict::of), s)
@@ -573,7 +581,7 @@ fn f10(rows: &[&CaseRow]) -> (Verdict, String) {
     let s = format!(
         "lowest at KC = 7 at {} of {} H/D values (\"generally\": at least 3/4); eta rms at KC = 3 / 7 / 10: {}",
         tally.passed,
-        tally.passed + tally.failed + tally.undecided,
+        tally.total(),
         parts.join("; ")
     );
     (tally.verdict(generally), s)

@@ -85,6 +85,13 @@ pub fn read_case(run_dir: &Path) -> Result<Vec<SideReflection>, String> {
         .collect())
 }
 
+/// The incident wave height and K_r of a component (NaN where there is none).
+fn height_and_kr(c: Option<&Component>) -> (f64, f64) {
+    c.map_or((f64::NAN, f64::NAN), |c| {
+        (2.0 * c.incident, c.coefficient())
+    })
+}
+
 /// The reflection on one side from `gauges` of `case`, the one nearest the body first
 /// and the outermost last (two or three).
 pub fn side_reflection(
@@ -126,7 +133,9 @@ pub fn side_reflection(
         tank.water_depth,
     );
     let at = sep.as_ref().and_then(|s| s.at_forcing());
-    let second = sep.as_ref().and_then(|s| s.at_harmonic(2));
+    let (incident_height, kr_forcing) = height_and_kr(at);
+    let (incident_height_second, kr_second) =
+        height_and_kr(sep.as_ref().and_then(|s| s.at_harmonic(2)));
     let k_over_linear = |c: &Component| {
         if gauges.len() > 2 {
             c.k_over_linear
@@ -138,10 +147,10 @@ pub fn side_reflection(
         side: side.to_string(),
         spacing_over_wavelength: along[along.len() - 1] / wavelength,
         gauges_x,
-        incident_height: at.map_or(f64::NAN, |c| 2.0 * c.incident),
-        kr_forcing: at.map_or(f64::NAN, |c| c.coefficient()),
-        incident_height_second: second.map_or(f64::NAN, |c| 2.0 * c.incident),
-        kr_second: second.map_or(f64::NAN, |c| c.coefficient()),
+        incident_height,
+        kr_forcing,
+        incident_height_second,
+        kr_second,
         k_over_linear: at.map_or(f64::NAN, k_over_linear),
         kr_band: sep.as_ref().map_or(f64::NAN, |s| s.kr_band()),
         return_time,

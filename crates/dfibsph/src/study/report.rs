@@ -245,6 +245,12 @@ fn table_row(cells: &[String]) -> String {
     format!("| {} |\n", cells.join(" | "))
 }
 
+/// A table's header row and the separator row under it.
+fn table_head(head: &[&str]) -> String {
+    table_row(&head.iter().map(|h| h.to_string()).collect::<Vec<_>>())
+        + &table_row(&vec!["---".to_string(); head.len()])
+}
+
 /// `v ± se` (the standard error to two significant figures, v to its last digit), or
 /// `v` alone where the error is not available.
 fn with_error(v: f64, se: f64) -> String {
@@ -274,8 +280,7 @@ fn results_table(rows: &[CaseRow]) -> String {
         "eta peak f/f0",
         "wall s",
     ];
-    let mut s = table_row(&head.map(String::from));
-    s += &table_row(&head.map(|_| "---".to_string()));
+    let mut s = table_head(&head);
     for r in rows {
         let mut c = vec![
             r.name.clone(),
@@ -302,8 +307,7 @@ fn results_table(rows: &[CaseRow]) -> String {
 }
 
 fn findings_table(findings: &[Finding]) -> String {
-    let mut s = table_row(&["#", "the paper", "this run", "evidence"].map(String::from));
-    s += &table_row(&["---"; 4].map(String::from));
+    let mut s = table_head(&["#", "the paper", "this run", "evidence"]);
     for f in findings {
         s += &table_row(&[
             f.number.to_string(),
@@ -349,25 +353,21 @@ fn measured_reflection(rows: &[CaseRow]) -> String {
          for d = 0.1 at s = L/4).\n\n",
         fmt_num(100.0 * TARGET_KR)
     );
-    s += &table_row(
-        &[
-            "case",
-            "side",
-            "gauges x",
-            "s / L at f0",
-            "H_i at f0",
-            "K_r at f0",
-            "H_i at 2 f0",
-            "K_r at 2 f0",
-            "K_r band",
-            "k / k_lin",
-            "return time / T",
-            "window",
-            "K_r <= 5 %",
-        ]
-        .map(String::from),
-    );
-    s += &table_row(&["---"; 13].map(String::from));
+    s += &table_head(&[
+        "case",
+        "side",
+        "gauges x",
+        "s / L at f0",
+        "H_i at f0",
+        "K_r at f0",
+        "H_i at 2 f0",
+        "K_r at 2 f0",
+        "K_r band",
+        "k / k_lin",
+        "return time / T",
+        "window",
+        "K_r <= 5 %",
+    ]);
     for r in with {
         for x in &r.reflection {
             let verdict = if !x.resolved() {
@@ -415,20 +415,16 @@ fn reflection_section(rows: &[CaseRow], geo: Option<&RunGeometry>) -> String {
          wall, `wall` D away, after 2 wall / c_g; the analysis starts at \
          t0 = (periods - analysis periods) T.\n\n",
     );
-    s += &table_row(
-        &[
-            "KC",
-            "harmonic",
-            "wavelength / D",
-            "c_g",
-            "wall / D",
-            "return time / T",
-            "t0 / T",
-            "damping width / wavelength",
-        ]
-        .map(String::from),
-    );
-    s += &table_row(&["---"; 8].map(String::from));
+    s += &table_head(&[
+        "KC",
+        "harmonic",
+        "wavelength / D",
+        "c_g",
+        "wall / D",
+        "return time / T",
+        "t0 / T",
+        "damping width / wavelength",
+    ]);
     let mut kcs: Vec<&CaseRow> = rows.iter().filter(|r| r.ok()).collect();
     kcs.dedup_by(|a, b| a.keulegan_carpenter == b.keulegan_carpenter);
     for r in kcs {
@@ -457,8 +453,7 @@ fn reflection_section(rows: &[CaseRow], geo: Option<&RunGeometry>) -> String {
           window unless the damping layers absorb them; the check is then the elevation at \
           the gauges beside the damping layers (rms below, histories in the gauges figures) \
           and a run with a longer tank or wider layers giving the same coefficients.\n\n";
-    s += &table_row(&["case", "gauge", "x", "elevation rms"].map(String::from));
-    s += &table_row(&["---"; 4].map(String::from));
+    s += &table_head(&["case", "gauge", "x", "elevation rms"]);
     for r in rows.iter().filter(|r| r.ok()) {
         for (name, x, rms) in &r.gauges {
             s += &table_row(&[r.name.clone(), name.clone(), fmt_num(*x), fmt_num(*rms)]);
@@ -477,16 +472,12 @@ fn figures_section(rows: &[CaseRow]) -> String {
          [elevation rms](figures/trend-eta-rms.png) (Fig. 13).\n\n\
          ![C_l rms](figures/trend-cl-rms.png)\n\n![spectra of C_l](figures/spectra-cl.png)\n\n",
     );
-    s += &table_row(
-        &[
-            "case",
-            "forces",
-            "gauges",
-            "vorticity (phases 0, 90, 180, 270)",
-        ]
-        .map(String::from),
-    );
-    s += &table_row(&["---"; 4].map(String::from));
+    s += &table_head(&[
+        "case",
+        "forces",
+        "gauges",
+        "vorticity (phases 0, 90, 180, 270)",
+    ]);
     for r in rows.iter().filter(|r| r.ok()) {
         let link = |w: &str| format!("[{w}]({})", case_figure(&r.name, w));
         s += &table_row(&[
