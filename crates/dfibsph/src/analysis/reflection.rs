@@ -32,6 +32,14 @@
 //! 0.05 from every multiple of 1/2 (0.05 <= s/L <= 0.45 in the first band), where the
 //! error of a measured amplitude is amplified at most 1/sin(0.1 pi) = 3.2 times.
 //!
+//! A harmonic n f0 (n >= 2) of the forcing is also the forcing wave's own bound harmonic,
+//! which travels with the wave at f0, so with the wavenumber n k_1 (k_1 that of f0; in
+//! deep water half the free one at n f0). Read as free waves, a bound harmonic gives an
+//! incident and a "reflected" part that are neither; so with three gauges or more a
+//! harmonic whose elevation fits waves of n k_1 at least as well as free waves of the
+//! fitted k is marked bound (`Component::bound`), separated at n k_1, and left out of
+//! the band's K_r.
+//!
 //! Each component also gives the wavenumber the phase difference between the first two
 //! gauges implies, -arg(Z2/Z1)/x_2, over the linear one
 //! (`Component::apparent_k_over_linear`): the lone incident wave's k'/k.
@@ -78,8 +86,16 @@ pub struct Component {
     /// of k'.
     pub apparent_k_over_linear: f64,
     /// The wavenumber the separation used, over the linear one: 1 with two gauges, the
-    /// fitted one with three or more.
+    /// fitted one with three or more, n k_1 / k_lin for a bound harmonic.
     pub k_over_linear: f64,
+    /// At the n-th harmonic of the forcing (n >= 2, three gauges or more): the elevation
+    /// fits waves of the bound wavenumber n k_1 (k_1 that of the forcing frequency)
+    /// better than free waves of any wavenumber in [`K_FIT_RANGE`] of the linear one.
+    /// Such a component is the forcing wave's own harmonic, which travels with it (in
+    /// deep water at half the free wavenumber, outside the range); `incident` and
+    /// `reflected` are then its parts at n k_1, and their ratio is not a reflection
+    /// coefficient of a free wave.
+    pub bound: bool,
 }
 
 impl Component {
@@ -118,13 +134,14 @@ impl Separation {
         self.at_forcing().map_or(f64::NAN, Component::coefficient)
     }
 
-    /// Energy-weighted K_r over the valid components of the band:
-    /// sqrt(sum a_r^2 / sum a_i^2); NaN if no component is valid or none has energy.
+    /// Energy-weighted K_r over the valid components of the band that are free waves
+    /// (not [`Component::bound`]): sqrt(sum a_r^2 / sum a_i^2); NaN if no component
+    /// counts or none has energy.
     pub fn kr_band(&self) -> f64 {
         let (r, i) = self
             .components
             .iter()
-            .filter(|c| c.valid)
+            .filter(|c| c.valid && !c.bound)
             .fold((0.0, 0.0), |(r, i), c| {
                 (r + c.reflected * c.reflected, i + c.incident * c.incident)
             });
@@ -266,6 +283,7 @@ pub fn separate(
     }
     let span = periods as f64 * period;
     let top = (BAND_MAX_F_OVER_F0 * periods as f64).floor() as usize;
+    let k1 = LinearWave::new(TAU / period, gravity, depth)?.k;
     let mut components = Vec::new();
     for j in 1..=top {
         let omega = TAU * j as f64 / span;
@@ -274,10 +292,14 @@ pub fn separate(
             .iter()
             .map(|r| complex_amplitude(t, r, omega))
             .collect();
+        // the n-th harmonic of the forcing (n >= 2) may be bound to the forcing wave
+        let harmonic = j / periods;
+        let bound_k = (j % periods == 0 && harmonic >= 2).then_some(harmonic as f64 * k1);
         components.push(component(
             x,
             &z,
             wave.k,
+            bound_k,
             j as f64 / periods as f64,
             (x[x.len() - 1] - x[0]) / wave.wavelength,
         ));
@@ -288,13 +310,23 @@ pub fn separate(
     })
 }
 
-/// One component from the gauge amplitudes `z` at `x`, the linear wavenumber `k_lin`.
-fn component(x: &[f64], z: &[C], k_lin: f64, f_over_f0: f64, span_over_l: f64) -> Component {
-    let k = if x.len() > 2 {
+/// One component from the gauge amplitudes `z` at `x`, the linear wavenumber `k_lin`,
+/// and at a harmonic of the forcing the wavenumber `bound_k` of its bound wave.
+fn component(
+    x: &[f64],
+    z: &[C],
+    k_lin: f64,
+    bound_k: Option<f64>,
+    f_over_f0: f64,
+    span_over_l: f64,
+) -> Component {
+    let free_k = if x.len() > 2 {
         fit_wavenumber(x, z, k_lin)
     } else {
         Some(k_lin)
     };
+    let bound = x.len() > 2 && bound_k.is_some_and(|kb| fits_better(x, z, kb, free_k));
+    let k = if bound { bound_k } else { free_k };
     let (i, r) = k.map_or((C::new(f64::NAN, 0.0), C::new(f64::NAN, 0.0)), |k| {
         let (i, r, _) = least_squares(x, z, k);
         (i, r)
@@ -313,7 +345,15 @@ fn component(x: &[f64], z: &[C], k_lin: f64, f_over_f0: f64, span_over_l: f64) -
         valid,
         apparent_k_over_linear: (lag + TAU * turns) / (k_lin * s),
         k_over_linear: k.map_or(f64::NAN, |k| k / k_lin),
+        bound,
     }
+}
+
+/// Whether the gauge amplitudes fit waves of wavenumber `k` (well conditioned) with no
+/// larger a residual than waves of `other` (or `other` is none).
+fn fits_better(x: &[f64], z: &[C], k: f64, other: Option<f64>) -> bool {
+    well_conditioned(conditioning(x, k))
+        && other.is_none_or(|o| least_squares(x, z, k).2 <= least_squares(x, z, o).2)
 }
 
 #[cfg(test)]
@@ -542,6 +582,7 @@ mod tests {
         assert_relative_eq!(c2.incident, 0.03, max_relative = 1e-3);
         assert_relative_eq!(c2.k_over_linear, 0.9, max_relative = 1e-3);
         assert_relative_eq!(c2.coefficient(), 0.1, max_relative = 1e-2);
+        assert!(!c2.bound && !f0.bound);
         // the first and last gauge alone, with the linear k, read another K_r
         let pair = separate(&t, &[rec[0], rec[2]], &[0.0, x[2]], period, g, depth).unwrap();
         let off = pair.kr_forcing();
@@ -565,6 +606,42 @@ mod tests {
             assert_relative_eq!(f0.k_over_linear, factor, max_relative = 1e-4);
             assert_relative_eq!(f0.apparent_k_over_linear, factor, max_relative = 1e-4);
         }
+    }
+
+    /// A second harmonic bound to the forcing wave (wavenumber 2 k_1, half the free one
+    /// in this deep water) is marked bound, separated at 2 k_1 (no reflected part) and
+    /// left out of the band, whose K_r is then that of f0; as free waves it would read
+    /// a large K_r.
+    #[test]
+    fn three_gauges_tell_a_bound_harmonic_from_a_free_wave() {
+        let (g, depth, period, x) = three_gauges();
+        let w1 = LinearWave::of_period(period, g, depth).unwrap();
+        let w2 = LinearWave::of_period(0.5 * period, g, depth).unwrap();
+        let ratio = 2.0 * w1.k / w2.k;
+        assert!(ratio < K_FIT_RANGE.0, "{ratio}");
+        let (t, mut e) = records_at(&[(1.0, 0.05, 0.01, 1.1)], &x, 1.0, period, g, depth);
+        for (em, &xm) in e.iter_mut().zip(&x) {
+            for (v, &ti) in em.iter_mut().zip(&t) {
+                *v += 0.01 * (2.0 * w1.k * xm - 2.0 * w1.omega * ti).cos();
+            }
+        }
+        let rec: Vec<&[f64]> = e.iter().map(Vec::as_slice).collect();
+        let sep = separate(&t, &rec, &x, period, g, depth).unwrap();
+        let c2 = sep.at_harmonic(2).unwrap();
+        assert!(c2.bound);
+        assert_relative_eq!(c2.k_over_linear, ratio, max_relative = 1e-12);
+        assert_relative_eq!(c2.incident, 0.01, max_relative = 1e-3);
+        assert!(c2.coefficient() < 1e-3, "{}", c2.coefficient());
+        assert!(!sep.at_forcing().unwrap().bound);
+        assert_relative_eq!(sep.kr_band(), 0.2, max_relative = 2e-3);
+        // read as free waves of the fitted k, the bound harmonic is mostly "reflected"
+        let z: Vec<C> = x
+            .iter()
+            .map(|&xm| C::from_polar(0.01, -2.0 * w1.k * xm))
+            .collect();
+        let kf = fit_wavenumber(&x, &z, w2.k).unwrap();
+        let (i, r, _) = least_squares(&x, &z, kf);
+        assert!(r.norm() / i.norm() > 0.3, "{}", r.norm() / i.norm());
     }
 
     /// With two gauges the least squares is the exact solution, and the conditioning is

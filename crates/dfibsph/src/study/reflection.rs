@@ -32,6 +32,10 @@ pub struct SideReflection {
     /// and elevation peak in some cases (NaN where not measured).
     pub incident_height_second: f64,
     pub kr_second: f64,
+    /// Whether the component at twice the forcing frequency is the forcing wave's bound
+    /// harmonic ([`Component::bound`]): its height is then that of the bound wave, and
+    /// `kr_second` is not a reflection coefficient.
+    pub second_bound: bool,
     /// The wavenumber at f0 over the linear one: with two gauges, the one the phase lag
     /// between them implies (1 for a lone incident wave as linear theory has it); with
     /// three, the fitted one that the separation used.
@@ -134,8 +138,8 @@ pub fn side_reflection(
     );
     let at = sep.as_ref().and_then(|s| s.at_forcing());
     let (incident_height, kr_forcing) = height_and_kr(at);
-    let (incident_height_second, kr_second) =
-        height_and_kr(sep.as_ref().and_then(|s| s.at_harmonic(2)));
+    let second = sep.as_ref().and_then(|s| s.at_harmonic(2));
+    let (incident_height_second, kr_second) = height_and_kr(second);
     let k_over_linear = |c: &Component| {
         if gauges.len() > 2 {
             c.k_over_linear
@@ -151,6 +155,7 @@ pub fn side_reflection(
         kr_forcing,
         incident_height_second,
         kr_second,
+        second_bound: second.is_some_and(|c| c.bound),
         k_over_linear: at.map_or(f64::NAN, k_over_linear),
         kr_band: sep.as_ref().map_or(f64::NAN, |s| s.kr_band()),
         return_time,

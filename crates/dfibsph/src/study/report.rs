@@ -25,7 +25,8 @@ pub const VORTICITY_PHASES: [f64; 4] = [0.0, 90.0, 180.0, 270.0];
 pub struct Outputs {
     /// Every file written, in the order written.
     pub written: Vec<PathBuf>,
-    /// Per-case figures kept because they are newer than their case's summary.json.
+    /// Per-case figures kept because they are newer than their case's summary.json,
+    /// and vorticity figures whose run no longer has its snapshots.
     pub kept: Vec<PathBuf>,
     /// Figures that could not be drawn (also listed in the report).
     pub warnings: Vec<String>,
@@ -86,6 +87,12 @@ fn case_figure(name: &str, what: &str) -> String {
     format!("figures/cases/{name}-{what}.png")
 }
 
+/// Whether the vorticity figure `fig` exists and the run's snapshots do not (a study
+/// directory kept without them), so that it cannot be redrawn and is kept as it is.
+fn snapshots_gone(fig: &Path, run_dir: &Path) -> bool {
+    fig.exists() && !run_dir.join("vtk").join("particles.pvd").exists()
+}
+
 /// Whether `fig` exists and is newer than the run's summary.json.
 fn up_to_date(fig: &Path, run_dir: &Path) -> bool {
     let modified = |p: &Path| std::fs::metadata(p).and_then(|m| m.modified()).ok();
@@ -113,7 +120,8 @@ fn case_figures(out: &Path, r: &CaseRow, done: &mut Outputs) {
     ];
     for (what, draw) in jobs {
         let png = out.join(case_figure(&r.name, what));
-        if up_to_date(&png, &r.run_dir) {
+        let kept_snapshot_figure = what == "vorticity" && snapshots_gone(&png, &r.run_dir);
+        if up_to_date(&png, &r.run_dir) || kept_snapshot_figure {
             done.kept.push(png);
             continue;
         }
@@ -340,9 +348,12 @@ fn measured_reflection(rows: &[CaseRow]) -> String {
          gauges at least {MIN_SPACING_FRACTION} wavelengths from every multiple of half a \
          wavelength apart. \"at f0\": the forcing frequency; \"at 2 f0\": its second \
          harmonic, where lift and elevation peak in some cases (empty where that \
-         component does not count); \
-         \"band\": energy-weighted, sqrt(sum H_r^2 / sum H_i^2) over the valid components \
-         up to {BAND_MAX_F_OVER_F0} f0. **Target: K_r <= {} %** on each side. \
+         component does not count; \"bound\" where, with three gauges, it fits waves \
+         travelling with the forcing wave, at twice its wavenumber, at least as well as \
+         free waves: the forcing wave's own harmonic, whose height is then shown and \
+         which has no reflection coefficient); \
+         \"band\": energy-weighted, sqrt(sum H_r^2 / sum H_i^2) over the valid \
+         components up to {BAND_MAX_F_OVER_F0} f0 that are not bound. **Target: K_r <= {} %** on each side. \
          \"not resolved\": a wave at f0 reflected at the layer's inner edge cannot be back \
          at the gauges (return time at the group speed, from t = 0) before the window \
          ends, or the window holds no whole period. \
@@ -389,7 +400,11 @@ fn measured_reflection(rows: &[CaseRow]) -> String {
                 fmt_num(x.incident_height),
                 fmt_num(x.kr_forcing),
                 fmt_num(x.incident_height_second),
-                fmt_num(x.kr_second),
+                if x.second_bound {
+                    "bound".to_string()
+                } else {
+                    fmt_num(x.kr_second)
+                },
                 fmt_num(x.kr_band),
                 fmt_num(x.k_over_linear),
                 fmt_num(x.return_time / r.period),

@@ -5,6 +5,7 @@
 use dfibsph::analysis::waves::LinearWave;
 use dfibsph::study::{self, run_study, Event, StudyOptions};
 use std::path::{Path, PathBuf};
+use std::time::Duration;
 
 /// A tiny free-surface case (about a second on one core).
 const TINY_BASE: &str = include_str!("../data/tiny-study-base.toml");
@@ -368,6 +369,7 @@ fn a_sides_reflection_is_read_from_the_layouts_gauges() {
             if gauges_a_side == 3 {
                 assert!((x.kr_second - 0.1).abs() < 2e-3, "{side}: {}", x.kr_second);
                 assert!((x.incident_height_second - 0.04).abs() < 1e-3);
+                assert!(!x.second_bound, "{side}: a free wave read as bound");
             } else {
                 assert!(x.kr_second.is_nan(), "{}", x.kr_second);
             }
@@ -547,6 +549,24 @@ fn coarse_two_case_study_runs_resumes_and_reports() {
     assert_eq!(again.len(), 2);
     assert_eq!(again[0], rows[0], "finished case changed");
     assert_eq!(again[1][6], "ok");
+
+    // a study directory kept without its snapshots (and checked out with new times)
+    // keeps the vorticity figure it has and redraws the others from the records
+    let fig = out.join("figures/cases/kc1-h0.5-vorticity.png");
+    let fig_bytes = std::fs::read(&fig).unwrap();
+    std::fs::remove_dir_all(out.join("runs/kc1-h0.5/vtk")).unwrap();
+    let later = std::fs::metadata(&fig).unwrap().modified().unwrap() + Duration::from_secs(5);
+    std::fs::File::options()
+        .append(true)
+        .open(&keep)
+        .unwrap()
+        .set_modified(later)
+        .unwrap();
+    let done = study::write_outputs(&out).unwrap();
+    assert!(done.warnings.is_empty(), "{done:?}");
+    assert!(named(&done.kept).contains(&"figures/cases/kc1-h0.5-vorticity.png".to_string()));
+    assert!(named(&done.written).contains(&"figures/cases/kc1-h0.5-forces.png".to_string()));
+    assert_eq!(std::fs::read(&fig).unwrap(), fig_bytes);
 
     // a changed study (dx) reruns its cases
     let s2 = study::load(&path, Some(0.2)).unwrap();
