@@ -325,11 +325,20 @@ fn component(
     } else {
         Some(k_lin)
     };
-    let bound = x.len() > 2 && bound_k.is_some_and(|kb| fits_better(x, z, kb, free_k));
-    let k = if bound { bound_k } else { free_k };
-    let (i, r) = k.map_or((C::new(f64::NAN, 0.0), C::new(f64::NAN, 0.0)), |k| {
-        let (i, r, _) = least_squares(x, z, k);
-        (i, r)
+    // with three gauges or more, the bound wavenumber where it fits no worse
+    let fit = |k: f64| (k, least_squares(x, z, k));
+    let free = free_k.map(fit);
+    let bound_fit = bound_k
+        .filter(|&kb| x.len() > 2 && well_conditioned(conditioning(x, kb)))
+        .map(fit);
+    let (chosen, bound) = match (free, bound_fit) {
+        (Some(f), Some(b)) if b.1 .2 > f.1 .2 => (Some(f), false),
+        (_, Some(b)) => (Some(b), true),
+        (f, None) => (f, false),
+    };
+    let k = chosen.map(|c| c.0);
+    let (i, r) = chosen.map_or((C::new(f64::NAN, 0.0), C::new(f64::NAN, 0.0)), |c| {
+        (c.1 .0, c.1 .1)
     });
     let valid = k.is_some_and(|k| well_conditioned(conditioning(x, k)));
     // the phase lag from the first to the second gauge, on the branch nearest k_lin x_2
@@ -347,13 +356,6 @@ fn component(
         k_over_linear: k.map_or(f64::NAN, |k| k / k_lin),
         bound,
     }
-}
-
-/// Whether the gauge amplitudes fit waves of wavenumber `k` (well conditioned) with no
-/// larger a residual than waves of `other` (or `other` is none).
-fn fits_better(x: &[f64], z: &[C], k: f64, other: Option<f64>) -> bool {
-    well_conditioned(conditioning(x, k))
-        && other.is_none_or(|o| least_squares(x, z, k).2 <= least_squares(x, z, o).2)
 }
 
 #[cfg(test)]
