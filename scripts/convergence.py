@@ -10,9 +10,10 @@ cl_mean, eta_rms and the reflection coefficients at f0, it prints the value at e
 (coarsest first) with its standard error from the period-to-period scatter where
 study.csv has one, the change between the two finest spacings relative to the finest
 value, and that change over the two values' combined standard error (below 2: the
-analysis window cannot tell the two spacings apart). With three spacings or more, a
-constant refinement ratio r and a monotone sequence, it also prints the observed order
-of convergence p = ln(|f1 - f2| / |f2 - f3|) / ln r of the three finest.
+analysis window cannot tell the two spacings apart). With three spacings or more and a
+monotone sequence, it also prints the observed order of convergence p of the three
+finest: f = f0 + C dx^p through them (p = ln(|f1 - f2| / |f2 - f3|) / ln r for a
+constant refinement ratio r).
 """
 import math
 import sys
@@ -27,16 +28,31 @@ def fmt(v):
 
 
 def observed_order(dx, f):
-    """p of the three finest (dx descending), or NaN where it is not defined."""
+    """p of the three finest (dx descending) where f = f0 + C dx^p fits them: the root
+    of (f1 - f2) / (f2 - f3) = (h1^p - h2^p) / (h2^p - h3^p) within 0.05 <= p <= 10,
+    by bisection (ln |(f1 - f2) / (f2 - f3)| / ln r for a constant ratio r); NaN where
+    the sequence is not monotone or no p of that range fits."""
     if len(f) < 3:
         return math.nan
     (h1, h2, h3), (f1, f2, f3) = dx[-3:], f[-3:]
-    r12, r23 = h1 / h2, h2 / h3
     d12, d23 = f1 - f2, f2 - f3
-    if abs(r12 / r23 - 1) > 0.02 or d12 * d23 <= 0 or d23 == 0:
+    if d12 * d23 <= 0 or d23 == 0:
         return math.nan
-    return math.log(abs(d12 / d23)) / math.log(r12)
+    target = d12 / d23
 
+    def gap(p):
+        return (h1**p - h2**p) / (h2**p - h3**p) - target
+
+    lo, hi = 0.05, 10.0
+    if gap(lo) * gap(hi) > 0:
+        return math.nan
+    for _ in range(100):
+        mid = 0.5 * (lo + hi)
+        if gap(lo) * gap(mid) <= 0:
+            hi = mid
+        else:
+            lo = mid
+    return 0.5 * (lo + hi)
 
 def main(argv):
     if len(argv) < 3:

@@ -1,0 +1,147 @@
+#!/usr/bin/env python3
+"""The wave field along a row of gauges on each side of the body, and the reflection
+read from the gauges beyond a given distance from the body.
+
+    scripts/gauge-profile.py RUN_DIR [--harmonic N] [--periods P]
+
+RUN_DIR is a finished run whose gauges.csv holds gauges named SIDE_DD (SIDE left or
+right, DD their distance from the body's mean x in D, as in
+cases/validation/reflection-gauge-profile-kc7.toml), and whose case.resolved.toml gives
+the period, gravity, depth and the body's x. The window is the last P periods
+(default: the case's analysis_periods).
+
+Prints, per side:
+- each gauge's complex amplitude at N f0 (|Z| and its phase, degrees), a - i b of
+  a cos(w t) + b sin(w t) over the window (the integral of the piecewise-linear
+  interpolant of the samples, as `analysis::first_harmonic`);
+- for each nearest distance d_min: the least squares of Mansard & Funke (1980) over the
+  gauges at d >= d_min, Z(x) = I e^{-ikx} + R e^{ikx} (x from the first of them, away
+  from the body), at linear theory's k and at the k of least residual within 0.6-1.5
+  of it: K_r = |R|/|I| and the residual over sum |Z|^2. A disturbance local to the
+  body (the evanescent modes, the wake) shows as a K_r that falls as d_min grows.
+"""
+import argparse
+import cmath
+import csv
+import math
+import pathlib
+import re
+import sys
+
+
+def resolved_value(text, key):
+    m = re.search(rf"^{key} = (.+)$", text, re.M)
+    if not m:
+        sys.exit(f"error: case.resolved.toml: no {key}")
+    return m.group(1)
+
+
+def linear_k(omega, g, depth):
+    """omega^2 = g k tanh(k depth), by Newton from the deep-water k."""
+    k = omega * omega / g
+    for _ in range(100):
+        f = g * k * math.tanh(k * depth) - omega * omega
+        df = g * math.tanh(k * depth) + g * k * depth / math.cosh(k * depth) ** 2
+        step = f / df
+        k -= step
+        if abs(step) < 1e-15 * k:
+            break
+    return k
+
+
+def complex_amplitude(t, y, omega):
+    """(2/T) int y e^{-i w t} dt of the piecewise-linear interpolant: a - i b."""
+    s = 0j
+    for (t0, y0), (t1, y1) in zip(zip(t, y), zip(t[1:], y[1:])):
+        dt = t1 - t0
+        if dt <= 0.0:
+            continue
+        # exact integral of the linear segment times e^{-i w t}
+        e0, e1 = cmath.exp(-1j * omega * t0), cmath.exp(-1j * omega * t1)
+        if abs(omega * dt) < 1e-6:
+            s += 0.5 * dt * (y0 * e0 + y1 * e1)
+            continue
+        slope = (y1 - y0) / dt
+        iw = -1j * omega
+        s += (y1 * e1 - y0 * e0) / iw - slope * (e1 - e0) / (iw * iw)
+    return 2.0 * s / (t[-1] - t[0])
+
+
+def least_squares(x, z, k):
+    """(I, R, residual) minimising sum |Z_m - I e^{-ikx_m} - R e^{ikx_m}|^2."""
+    n = len(x)
+    a = [cmath.exp(-1j * k * xm) for xm in x]
+    s = sum(am.conjugate() ** 2 for am in a)
+    pa = sum(am.conjugate() * zm for am, zm in zip(a, z))
+    pb = sum(am * zm for am, zm in zip(a, z))
+    det = n * n - abs(s) ** 2
+    i = (pa * n - s * pb) / det
+    r = (pb * n - s.conjugate() * pa) / det
+    res = sum(abs(zm - i * am - r * am.conjugate()) ** 2 for am, zm in zip(a, z))
+    return i, r, res
+
+
+def fitted_k(x, z, k_lin):
+    steps = 900
+    best = None
+    for j in range(steps + 1):
+        k = k_lin * (0.6 + 0.9 * j / steps)
+        res = least_squares(x, z, k)[2]
+        if best is None or res < best[1]:
+            best = (k, res)
+    return best[0]
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("run_dir", type=pathlib.Path)
+    ap.add_argument("--harmonic", type=int, default=1)
+    ap.add_argument("--periods", type=float)
+    args = ap.parse_args()
+    resolved = (args.run_dir / "case.resolved.toml").read_text()
+    period = float(resolved_value(resolved, "period"))
+    gravity = abs(float(resolved_value(resolved, "gravity").strip("[]").split(",")[1]))
+    depth = float(resolved_value(resolved, "water_depth"))
+    periods = args.periods or float(resolved_value(resolved, "analysis_periods"))
+    with open(args.run_dir / "gauges.csv") as f:
+        rows = list(csv.reader(f))
+    head, data = rows[0], [[float(v) for v in r] for r in rows[1:]]
+    t_end = data[-1][0]
+    window = [r for r in data if r[0] >= t_end - periods * period - 1e-9 * period]
+    t = [r[0] for r in window]
+    omega = 2.0 * math.pi * args.harmonic / period
+    k_lin = linear_k(omega, gravity, depth)
+    print(
+        f"{args.run_dir}: {args.harmonic} f0, window t = {t[0]:.3f}-{t[-1]:.3f} "
+        f"({periods:g} periods), linear wavelength {2 * math.pi / k_lin:.2f} D"
+    )
+    for side in ("left", "right"):
+        gauges = []
+        for c, name in enumerate(head):
+            m = re.fullmatch(rf"{side}_(\d+(?:\.\d+)?)", name)
+            if m:
+                z = complex_amplitude(t, [r[c] for r in window], omega)
+                gauges.append((float(m.group(1)), z))
+        gauges.sort()
+        if len(gauges) < 3:
+            sys.exit(f"error: gauges.csv: fewer than three {side}_DD gauges")
+        print(f"\n{side}: distance from the body (D), |Z|, phase (deg)")
+        for d, z in gauges:
+            print(f"  {d:5.1f}  {abs(z):.5f}  {math.degrees(cmath.phase(z)):7.1f}")
+        print("  d_min  gauges  K_r (k_lin)  residual  K_r (k fitted)  k/k_lin  residual")
+        for first in range(len(gauges) - 2):
+            use = gauges[first:]
+            x = [d - use[0][0] for d, _ in use]
+            z = [zz for _, zz in use]
+            energy = sum(abs(v) ** 2 for v in z)
+            i, r, res = least_squares(x, z, k_lin)
+            kf = fitted_k(x, z, k_lin)
+            fi, fr, fres = least_squares(x, z, kf)
+            print(
+                f"  {use[0][0]:5.1f}  {len(use):6d}  {abs(r) / abs(i):11.3f}  {res / energy:8.4f}"
+                f"  {abs(fr) / abs(fi):14.3f}  {kf / k_lin:7.3f}  {fres / energy:8.4f}"
+            )
+
+
+if __name__ == "__main__":
+    main()
