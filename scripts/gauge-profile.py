@@ -18,7 +18,11 @@ Prints, per side:
   gauges at d >= d_min, Z(x) = I e^{-ikx} + R e^{ikx} (x from the first of them, away
   from the body), at linear theory's k and at the k of least residual within 0.6-1.5
   of it: K_r = |R|/|I| and the residual over sum |Z|^2. A disturbance local to the
-  body (the evanescent modes, the wake) shows as a K_r that falls as d_min grows.
+  body (the evanescent modes, the wake) shows as a K_r that falls as d_min grows;
+- at a harmonic N >= 2, also the fit with a third wave, the forcing wave's bound
+  harmonic B e^{-i N k_1 x} (k_1 linear theory's at f0; it travels away from the body
+  with the wave at f0), beside the free waves of the fitted k, and the fit of the bound
+  wave alone: |I|, |R|, |B| and each residual over sum |Z|^2.
 """
 import argparse
 import cmath
@@ -67,26 +71,51 @@ def complex_amplitude(t, y, omega):
     return 2.0 * s / (t[-1] - t[0])
 
 
+def solve(a, b):
+    """x with a x = b (a square, complex), by Gaussian elimination with pivoting."""
+    n = len(b)
+    m = [row[:] + [bb] for row, bb in zip(a, b)]
+    for i in range(n):
+        p = max(range(i, n), key=lambda r: abs(m[r][i]))
+        m[i], m[p] = m[p], m[i]
+        for r in range(i + 1, n):
+            f = m[r][i] / m[i][i]
+            for c in range(i, n + 1):
+                m[r][c] -= f * m[i][c]
+    x = [0j] * n
+    for i in reversed(range(n)):
+        x[i] = (m[i][n] - sum(m[i][c] * x[c] for c in range(i + 1, n))) / m[i][i]
+    return x
+
+
+def fit_waves(x, z, ks):
+    """Amplitudes c of sum_w c_w e^{-i k_w x} (a negative k: a wave towards the body)
+    of least sum_m |Z_m - ...|^2 (the normal equations), and that residual."""
+    cols = [[cmath.exp(-1j * k * xm) for xm in x] for k in ks]
+    a = [[sum(u.conjugate() * v for u, v in zip(cu, cv)) for cv in cols] for cu in cols]
+    b = [sum(u.conjugate() * zm for u, zm in zip(cu, z)) for cu in cols]
+    c = solve(a, b)
+    res = sum(
+        abs(zm - sum(cw * col[m] for cw, col in zip(c, cols))) ** 2
+        for m, zm in enumerate(z)
+    )
+    return c, res
+
+
 def least_squares(x, z, k):
     """(I, R, residual) minimising sum |Z_m - I e^{-ikx_m} - R e^{ikx_m}|^2."""
-    n = len(x)
-    a = [cmath.exp(-1j * k * xm) for xm in x]
-    s = sum(am.conjugate() ** 2 for am in a)
-    pa = sum(am.conjugate() * zm for am, zm in zip(a, z))
-    pb = sum(am * zm for am, zm in zip(a, z))
-    det = n * n - abs(s) ** 2
-    i = (pa * n - s * pb) / det
-    r = (pb * n - s.conjugate() * pa) / det
-    res = sum(abs(zm - i * am - r * am.conjugate()) ** 2 for am, zm in zip(a, z))
+    (i, r), res = fit_waves(x, z, [k, -k])
     return i, r, res
 
 
-def fitted_k(x, z, k_lin):
+def fitted_k(x, z, k_lin, extra=()):
+    """The k within 0.6-1.5 of k_lin whose free waves (with the waves of wavenumbers
+    `extra` beside them) leave the least residual."""
     steps = 900
     best = None
     for j in range(steps + 1):
         k = k_lin * (0.6 + 0.9 * j / steps)
-        res = least_squares(x, z, k)[2]
+        res = fit_waves(x, z, [k, -k, *extra])[1]
         if best is None or res < best[1]:
             best = (k, res)
     return best[0]
@@ -111,6 +140,7 @@ def main():
     t = [r[0] for r in window]
     omega = 2.0 * math.pi * args.harmonic / period
     k_lin = linear_k(omega, gravity, depth)
+    k_1 = linear_k(2.0 * math.pi / period, gravity, depth)
     print(
         f"{args.run_dir}: {args.harmonic} f0, window t = {t[0]:.3f}-{t[-1]:.3f} "
         f"({periods:g} periods), linear wavelength {2 * math.pi / k_lin:.2f} D"
@@ -140,6 +170,26 @@ def main():
             print(
                 f"  {use[0][0]:5.1f}  {len(use):6d}  {abs(r) / abs(i):11.3f}  {res / energy:8.4f}"
                 f"  {abs(fr) / abs(fi):14.3f}  {kf / k_lin:7.3f}  {fres / energy:8.4f}"
+            )
+        if args.harmonic < 2:
+            continue
+        k_bound = args.harmonic * k_1
+        print(
+            f"  with the bound wave at {args.harmonic} k_1 = {k_bound / k_lin:.3f} k_lin:"
+            "\n  d_min  gauges  k/k_lin  |I|      |R|      |B|      residual"
+            "  bound alone: |B|  residual"
+        )
+        for first in range(len(gauges) - 3):
+            use = gauges[first:]
+            x = [d - use[0][0] for d, _ in use]
+            z = [zz for _, zz in use]
+            energy = sum(abs(v) ** 2 for v in z)
+            kf = fitted_k(x, z, k_lin, [k_bound])
+            (i, r, b), res = fit_waves(x, z, [kf, -kf, k_bound])
+            (b_alone,), res_alone = fit_waves(x, z, [k_bound])
+            print(
+                f"  {use[0][0]:5.1f}  {len(use):6d}  {kf / k_lin:7.3f}  {abs(i):.5f}  {abs(r):.5f}"
+                f"  {abs(b):.5f}  {res / energy:8.4f}  {abs(b_alone):17.5f}  {res_alone / energy:8.4f}"
             )
 
 
