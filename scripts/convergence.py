@@ -54,6 +54,7 @@ def observed_order(dx, f):
             lo = mid
     return 0.5 * (lo + hi)
 
+
 def main(argv):
     if len(argv) < 3:
         sys.exit(__doc__)

@@ -4,11 +4,12 @@ read from the gauges beyond a given distance from the body.
 
     scripts/gauge-profile.py RUN_DIR [--harmonic N] [--periods P]
 
-RUN_DIR is a finished run whose gauges.csv holds gauges named SIDE_DD (SIDE left or
-right, DD their distance from the body's mean x in D, as in
-cases/validation/reflection-gauge-profile-kc7.toml), and whose case.resolved.toml gives
-the period, gravity, depth and the body's x. The window is the last P periods
-(default: the case's analysis_periods).
+RUN_DIR is a finished run: its case.resolved.toml gives the gauges' x, the first
+body's mean x, the period, gravity, depth and analysis window, and its gauges.csv their
+records. Each gauge other than one at the body's x is on the left or right side, at its
+distance from the body (the rows of cases/validation/reflection-gauge-profile-*.toml, or
+a study layout's three gauges). The window is the last P periods (default: the case's
+analysis_periods).
 
 Prints, per side:
 - each gauge's complex amplitude at N f0 (|Z| and its phase, degrees), a - i b of
@@ -29,15 +30,8 @@ import cmath
 import csv
 import math
 import pathlib
-import re
 import sys
-
-
-def resolved_value(text, key):
-    m = re.search(rf"^{key} = (.+)$", text, re.M)
-    if not m:
-        sys.exit(f"error: case.resolved.toml: no {key}")
-    return m.group(1)
+import tomllib
 
 
 def linear_k(omega, g, depth):
@@ -121,17 +115,28 @@ def fitted_k(x, z, k_lin, extra=()):
     return best[0]
 
 
+def beyond(gauges, first):
+    """The gauges from index `first` on: x from the first of them, Z, and sum |Z|^2."""
+    use = gauges[first:]
+    x = [d - use[0][0] for d, _ in use]
+    z = [zz for _, zz in use]
+    return use[0][0], x, z, sum(abs(v) ** 2 for v in z)
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("run_dir", type=pathlib.Path)
     ap.add_argument("--harmonic", type=int, default=1)
     ap.add_argument("--periods", type=float)
     args = ap.parse_args()
-    resolved = (args.run_dir / "case.resolved.toml").read_text()
-    period = float(resolved_value(resolved, "period"))
-    gravity = abs(float(resolved_value(resolved, "gravity").strip("[]").split(",")[1]))
-    depth = float(resolved_value(resolved, "water_depth"))
-    periods = args.periods or float(resolved_value(resolved, "analysis_periods"))
+    with open(args.run_dir / "case.resolved.toml", "rb") as f:
+        case = tomllib.load(f)
+    period = case["derived"]["period"]
+    gravity = abs(case["derived"]["gravity"][1])
+    depth = case["tank"]["water_depth"]
+    periods = args.periods or case["run"]["analysis_periods"]
+    body_x = case["bodies"][0]["center"][0]
+    gauge_x = {g["name"]: g["x"] for g in case["gauges"]}
     with open(args.run_dir / "gauges.csv") as f:
         rows = list(csv.reader(f))
     head, data = rows[0], [[float(v) for v in r] for r in rows[1:]]
@@ -147,28 +152,26 @@ def main():
     )
     for side in ("left", "right"):
         gauges = []
-        for c, name in enumerate(head):
-            m = re.fullmatch(rf"{side}_(\d+(?:\.\d+)?)", name)
-            if m:
+        sign = -1.0 if side == "left" else 1.0
+        for c, name in enumerate(head[1:], start=1):
+            d = sign * (gauge_x[name] - body_x)
+            if d > 1e-9:
                 z = complex_amplitude(t, [r[c] for r in window], omega)
-                gauges.append((float(m.group(1)), z))
+                gauges.append((d, z))
         gauges.sort()
         if len(gauges) < 3:
-            sys.exit(f"error: gauges.csv: fewer than three {side}_DD gauges")
+            sys.exit(f"error: case.resolved.toml: fewer than three gauges on the {side}")
         print(f"\n{side}: distance from the body (D), |Z|, phase (deg)")
         for d, z in gauges:
             print(f"  {d:5.1f}  {abs(z):.5f}  {math.degrees(cmath.phase(z)):7.1f}")
         print("  d_min  gauges  K_r (k_lin)  residual  K_r (k fitted)  k/k_lin  residual")
         for first in range(len(gauges) - 2):
-            use = gauges[first:]
-            x = [d - use[0][0] for d, _ in use]
-            z = [zz for _, zz in use]
-            energy = sum(abs(v) ** 2 for v in z)
+            d_min, x, z, energy = beyond(gauges, first)
             i, r, res = least_squares(x, z, k_lin)
             kf = fitted_k(x, z, k_lin)
             fi, fr, fres = least_squares(x, z, kf)
             print(
-                f"  {use[0][0]:5.1f}  {len(use):6d}  {abs(r) / abs(i):11.3f}  {res / energy:8.4f}"
+                f"  {d_min:5.1f}  {len(z):6d}  {abs(r) / abs(i):11.3f}  {res / energy:8.4f}"
                 f"  {abs(fr) / abs(fi):14.3f}  {kf / k_lin:7.3f}  {fres / energy:8.4f}"
             )
         if args.harmonic < 2:
@@ -180,15 +183,12 @@ def main():
             "  bound alone: |B|  residual"
         )
         for first in range(len(gauges) - 3):
-            use = gauges[first:]
-            x = [d - use[0][0] for d, _ in use]
-            z = [zz for _, zz in use]
-            energy = sum(abs(v) ** 2 for v in z)
+            d_min, x, z, energy = beyond(gauges, first)
             kf = fitted_k(x, z, k_lin, [k_bound])
             (i, r, b), res = fit_waves(x, z, [kf, -kf, k_bound])
             (b_alone,), res_alone = fit_waves(x, z, [k_bound])
             print(
-                f"  {use[0][0]:5.1f}  {len(use):6d}  {kf / k_lin:7.3f}  {abs(i):.5f}  {abs(r):.5f}"
+                f"  {d_min:5.1f}  {len(z):6d}  {kf / k_lin:7.3f}  {abs(i):.5f}  {abs(r):.5f}"
                 f"  {abs(b):.5f}  {res / energy:8.4f}  {abs(b_alone):17.5f}  {res_alone / energy:8.4f}"
             )
 
