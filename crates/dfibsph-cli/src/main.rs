@@ -71,6 +71,19 @@ enum Command {
     /// write DIR/study.csv, DIR/report.md and DIR/figures/; or write a Slurm job array
     /// for it (--slurm) and collect its results (--collect).
     Study(study_cli::StudyArgs),
+    /// The wave field along the gauges on each side of the body of a finished run at a
+    /// harmonic of the forcing, and the reflection (Mansard & Funke) from the gauges
+    /// beyond each distance from the body, at linear theory's and at the fitted k.
+    Gauges {
+        run: PathBuf,
+        /// The harmonic n of the forcing frequency f0 to analyse; at n >= 2 the forcing
+        /// wave's bound harmonic is also fitted beside the free waves.
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..))]
+        harmonic: u32,
+        /// Analyse the last P periods (default: the case's analysis periods).
+        #[arg(long, value_name = "P")]
+        periods: Option<f64>,
+    },
     /// Time a fixed number of steps of the paper's free-surface case (KC = 10, H/D = 0.5).
     Bench {
         /// Particle spacing in diameters.
@@ -217,6 +230,11 @@ fn main() -> ExitCode {
             } => study_cli::plot_study(&dir, spectrum_max_f),
         },
         Command::Study(args) => study_cli::study(args),
+        Command::Gauges {
+            run,
+            harmonic,
+            periods,
+        } => gauge_rows(&run, harmonic as usize, periods),
         Command::Bench {
             dx,
             threads,
@@ -730,6 +748,83 @@ fn print_period_fits(periods: &[dfibsph::analysis::PeriodFits]) {
         ),
         None => println!("standard error: not available (fewer than 2 whole periods)"),
     }
+}
+
+/// `dfibsph gauges`: print each side's gauges and fits.
+fn gauge_rows(run: &Path, harmonic: usize, periods: Option<f64>) -> ExitCode {
+    use dfibsph::study::reflection::read_gauge_rows;
+    for file in ["case.resolved.toml", "gauges.csv"] {
+        if !run.join(file).is_file() {
+            eprintln!(
+                "error: {}: cannot read: no such file (not a finished run)",
+                run.join(file).display()
+            );
+            return ExitCode::from(1);
+        }
+    }
+    let rows = match read_gauge_rows(run, harmonic, periods) {
+        Ok(r) => r,
+        Err(e) => {
+            eprintln!("error: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    println!(
+        "{}: {} f0, window t = {:.3}-{:.3} ({} periods), linear wavelength {:.2} D",
+        run.display(),
+        rows.harmonic,
+        rows.window.0,
+        rows.window.1,
+        rows.periods,
+        rows.wavelength
+    );
+    for (side, fits) in &rows.sides {
+        println!("\n{side}: distance from the body (D), |Z|, phase (deg)");
+        for g in &fits.gauges {
+            let z = g.amplitude;
+            println!(
+                "  {:5.1}  {:.5}  {:7.1}",
+                g.distance,
+                z.norm(),
+                z.arg().to_degrees()
+            );
+        }
+        println!("  d_min  gauges  K_r (k_lin)  residual  K_r (k fitted)  k/k_lin  residual");
+        for f in &fits.free {
+            println!(
+                "  {:5.1}  {:6}  {:11.3}  {:8.4}  {:14.3}  {:7.3}  {:8.4}",
+                f.d_min,
+                f.gauges,
+                f.kr_linear,
+                f.residual_linear,
+                f.kr_fitted,
+                f.k_over_linear,
+                f.residual_fitted
+            );
+        }
+        let Some(kb) = rows.k_bound_over_linear else {
+            continue;
+        };
+        println!(
+            "  with the bound wave at {} k_1 = {kb:.3} k_lin:\n  d_min  gauges  k/k_lin  |I|      |R|      |B|      residual  bound alone: |B|  residual",
+            rows.harmonic
+        );
+        for b in &fits.with_bound {
+            println!(
+                "  {:5.1}  {:6}  {:7.3}  {:.5}  {:.5}  {:.5}  {:8.4}  {:17.5}  {:8.4}",
+                b.d_min,
+                b.gauges,
+                b.k_over_linear,
+                b.incident,
+                b.reflected,
+                b.bound,
+                b.residual,
+                b.bound_alone,
+                b.residual_alone
+            );
+        }
+    }
+    ExitCode::SUCCESS
 }
 
 fn plot_cycle(

@@ -112,7 +112,7 @@ fn missing_input_files_exit_1_with_one_line() {
     let dir = temp("missing");
     let out_dir = dir.join("out");
     let out_dir = out_dir.to_str().unwrap();
-    let runs: [&[&str]; 7] = [
+    let runs: [&[&str]; 8] = [
         &["check", "/nonexistent/case.toml"],
         &["run", "/nonexistent/case.toml", "--out", out_dir],
         &["bench", "--case", "/nonexistent/case.toml", "--steps", "1"],
@@ -120,6 +120,7 @@ fn missing_input_files_exit_1_with_one_line() {
         &["plot", "cycle", "/nonexistent/run"],
         &["plot", "vorticity", "/nonexistent/run"],
         &["plot", "study", "/nonexistent/study-dir"],
+        &["gauges", "/nonexistent/run"],
     ];
     for args in runs {
         let out = dfibsph().args(args).output().unwrap();
@@ -163,6 +164,85 @@ fn missing_input_files_exit_1_with_one_line() {
     let err = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert!(err.contains("garbage.toml:1: not UTF-8 text"), "{err}");
+}
+
+/// The numbers of a fit line of `gauges`: d_min, gauges, then the fit's columns.
+fn fit_line(text: &str, d_min: &str, gauges: &str) -> Vec<f64> {
+    let line = text
+        .lines()
+        .find(|l| {
+            let mut w = l.split_whitespace();
+            w.next() == Some(d_min) && w.next() == Some(gauges)
+        })
+        .unwrap_or_else(|| panic!("no fit from {d_min} D over {gauges} gauges in:\n{text}"));
+    line.split_whitespace()
+        .map(|v| v.parse().unwrap())
+        .collect()
+}
+
+/// `gauges` on the shipped row of gauges at KC = 3 (20 a side) gives the fits that
+/// docs/study/README.md quotes: from 2 D on the left, K_r 0.035 at the fitted k 0.906
+/// of linear theory's with 0.23 % of the energy left, 0.070 at linear theory's k; at
+/// 2 f0 the bound wave's fit. A side without three gauges is refused with one line.
+#[test]
+fn gauges_fits_a_row_and_refuses_a_side_without_three() {
+    let row = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../docs/study/reflection-gauge-profile-kc3"
+    );
+    let out = dfibsph().args(["gauges", row]).output().unwrap();
+    assert_success(&out);
+    let text = String::from_utf8(out.stdout).unwrap();
+    let left = fit_line(&text, "2.0", "20");
+    assert_eq!(left.len(), 7, "{left:?}");
+    let want = [2.0, 20.0, 0.070, 0.0216, 0.035, 0.906, 0.0023];
+    for (got, want) in left.iter().zip(want) {
+        assert!((got - want).abs() < 1e-9 + 1e-6 * want, "{left:?}");
+    }
+    let out = dfibsph()
+        .args(["gauges", row, "--harmonic", "2"])
+        .output()
+        .unwrap();
+    assert_success(&out);
+    let text = String::from_utf8(out.stdout).unwrap();
+    let (_, bound) = text
+        .split_once("with the bound wave at 2 k_1")
+        .expect(&text);
+    // the three-wave fit from 2 D: k/k_lin, |I|, |R|, |B|, residual, |B| alone, residual
+    assert_eq!(fit_line(bound, "2.0", "20").len(), 9, "{text}");
+
+    // the study case's three gauges a side, the right ones moved to the left
+    let run = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../docs/study/paper-study-dx0.2/runs/kc3-h0.5"
+    );
+    let dir = temp("gauges-one-side");
+    let case = std::fs::read_to_string(format!("{run}/case.resolved.toml")).unwrap();
+    let mut moved = Vec::new();
+    let mut right = false;
+    for line in case.lines() {
+        if right && line.starts_with("x = ") {
+            moved.push("x = 1.0".to_string());
+        } else {
+            moved.push(line.to_string());
+        }
+        right = line.starts_with("name = \"right_");
+    }
+    std::fs::write(dir.join("case.resolved.toml"), moved.join("\n")).unwrap();
+    std::fs::copy(format!("{run}/gauges.csv"), dir.join("gauges.csv")).unwrap();
+    let out = dfibsph().arg("gauges").arg(&dir).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("fewer than three gauges on the right"),
+        "{err}"
+    );
+    let out = dfibsph()
+        .args(["gauges", run, "--harmonic", "0"])
+        .output()
+        .unwrap();
+    assert_eq!(out.status.code(), Some(2));
 }
 
 #[test]

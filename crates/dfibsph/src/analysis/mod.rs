@@ -13,6 +13,7 @@
 //! All functions panic if `t` and `y` differ in length (a programming error); degenerate
 //! inputs (no samples, zero duration) give `NaN` or an empty result as documented.
 
+pub mod gauge_row;
 pub mod reflection;
 pub mod waves;
 

@@ -211,14 +211,23 @@ pub fn least_squares(x: &[f64], z: &[C], k: f64) -> (C, C, f64) {
 /// golden-section search in the best cell. None where no k of the range is well
 /// conditioned.
 pub fn fit_wavenumber(x: &[f64], z: &[C], k_lin: f64) -> Option<f64> {
+    fit_wavenumber_beside(x, z, k_lin, &[])
+}
+
+/// [`fit_wavenumber`] with waves of the fixed wavenumbers `extra` fitted beside the free
+/// pair ([`fit_waves`] over k, -k and `extra`); with none, [`least_squares`]'s.
+pub fn fit_wavenumber_beside(x: &[f64], z: &[C], k_lin: f64, extra: &[f64]) -> Option<f64> {
     const STEPS: usize = 900;
     let (lo, hi) = (K_FIT_RANGE.0 * k_lin, K_FIT_RANGE.1 * k_lin);
     let dk = (hi - lo) / STEPS as f64;
     let cost = |k: f64| {
-        if well_conditioned(conditioning(x, k)) {
+        if !well_conditioned(conditioning(x, k)) {
+            f64::INFINITY
+        } else if extra.is_empty() {
             least_squares(x, z, k).2
         } else {
-            f64::INFINITY
+            let ks: Vec<f64> = [k, -k].iter().chain(extra).copied().collect();
+            fit_waves(x, z, &ks).map_or(f64::INFINITY, |f| f.1)
         }
     };
     let best = (0..=STEPS)
@@ -239,8 +248,67 @@ pub fn fit_wavenumber(x: &[f64], z: &[C], k_lin: f64) -> Option<f64> {
     Some(if cost(k) <= best.1 { k } else { best.0 })
 }
 
+/// The least-squares amplitudes c_w of waves e^{-i k_w x} (a negative k_w: a wave
+/// travelling towards x = 0) fitted to gauge amplitudes `z` at `x`, minimising
+/// sum_m |Z_m - sum_w c_w e^{-i k_w x_m}|^2, and that residual. [`least_squares`] is the
+/// case k, -k in closed form. None where the normal equations are singular (two equal
+/// wavenumbers, or fewer gauges than waves).
+pub fn fit_waves(x: &[f64], z: &[C], ks: &[f64]) -> Option<(Vec<C>, f64)> {
+    let columns: Vec<Vec<C>> = ks
+        .iter()
+        .map(|&k| x.iter().map(|&xm| C::from_polar(1.0, -k * xm)).collect())
+        .collect();
+    let dot = |u: &[C], v: &[C]| -> C { u.iter().zip(v).map(|(a, b)| a.conj() * b).sum() };
+    let normal: Vec<Vec<C>> = columns
+        .iter()
+        .map(|u| columns.iter().map(|v| dot(u, v)).collect())
+        .collect();
+    let rhs: Vec<C> = columns.iter().map(|u| dot(u, z)).collect();
+    let c = solve_complex(normal, rhs)?;
+    let residual = z
+        .iter()
+        .enumerate()
+        .map(|(m, zm)| {
+            let fit: C = c.iter().zip(&columns).map(|(cw, col)| cw * col[m]).sum();
+            (zm - fit).norm_sqr()
+        })
+        .sum();
+    Some((c, residual))
+}
+
+/// x with a x = b, by Gaussian elimination with partial pivoting; None where a pivot
+/// vanishes against the matrix's scale (a singular system).
+fn solve_complex(mut a: Vec<Vec<C>>, mut b: Vec<C>) -> Option<Vec<C>> {
+    let n = b.len();
+    let scale = a.iter().flatten().map(|v| v.norm()).fold(0.0, f64::max);
+    for i in 0..n {
+        let p = (i..n).max_by(|&r, &s| a[r][i].norm().total_cmp(&a[s][i].norm()))?;
+        if a[p][i].norm() <= 1e-12 * scale {
+            return None;
+        }
+        a.swap(i, p);
+        b.swap(i, p);
+        let (pivot, below) = a.split_at_mut(i + 1);
+        let pivot = &pivot[i];
+        for (r, row) in below.iter_mut().enumerate() {
+            let f = row[i] / pivot[i];
+            for (v, p) in row[i..].iter_mut().zip(&pivot[i..]) {
+                *v -= f * p;
+            }
+            let bi = b[i];
+            b[i + 1 + r] -= f * bi;
+        }
+    }
+    let mut x = vec![C::default(); n];
+    for i in (0..n).rev() {
+        let known: C = (i + 1..n).map(|c| a[i][c] * x[c]).sum();
+        x[i] = (b[i] - known) / a[i][i];
+    }
+    Some(x)
+}
+
 /// Complex amplitude a - i b of a cos(wt) + b sin(wt) in the record.
-fn complex_amplitude(t: &[f64], y: &[f64], omega: f64) -> C {
+pub fn complex_amplitude(t: &[f64], y: &[f64], omega: f64) -> C {
     let (a, b) = first_harmonic(t, y, omega);
     C::new(a, -b)
 }

@@ -4,7 +4,8 @@
 //! ([`crate::analysis::reflection`]), over the case's analysis window.
 
 use super::spec::REFLECTION_GAUGES;
-use crate::analysis::reflection::{separate, Component};
+use crate::analysis::gauge_row::{fit_row, RowFits, RowGauge};
+use crate::analysis::reflection::{complex_amplitude, separate, Component};
 use crate::analysis::waves::LinearWave;
 use crate::analysis::window;
 use crate::case::Case;
@@ -162,4 +163,94 @@ pub fn side_reflection(
         window_end: end,
         window_periods: sep.as_ref().map_or(0, |s| s.periods),
     }
+}
+
+/// The rows of gauges on each side of the body of a finished run
+/// ([`crate::analysis::gauge_row`]), at one harmonic of the forcing.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GaugeRows {
+    /// The harmonic n: the fits are at n f0.
+    pub harmonic: usize,
+    /// The analysed window: its first and last sample times, and its length in periods.
+    pub window: (f64, f64),
+    pub periods: f64,
+    /// Linear theory's wavelength at n f0.
+    pub wavelength: f64,
+    /// At n >= 2, the bound harmonic's wavenumber n k_1 over linear theory's at n f0.
+    pub k_bound_over_linear: Option<f64>,
+    /// `left` and `right`, each with the fits of its gauges.
+    pub sides: Vec<(&'static str, RowFits)>,
+}
+
+/// The gauges on each side of the body of the finished run in `run_dir` (every gauge of
+/// its `case.resolved.toml` but one at the first body's x, at its distance from that
+/// x), fitted at `harmonic` times the forcing frequency over the last `periods`
+/// periods of `gauges.csv` (default: the case's analysis periods). An error names what
+/// is missing: a body, a free surface, three gauges on a side.
+pub fn read_gauge_rows(
+    run_dir: &Path,
+    harmonic: usize,
+    periods: Option<f64>,
+) -> Result<GaugeRows, String> {
+    let file = run_dir.join("case.resolved.toml");
+    let case = crate::case::read_resolved(&file).map_err(|e| e.to_string())?;
+    let file = file.display();
+    if harmonic == 0 {
+        return Err("harmonic: must be at least 1".into());
+    }
+    let periods = periods.unwrap_or(case.run.analysis_periods);
+    if !(periods.is_finite() && periods > 0.0) {
+        return Err(format!("periods: must be positive, not {periods}"));
+    }
+    let body_x = case
+        .bodies
+        .first()
+        .ok_or(format!("{file}: the case has no body"))?
+        .center[0];
+    let (d, depth) = (&case.derived, case.tank.water_depth);
+    let g = -d.gravity[1];
+    let wave = |f: f64| LinearWave::of_period(d.period / f, g, depth);
+    let (Some(wave), Some(first)) = (wave(harmonic as f64), wave(1.0)) else {
+        return Err(format!(
+            "{file}: no free surface with gravity for linear waves"
+        ));
+    };
+    let rec = read_gauges(&run_dir.join(GAUGES_FILE), &case).map_err(|e| e.to_string())?;
+    let t_end = rec.gauge_t.last().copied().unwrap_or(f64::NAN);
+    let w = window(&rec.gauge_t, t_end - (periods + 1e-9) * d.period, t_end);
+    let t = &rec.gauge_t[w.clone()];
+    if t.len() < 2 {
+        return Err(format!(
+            "{}: no samples in the last {periods} periods",
+            GAUGES_FILE
+        ));
+    }
+    let k_bound = (harmonic >= 2).then_some(harmonic as f64 * first.k);
+    let mut sides = Vec::new();
+    for (side, sign) in [("left", -1.0), ("right", 1.0)] {
+        let gauges: Vec<RowGauge> = case
+            .gauges
+            .iter()
+            .zip(&rec.gauge_eta)
+            .filter(|(gauge, _)| sign * (gauge.x - body_x) > 1e-9)
+            .map(|(gauge, eta)| RowGauge {
+                distance: sign * (gauge.x - body_x),
+                amplitude: complex_amplitude(t, &eta[w.clone()], wave.omega),
+            })
+            .collect();
+        if gauges.len() < 3 {
+            return Err(format!(
+                "{file}: fewer than three gauges on the {side} of the body"
+            ));
+        }
+        sides.push((side, fit_row(gauges, wave.k, k_bound)));
+    }
+    Ok(GaugeRows {
+        harmonic,
+        window: (t[0], t[t.len() - 1]),
+        periods,
+        wavelength: wave.wavelength,
+        k_bound_over_linear: k_bound.map(|k| k / wave.k),
+        sides,
+    })
 }
