@@ -9,7 +9,8 @@
 #   scripts/archive-study.sh STUDY.toml FROM_DIR TO_DIR [STUDY OPTIONS...]
 #
 # The options after TO_DIR go to each `dfibsph study --collect`: those the study was run
-# with that change its cases (`--dx 0.1`), or the cases count as not finished.
+# with that change its cases (`--dx 0.1`); without them `--collect` warns that the cases
+# finished with other settings (exit 3).
 # Only finished cases (those with a summary.json) are copied; copying again adds the cases
 # that have finished since. DFIBSPH_BIN names the binary (default: target/release/dfibsph).
 set -euo pipefail

@@ -298,11 +298,25 @@ fn collect(s: &study::Study, opts: &StudyOptions) -> ExitCode {
         return code;
     }
     let mut code = ExitCode::SUCCESS;
-    if !plan.to_run.is_empty() {
+    let unfinished: Vec<&String> = plan
+        .to_run
+        .iter()
+        .filter(|c| !plan.other_settings.contains(c))
+        .collect();
+    if !unfinished.is_empty() {
+        let names: Vec<&str> = unfinished.iter().map(|c| c.as_str()).collect();
         eprintln!(
             "warning: {} case(s) have not finished: {}",
-            plan.to_run.len(),
-            plan.to_run.join(", ")
+            names.len(),
+            names.join(", ")
+        );
+        code = ExitCode::from(3);
+    }
+    if !plan.other_settings.is_empty() {
+        eprintln!(
+            "warning: {} case(s) finished with other settings than this study file and these options give (the report shows them as they ran; pass the options the study ran with, such as --dx): {}",
+            plan.other_settings.len(),
+            plan.other_settings.join(", ")
         );
         code = ExitCode::from(3);
     }

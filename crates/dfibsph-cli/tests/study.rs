@@ -350,6 +350,18 @@ fn sigterm_checkpoints_every_running_case_and_resume_matches_an_uninterrupted_st
         table_without_wall_time(&out),
         table_without_wall_time(&want)
     );
+    // collected with another spacing, the finished cases are named as of other settings
+    let o = study_cmd(&dir, &out, &["--collect", "--dx", "0.25"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(3), "{err}");
+    assert!(
+        err.contains("2 case(s) finished with other settings")
+            && err.contains("kc1-h0.5, kc1.5-h0.5")
+            && !err.contains("have not finished"),
+        "{err}"
+    );
 
     // a case changed since its checkpoint starts again, and says so
     let mut child_cmd = study_cmd(&dir, &want, &["--case", "kc1.5-h0.5", "--resume"]);

@@ -133,6 +133,10 @@ pub enum CaseStatus {
     Finished,
     Failed(String),
     NotRun,
+    /// The run directory holds a finished run of other settings (another resolved
+    /// case: a different `--dx`, or an edited study or base case); running the case
+    /// sets it aside.
+    OtherSettings,
 }
 
 /// The manifest `DIR/study.json`.
@@ -161,11 +165,13 @@ pub fn read_manifest(out: &Path) -> Result<Manifest, StudyError> {
 pub fn status(out: &Path, case: &StudyCase) -> CaseStatus {
     let dir = run_dir(out, &case.name);
     let want = toml::to_string(&case.case).unwrap_or_default();
+    let finished = || crate::summary::read(&dir.join("summary.json")).is_ok();
     match std::fs::read_to_string(dir.join("case.resolved.toml")) {
         Ok(have) if have == want => {}
+        Ok(_) if finished() => return CaseStatus::OtherSettings,
         _ => return CaseStatus::NotRun,
     }
-    if crate::summary::read(&dir.join("summary.json")).is_ok() {
+    if finished() {
         return CaseStatus::Finished;
     }
     match std::fs::read_to_string(dir.join("failure.txt")) {
@@ -200,6 +206,9 @@ pub struct Plan {
     pub finished: Vec<String>,
     /// Failed cases kept as they are (without `retry_failed`).
     pub failed: Vec<String>,
+    /// The cases of `to_run` whose run directory holds a finished run of other
+    /// settings ([`CaseStatus::OtherSettings`]).
+    pub other_settings: Vec<String>,
     /// Cases run at the same time: `opts.jobs`, at most the number to run, at least 1.
     pub jobs: usize,
     /// Threads of each case's rayon pool: max(1, `opts.threads` / `jobs`).
@@ -234,6 +243,7 @@ pub fn plan(study: &Study, opts: &StudyOptions) -> Result<Plan, StudyError> {
         to_run: Vec::new(),
         finished: Vec::new(),
         failed: Vec::new(),
+        other_settings: Vec::new(),
         jobs: 1,
         threads_per_case: 1,
     };
@@ -241,6 +251,10 @@ pub fn plan(study: &Study, opts: &StudyOptions) -> Result<Plan, StudyError> {
         match status(&opts.out, c) {
             CaseStatus::Finished => p.finished.push(c.name.clone()),
             CaseStatus::Failed(_) if !opts.retry_failed => p.failed.push(c.name.clone()),
+            CaseStatus::OtherSettings => {
+                p.other_settings.push(c.name.clone());
+                p.to_run.push(c.name.clone());
+            }
             _ => p.to_run.push(c.name.clone()),
         }
     }

@@ -568,11 +568,11 @@ fn coarse_two_case_study_runs_resumes_and_reports() {
     assert!(named(&done.written).contains(&"figures/cases/kc1-h0.5-forces.png".to_string()));
     assert_eq!(std::fs::read(&fig).unwrap(), fig_bytes);
 
-    // a changed study (dx) reruns its cases
+    // a changed study (dx) reruns its cases: their finished runs are of other settings
     let s2 = study::load(&path, Some(0.2)).unwrap();
     assert!(matches!(
         study::run::status(&out, &s2.cases[0]),
-        study::run::CaseStatus::NotRun
+        study::run::CaseStatus::OtherSettings
     ));
     std::fs::remove_dir_all(path.parent().unwrap()).ok();
 }
