@@ -298,17 +298,17 @@ fn collect(s: &study::Study, opts: &StudyOptions) -> ExitCode {
         return code;
     }
     let mut code = ExitCode::SUCCESS;
-    let unfinished: Vec<&String> = plan
+    let unfinished: Vec<&str> = plan
         .to_run
         .iter()
         .filter(|c| !plan.other_settings.contains(c))
+        .map(String::as_str)
         .collect();
     if !unfinished.is_empty() {
-        let names: Vec<&str> = unfinished.iter().map(|c| c.as_str()).collect();
         eprintln!(
             "warning: {} case(s) have not finished: {}",
-            names.len(),
-            names.join(", ")
+            unfinished.len(),
+            unfinished.join(", ")
         );
         code = ExitCode::from(3);
     }
