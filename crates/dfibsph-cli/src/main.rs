@@ -84,6 +84,12 @@ enum Command {
         #[arg(long, value_name = "P")]
         periods: Option<f64>,
     },
+    /// Write the summary.json of finished runs again from their records, by this
+    /// version's analysis (after it changed); the runs' own statistics are kept.
+    Summarise {
+        #[arg(required = true)]
+        runs: Vec<PathBuf>,
+    },
     /// Time a fixed number of steps of the paper's free-surface case (KC = 10, H/D = 0.5).
     Bench {
         /// Particle spacing in diameters.
@@ -235,6 +241,7 @@ fn main() -> ExitCode {
             harmonic,
             periods,
         } => gauge_rows(&run, harmonic as usize, periods),
+        Command::Summarise { runs } => summarise_again(&runs),
         Command::Bench {
             dx,
             threads,
@@ -642,6 +649,14 @@ fn print_check(c: &Case) -> f64 {
         "period T = {:.4}, end time = {:.4} ({:.2} periods)",
         d.period, c.run.end_time, c.run.periods
     );
+    if d.free_surface {
+        let f = dfibsph::equations::eos::quarter_wave_sound_frequency(d.c0, c.tank.water_depth);
+        let [lo, hi] = dfibsph::summary::peak_band(c);
+        println!(
+            "sound in the water column: c0/(4 L) = {f:.4} ({:.2} f0); spectral peaks read at {lo}-{hi:.2} f0",
+            f * d.period
+        );
+    }
     println!(
         "dt estimate = {:.4e} (viscous limit {:.4e}), steps ~ {:.0}",
         d.dt_estimate, d.dt_viscous, steps
@@ -751,6 +766,40 @@ fn print_period_fits(periods: &[dfibsph::analysis::PeriodFits]) {
 }
 
 /// `dfibsph gauges`: print each side's gauges and fits.
+/// `summarise`: each run's summary.json rewritten (atomically) from its records.
+fn summarise_again(runs: &[PathBuf]) -> ExitCode {
+    for run in runs {
+        for file in [
+            "case.resolved.toml",
+            "summary.json",
+            "forces.csv",
+            "gauges.csv",
+        ] {
+            if !run.join(file).is_file() {
+                eprintln!(
+                    "error: {}: cannot read: no such file (not a finished run)",
+                    run.join(file).display()
+                );
+                return ExitCode::from(1);
+            }
+        }
+        let summary = match dfibsph::summary::resummarise(run) {
+            Ok(s) => s,
+            Err(e) => {
+                eprintln!("error: {e}");
+                return ExitCode::from(2);
+            }
+        };
+        let path = run.join("summary.json");
+        if let Err(e) = dfibsph::summary::write(&path, &summary) {
+            eprintln!("error: {}: cannot write: {e}", path.display());
+            return ExitCode::from(1);
+        }
+        println!("{}: summary written again", path.display());
+    }
+    ExitCode::SUCCESS
+}
+
 fn gauge_rows(run: &Path, harmonic: usize, periods: Option<f64>) -> ExitCode {
     use dfibsph::study::reflection::read_gauge_rows;
     for file in ["case.resolved.toml", "gauges.csv"] {

@@ -112,7 +112,7 @@ fn missing_input_files_exit_1_with_one_line() {
     let dir = temp("missing");
     let out_dir = dir.join("out");
     let out_dir = out_dir.to_str().unwrap();
-    let runs: [&[&str]; 8] = [
+    let runs: [&[&str]; 9] = [
         &["check", "/nonexistent/case.toml"],
         &["run", "/nonexistent/case.toml", "--out", out_dir],
         &["bench", "--case", "/nonexistent/case.toml", "--steps", "1"],
@@ -121,6 +121,7 @@ fn missing_input_files_exit_1_with_one_line() {
         &["plot", "vorticity", "/nonexistent/run"],
         &["plot", "study", "/nonexistent/study-dir"],
         &["gauges", "/nonexistent/run"],
+        &["summarise", "/nonexistent/run"],
     ];
     for args in runs {
         let out = dfibsph().args(args).output().unwrap();
@@ -243,6 +244,47 @@ fn gauges_fits_a_row_and_refuses_a_side_without_three() {
         .output()
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
+}
+
+/// `summarise` on a committed grid case writes its summary.json again, the same bytes
+/// (the committed one was written by this analysis): the lift peak of kc7-h1 read below
+/// the sound of the water column, at 1.94 f0 where the sound's 17.5 f0 was the largest.
+/// A run whose forces.csv is not a run's is refused with one line, its summary untouched.
+#[test]
+fn summarise_writes_a_runs_summary_again() {
+    let run = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../docs/study/paper-study-dx0.2/runs/kc7-h1"
+    );
+    let dir = temp("summarise");
+    for f in [
+        "case.resolved.toml",
+        "summary.json",
+        "forces.csv",
+        "gauges.csv",
+        "probes.csv",
+    ] {
+        std::fs::copy(format!("{run}/{f}"), dir.join(f)).unwrap();
+    }
+    let out = dfibsph().arg("summarise").arg(&dir).output().unwrap();
+    assert_success(&out);
+    let committed = std::fs::read_to_string(format!("{run}/summary.json")).unwrap();
+    let again = std::fs::read_to_string(dir.join("summary.json")).unwrap();
+    assert_eq!(committed, again);
+    let s = dfibsph::summary::read(&dir.join("summary.json")).unwrap();
+    let peak = s.bodies[0].cl_peak_f_over_f0.unwrap();
+    assert!((peak - 1.94).abs() < 0.01, "{peak}");
+
+    std::fs::write(dir.join("forces.csv"), "t,cd\n0,1\n").unwrap();
+    let out = dfibsph().arg("summarise").arg(&dir).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.contains("forces.csv"), "{err}");
+    assert_eq!(
+        std::fs::read_to_string(dir.join("summary.json")).unwrap(),
+        again
+    );
 }
 
 #[test]

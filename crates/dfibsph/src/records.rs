@@ -90,6 +90,15 @@ impl Records {
         }
     }
 
+    /// The whole rows of the series files in `dir` (forces, gauges, probes) of `case`.
+    pub fn read(dir: &Path, case: &Case) -> Result<Self, SeriesError> {
+        Ok(Records {
+            forces: read_rows(&dir.join(FORCES_FILE), FORCE_HEADER)?,
+            probes: read_rows(&dir.join(PROBES_FILE), PROBE_HEADER)?,
+            ..read_gauges(&dir.join(GAUGES_FILE), case)?
+        })
+    }
+
     pub fn rows(&self) -> RowCounts {
         RowCounts {
             forces: self.forces.len() as u64,
@@ -218,11 +227,7 @@ impl SeriesFiles {
         ] {
             cut_back(&dir.join(name), mark.bytes)?;
         }
-        let rec = Records {
-            forces: read_rows(&dir.join(FORCES_FILE), FORCE_HEADER)?,
-            probes: read_rows(&dir.join(PROBES_FILE), PROBE_HEADER)?,
-            ..read_gauges(&dir.join(GAUGES_FILE), case)?
-        };
+        let rec = Records::read(dir, case)?;
         let rows = rec.rows();
         let expected = RowCounts {
             forces: marks.forces.rows,

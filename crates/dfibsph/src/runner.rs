@@ -499,8 +499,7 @@ impl<'a> RunState<'a> {
         };
         let summary = summarise(case, &self.rec, &totals);
         let path = out.join("summary.json");
-        let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
-        write_bytes_atomic(&path, json.as_bytes()).map_err(io_err(&path))?;
+        crate::summary::write(&path, &summary).map_err(io_err(&path))?;
         Ok(summary)
     }
 }

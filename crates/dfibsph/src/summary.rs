@@ -6,6 +6,7 @@ use crate::analysis::{
     standard_error_by_period, standard_error_over_periods, time_mean, time_rms, window, Morison,
 };
 use crate::case::Case;
+use crate::equations::eos::quarter_wave_sound_frequency;
 use crate::records::Records;
 use serde::{Deserialize, Serialize};
 
@@ -146,14 +147,75 @@ fn nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<f64, D::Error> 
     Option::<f64>::deserialize(d).map(|v| v.unwrap_or(f64::NAN))
 }
 
+/// Write `summary` to `path` as pretty JSON, atomically (never a half-written file).
+pub fn write(path: &std::path::Path, summary: &Summary) -> std::io::Result<()> {
+    let json = serde_json::to_string_pretty(summary).expect("summary serialises");
+    crate::output::atomic::write_bytes_atomic(path, json.as_bytes())
+}
+
 /// Read a `summary.json` back.
 pub fn read(path: &std::path::Path) -> Result<Summary, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
     serde_json::from_str(&text).map_err(|e| format!("{}: {e}", path.display()))
 }
 
+/// The summary of the finished run in `run_dir`, computed again from its records
+/// (`case.resolved.toml`, forces.csv, gauges.csv) by this version's analysis. The run's
+/// own statistics (particles, steps, simulated and wall time, speed, particles removed
+/// and captured, M_in) are kept from its `summary.json`, which the run wrote last.
+pub fn resummarise(run_dir: &std::path::Path) -> Result<Summary, String> {
+    let case = crate::case::read_resolved(&run_dir.join("case.resolved.toml"))
+        .map_err(|e| e.to_string())?;
+    let old = read(&run_dir.join("summary.json"))?;
+    if old.bodies.len() != case.bodies.len() {
+        return Err(format!(
+            "{}: {} bodies, the case has {}",
+            run_dir.join("summary.json").display(),
+            old.bodies.len(),
+            case.bodies.len()
+        ));
+    }
+    let rec = Records::read(run_dir, &case).map_err(|e| e.to_string())?;
+    let p = &old.particles;
+    let totals = RunTotals {
+        counts: [p.fluid, p.wall, p.body],
+        steps: old.steps,
+        time: old.simulated_time,
+        left_domain: old.left_domain,
+        captured_by_bodies: old.captured_by_bodies,
+        inside_mass: old.bodies.iter().map(|b| b.inside_mass).collect(),
+        wall_seconds: old.wall_seconds,
+        particle_steps: old.particle_steps_per_second * old.wall_seconds,
+    };
+    Ok(Summary {
+        particle_steps_per_second: old.particle_steps_per_second,
+        ..summarise(&case, &rec, &totals)
+    })
+}
+
 /// Frequencies below this (in f/f0) are not taken as spectral peaks (slow drift).
 const MIN_PEAK_F: f64 = 0.25;
+
+/// With a free surface, spectral peaks are read below this share of the water column's
+/// quarter-wave sound frequency (`eos::quarter_wave_sound_frequency`). The model's sound
+/// rings at 0.89-0.93 of it (a fixed cylinder in a still column 7 D deep,
+/// `tests/suite/sound_in_the_column.rs`, and the study's tanks at dx = 0.2 D), and in the
+/// lift it can outgrow the flow's own harmonics (docs/method-notes.md, "Sound in
+/// the water column").
+const SOUND_SHARE: f64 = 2.0 / 3.0;
+
+/// The band of f/f0 in which a run's spectral peaks are read: from [`MIN_PEAK_F`] up to
+/// two thirds of the water column's quarter-wave sound frequency with a free surface,
+/// without an upper end otherwise.
+pub fn peak_band(case: &Case) -> [f64; 2] {
+    let top = if case.derived.free_surface {
+        let f = quarter_wave_sound_frequency(case.derived.c0, case.tank.water_depth);
+        SOUND_SHARE * f * case.derived.period
+    } else {
+        f64::INFINITY
+    };
+    [MIN_PEAK_F, top]
+}
 
 /// What a summary needs of a run besides its records.
 #[derive(Debug, Clone, Default)]
@@ -177,6 +239,7 @@ pub fn summarise(case: &Case, rec: &Records, totals: &RunTotals) -> Summary {
     let period = case.derived.period;
     let t0 = (end - case.run.analysis_periods * period).max(0.0);
     let f0 = 1.0 / period;
+    let band = peak_band(case);
     // KC = U T / D (U = 1)
     let kc = period / case.derived.reference_length;
     let q = 0.5 * case.derived.reference_length;
@@ -215,8 +278,8 @@ pub fn summarise(case: &Case, rec: &Records, totals: &RunTotals) -> Summary {
                         fits: p.fits.into(),
                     })
                     .collect(),
-                cd_peak_f_over_f0: peak_f_over_f0(&spectrum(t, &cd, f0), MIN_PEAK_F),
-                cl_peak_f_over_f0: peak_f_over_f0(&spectrum(t, &cl, f0), MIN_PEAK_F),
+                cd_peak_f_over_f0: peak_f_over_f0(&spectrum(t, &cd, f0), band),
+                cl_peak_f_over_f0: peak_f_over_f0(&spectrum(t, &cl, f0), band),
                 inside_mass: totals.inside_mass.get(b).copied().unwrap_or(0.0),
             }
         })
@@ -239,7 +302,7 @@ pub fn summarise(case: &Case, rec: &Records, totals: &RunTotals) -> Summary {
                 x: spec.x,
                 eta_rms: time_rms(&t, &y),
                 eta_rms_standard_error: standard_error_by_period(&t, &y, period, time_rms),
-                peak_f_over_f0: peak_f_over_f0(&spectrum(&t, &y, f0), MIN_PEAK_F),
+                peak_f_over_f0: peak_f_over_f0(&spectrum(&t, &y, f0), band),
             }
         })
         .collect();
@@ -273,6 +336,127 @@ pub fn summarise(case: &Case, rec: &Records, totals: &RunTotals) -> Summary {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::records::ForceRow;
+    use std::f64::consts::TAU;
+
+    const CYLINDER_IN_A_TANK: &str = r#"
+[case]
+name = "band"
+[flow]
+reynolds = 100
+keulegan_carpenter = 7
+froude = 0.35
+[numerics]
+dx = 0.2
+[tank]
+length = 20
+height = 10
+water_depth = 7
+[[bodies]]
+name = "cylinder"
+shape = "circle"
+diameter = 1
+center_x = 10
+submergence = 1
+[run]
+periods = 6
+analysis_periods = 5
+"#;
+
+    /// The band ends at two thirds of c0 / (4 L): at Fr = 0.35, depth 7 D and KC = 7,
+    /// c0 = 10 sqrt(7) / 0.35 and the band's top is (2/3) 18.898 f0; without a free
+    /// surface it has no top.
+    #[test]
+    fn the_peak_band_ends_below_the_sound_of_the_water_column() {
+        let case = crate::case::parse(CYLINDER_IN_A_TANK, "band").unwrap();
+        let c0 = 10.0 * 7f64.sqrt() / 0.35;
+        let [lo, hi] = peak_band(&case);
+        assert_eq!(lo, MIN_PEAK_F);
+        assert!((hi - 2.0 / 3.0 * c0 / 28.0 * 7.0).abs() < 1e-12, "{hi}");
+        let closed = r#"
+[flow]
+reynolds = 100
+keulegan_carpenter = 5
+[numerics]
+dx = 0.2
+[tank]
+length = 6
+height = 6
+periodic_x = true
+periodic_y = true
+[[bodies]]
+name = "cylinder"
+shape = "circle"
+diameter = 1
+center = [3, 3]
+"#;
+        let case = crate::case::parse(closed, "closed").unwrap();
+        assert!(!case.derived.free_surface);
+        assert_eq!(peak_band(&case)[1], f64::INFINITY);
+    }
+
+    /// A lift of a tone at 2 f0 and a larger one at 0.9 c0 / (4 L), where the water
+    /// column's sound rings: the summary's lift peak is the tone at 2 f0.
+    #[test]
+    fn the_lift_peak_leaves_the_sound_of_the_water_column_out() {
+        let case = crate::case::parse(CYLINDER_IN_A_TANK, "band").unwrap();
+        let period = case.derived.period;
+        let sound = 0.9 * case.derived.c0 / 28.0;
+        let end = 6.0 * period;
+        let forces = (0..=60_000)
+            .map(|i| {
+                let t = end * i as f64 / 60_000.0;
+                ForceRow {
+                    body: "cylinder".into(),
+                    t,
+                    x: 0.0,
+                    y: 0.0,
+                    u: 0.0,
+                    v: 0.0,
+                    ax: 0.0,
+                    ay: 0.0,
+                    fx_ib: 0.0,
+                    fy_ib: 0.0,
+                    fx: 0.0,
+                    fy: 0.0,
+                    cd: (TAU * t / period).sin(),
+                    cl: 0.3 * (2.0 * TAU * t / period).sin() + 0.6 * (TAU * sound * t).sin(),
+                }
+            })
+            .collect();
+        let rec = Records {
+            forces,
+            ..Records::for_case(&case)
+        };
+        let totals = RunTotals {
+            time: end,
+            inside_mass: vec![0.0],
+            ..Default::default()
+        };
+        let s = summarise(&case, &rec, &totals);
+        let b = &s.bodies[0];
+        assert!(
+            (b.cl_peak_f_over_f0.unwrap() - 2.0).abs() < 0.05,
+            "{:?}",
+            b.cl_peak_f_over_f0
+        );
+        assert!((b.cd_peak_f_over_f0.unwrap() - 1.0).abs() < 0.05);
+        // the same records without a top to the band: the sound's tone
+        let all = peak_f_over_f0(
+            &spectrum(
+                &rec.forces.iter().map(|r| r.t).collect::<Vec<_>>(),
+                &rec.forces.iter().map(|r| r.cl).collect::<Vec<_>>(),
+                1.0 / period,
+            ),
+            [MIN_PEAK_F, f64::INFINITY],
+        )
+        .unwrap();
+        assert!(
+            (all - sound * period).abs() < 0.1,
+            "{all} vs {}",
+            sound * period
+        );
+    }
 
     /// A summary written before the standard errors existed still reads, with them NaN.
     #[test]

@@ -544,17 +544,17 @@ pub fn spectrum(t: &[f64], y: &[f64], f0: f64) -> Spectrum {
 }
 
 /// Frequency (in units of `f0`) of the largest amplitude among bins with
-/// `f_over_f0 >= min_f_over_f0`, refined by fitting a parabola to the logarithm of the
+/// `band[0] <= f_over_f0 <= band[1]`, refined by fitting a parabola to the logarithm of the
 /// amplitude at the peak bin and its two neighbours (Gaussian interpolation, close to
 /// exact for the Hann window's main lobe; falls back to the linear amplitude if a
 /// neighbour is zero). Not refined when the maximum sits at the edge of the search range
 /// without being a local maximum. `None` if no bin qualifies or no amplitude is positive.
-pub fn peak_f_over_f0(s: &Spectrum, min_f_over_f0: f64) -> Option<f64> {
+pub fn peak_f_over_f0(s: &Spectrum, band: [f64; 2]) -> Option<f64> {
     let n = s.f_over_f0.len().min(s.amplitude.len());
     let (k, &peak) = s.amplitude[..n]
         .iter()
         .enumerate()
-        .filter(|&(i, a)| s.f_over_f0[i] >= min_f_over_f0 && a.is_finite())
+        .filter(|&(i, a)| (band[0]..=band[1]).contains(&s.f_over_f0[i]) && a.is_finite())
         .max_by(|a, b| a.1.total_cmp(b.1))?;
     if peak <= 0.0 {
         return None;
@@ -657,7 +657,10 @@ mod tests {
         let (a, b) = first_harmonic(&[1.0], &[1.0], 1.0);
         assert!(a.is_nan() && b.is_nan());
         assert!(spectrum(&[0.0], &[1.0], 1.0).f_over_f0.is_empty());
-        assert_eq!(peak_f_over_f0(&Spectrum::default(), 0.0), None);
+        assert_eq!(
+            peak_f_over_f0(&Spectrum::default(), [0.0, f64::INFINITY]),
+            None
+        );
     }
 
     #[test]
@@ -841,10 +844,14 @@ mod tests {
         let (t, y, f0) = two_tone(1.0, 0.5);
         let s = spectrum(&t, &y, f0);
         assert!(s.f_over_f0.len() >= SPECTRUM_MIN_POINTS / 2);
-        let p = peak_f_over_f0(&s, 0.0).unwrap();
+        let p = peak_f_over_f0(&s, [0.0, f64::INFINITY]).unwrap();
         assert!((p - 1.0).abs() < 0.02, "main peak at {p}");
-        let p2 = peak_f_over_f0(&s, 1.5).unwrap();
+        let p2 = peak_f_over_f0(&s, [1.5, f64::INFINITY]).unwrap();
         assert!((p2 - 2.0).abs() < 0.04, "second peak at {p2}");
+        // a band that ends below the second tone keeps the first
+        let (_, y_swapped, _) = two_tone(0.3, 1.0);
+        let below = peak_f_over_f0(&spectrum(&t, &y_swapped, f0), [0.0, 1.5]).unwrap();
+        assert!((below - 1.0).abs() < 0.02, "peak below 1.5 f0 at {below}");
         // Amplitudes near A within the Hann scalloping loss; mean removed.
         let a1 = amp_near(&s, 1.0, 0.1);
         let a2 = amp_near(&s, 2.0, 0.1);
@@ -858,7 +865,7 @@ mod tests {
 
         // Swap the dominant tone: the peak must follow it.
         let (t, y, f0) = two_tone(0.3, 1.0);
-        let p = peak_f_over_f0(&spectrum(&t, &y, f0), 0.0).unwrap();
+        let p = peak_f_over_f0(&spectrum(&t, &y, f0), [0.0, f64::INFINITY]).unwrap();
         assert!((p - 2.0).abs() < 0.04, "main peak at {p}");
     }
 
@@ -881,7 +888,11 @@ mod tests {
             .position(|&x| (x - 1.0).abs() < 1e-9)
             .unwrap();
         assert_relative_eq!(s.amplitude[k], 1.7, max_relative = 1e-2);
-        assert_relative_eq!(peak_f_over_f0(&s, 0.5).unwrap(), 1.0, epsilon = 1e-3);
+        assert_relative_eq!(
+            peak_f_over_f0(&s, [0.5, f64::INFINITY]).unwrap(),
+            1.0,
+            epsilon = 1e-3
+        );
     }
 
     #[test]
@@ -891,18 +902,22 @@ mod tests {
             amplitude: vec![0.0, 1.0, 2.0, 1.0],
         };
         // Symmetric neighbours: exactly on the bin.
-        assert_eq!(peak_f_over_f0(&s, 0.0), Some(2.0));
+        assert_eq!(peak_f_over_f0(&s, [0.0, f64::INFINITY]), Some(2.0));
         let s = Spectrum {
             f_over_f0: vec![0.0, 1.0, 2.0, 3.0, 4.0],
             amplitude: vec![0.0, 1.0, 2.0, 2.0, 0.0],
         };
         // Equal top bins (zero neighbour: linear fit): half way between them.
-        assert_relative_eq!(peak_f_over_f0(&s, 0.0).unwrap(), 2.5, epsilon = 1e-12);
+        assert_relative_eq!(
+            peak_f_over_f0(&s, [0.0, f64::INFINITY]).unwrap(),
+            2.5,
+            epsilon = 1e-12
+        );
         let s = Spectrum {
             f_over_f0: vec![0.0, 1.0],
             amplitude: vec![0.0, 0.0],
         };
-        assert_eq!(peak_f_over_f0(&s, 0.0), None);
+        assert_eq!(peak_f_over_f0(&s, [0.0, f64::INFINITY]), None);
     }
 
     /// Four periods of a_k sin(2 pi t / T), a_k = 1, 2, 3, 4: the per-period rms are

@@ -41,6 +41,16 @@ pub fn sound_speed(factor: f64, gravity: Option<f64>, depth: f64, max_body_speed
     factor * u_max
 }
 
+/// The lowest standing sound wave of a liquid column of depth `depth` over a rigid bottom
+/// under a free surface: p = 0 at the surface and dp/dy = 0 at the bottom put a quarter
+/// wavelength over the depth, f = c0 / (4 depth). A weakly compressible model (Eq. 4 with
+/// the c0 of Eqs. 12-13) rings there; it is no part of the incompressible flow it stands
+/// for. With c0 = 10 sqrt(g depth) it is 2.5 sqrt(g / depth): 2.70 per unit time at
+/// Fr = 0.35 and depth 7 D, 18.9 f0 at KC = 7.
+pub fn quarter_wave_sound_frequency(c0: f64, depth: f64) -> f64 {
+    c0 / (4.0 * depth)
+}
+
 /// The deepest suction (magnitude of the lowest pressure, rho0 = 1) of potential flow on the
 /// surface of a circular body of diameter `d` oscillating at speed amplitude `u` and
 /// angular frequency `omega`. On the surface of a cylinder moving at U(t) with
@@ -80,6 +90,50 @@ mod tests {
             assert!(p_min >= -est - 1e-12, "KC {kc}: {p_min} below -{est}");
             assert!(p_min <= -0.5 * est, "KC {kc}: {p_min} vs {est}");
         }
+    }
+
+    /// The lowest eigenvalue of p'' = -(2 pi f / c0)^2 p on [0, d] with p'(0) = 0 and
+    /// p(d) = 0, by second-order finite differences (the bottom as a mirror point), is
+    /// the quarter-wave frequency to the scheme's O(dy^2).
+    #[test]
+    fn quarter_wave_frequency_is_the_lowest_mode_of_the_column() {
+        let (c0, d, n) = (75.6, 7.0, 400usize);
+        let dy = d / n as f64;
+        // unknowns p_0 .. p_{n-1} (p_n = 0 at the surface); tridiagonal -p'' = lambda p
+        // -p'' = lambda p on p_0 .. p_{n-1} (p_n = 0 at the surface), tridiagonal;
+        // the bottom's mirror point p_{-1} = p_1 doubles row 0's coupling
+        let e = 1.0 / (dy * dy);
+        let diag = vec![2.0 * e; n];
+        let below = vec![-e; n - 1];
+        let mut above = vec![-e; n - 1];
+        above[0] = -2.0 * e;
+        // the smallest eigenvalue by inverse iteration, each solve by the Thomas algorithm
+        let mut v = vec![1.0; n];
+        let mut lambda = 0.0;
+        for _ in 0..50 {
+            let (mut c, mut r) = (vec![0.0; n], vec![0.0; n]);
+            c[0] = above[0] / diag[0];
+            r[0] = v[0] / diag[0];
+            for i in 1..n {
+                let m = diag[i] - below[i - 1] * c[i - 1];
+                if i < n - 1 {
+                    c[i] = above[i] / m;
+                }
+                r[i] = (v[i] - below[i - 1] * r[i - 1]) / m;
+            }
+            for i in (0..n - 1).rev() {
+                r[i] -= c[i] * r[i + 1];
+            }
+            let vv: f64 = v.iter().map(|x| x * x).sum();
+            let vw: f64 = v.iter().zip(&r).map(|(x, y)| x * y).sum();
+            lambda = vv / vw;
+            let norm = r.iter().map(|x| x * x).sum::<f64>().sqrt();
+            v = r.iter().map(|x| x / norm).collect();
+        }
+        let f = c0 * lambda.sqrt() / (2.0 * std::f64::consts::PI);
+        let exact = quarter_wave_sound_frequency(c0, d);
+        assert!((f - exact).abs() < 1e-4 * exact, "{f} vs {exact}");
+        assert!((exact - 2.7).abs() < 1e-12);
     }
 
     #[test]

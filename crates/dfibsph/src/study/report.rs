@@ -543,7 +543,10 @@ pub fn report_text(
         wall
     );
     s += "## Results\n\nElevation: the gauge nearest the mean cylinder position. Peaks: \
-          largest spectral amplitude at f/f0 >= 0.25 over the analysis window. `± se`: the \
+          largest spectral amplitude over the analysis window at f/f0 >= 0.25 and, with \
+          a free surface, below two thirds of the water column's quarter-wave sound \
+          frequency c0/(4 L), where the weakly compressible liquid rings (`dfibsph check` \
+          prints both). `± se`: the \
           standard error of the value from its scatter over the window's whole periods \
           (the standard deviation of the per-period values over the square root of their \
           number); a difference between two runs smaller than about twice the two errors \

@@ -10,5 +10,6 @@ mod divergence;
 mod hydrostatic;
 mod oscillating_cylinder;
 mod outputs;
+mod sound_in_the_column;
 mod study;
 mod tank_at_rest;
