@@ -649,8 +649,7 @@ fn print_check(c: &Case) -> f64 {
         "period T = {:.4}, end time = {:.4} ({:.2} periods)",
         d.period, c.run.end_time, c.run.periods
     );
-    if d.free_surface {
-        let f = dfibsph::equations::eos::quarter_wave_sound_frequency(d.c0, c.tank.water_depth);
+    if let Some(f) = dfibsph::summary::column_sound_frequency(c) {
         let [lo, hi] = dfibsph::summary::peak_band(c);
         println!(
             "sound in the water column: c0/(4 L) = {f:.4} ({:.2} f0); spectral peaks read at {lo}-{hi:.2} f0",
@@ -765,23 +764,32 @@ fn print_period_fits(periods: &[dfibsph::analysis::PeriodFits]) {
     }
 }
 
-/// `dfibsph gauges`: print each side's gauges and fits.
+/// The first of `files` that `run` lacks, as the one-line I/O error (exit status 1).
+fn require_run_files(run: &Path, files: &[&str]) -> Result<(), ExitCode> {
+    match files.iter().map(|f| run.join(f)).find(|p| !p.is_file()) {
+        Some(missing) => {
+            eprintln!(
+                "error: {}: cannot read: no such file (not a finished run)",
+                missing.display()
+            );
+            Err(ExitCode::from(1))
+        }
+        None => Ok(()),
+    }
+}
+
 /// `summarise`: each run's summary.json rewritten (atomically) from its records.
 fn summarise_again(runs: &[PathBuf]) -> ExitCode {
     for run in runs {
-        for file in [
+        let files = [
             "case.resolved.toml",
             "summary.json",
             "forces.csv",
             "gauges.csv",
-        ] {
-            if !run.join(file).is_file() {
-                eprintln!(
-                    "error: {}: cannot read: no such file (not a finished run)",
-                    run.join(file).display()
-                );
-                return ExitCode::from(1);
-            }
+            "probes.csv",
+        ];
+        if let Err(code) = require_run_files(run, &files) {
+            return code;
         }
         let summary = match dfibsph::summary::resummarise(run) {
             Ok(s) => s,
@@ -800,16 +808,11 @@ fn summarise_again(runs: &[PathBuf]) -> ExitCode {
     ExitCode::SUCCESS
 }
 
+/// `dfibsph gauges`: print each side's gauges and fits.
 fn gauge_rows(run: &Path, harmonic: usize, periods: Option<f64>) -> ExitCode {
     use dfibsph::study::reflection::read_gauge_rows;
-    for file in ["case.resolved.toml", "gauges.csv"] {
-        if !run.join(file).is_file() {
-            eprintln!(
-                "error: {}: cannot read: no such file (not a finished run)",
-                run.join(file).display()
-            );
-            return ExitCode::from(1);
-        }
+    if let Err(code) = require_run_files(run, &["case.resolved.toml", "gauges.csv"]) {
+        return code;
     }
     let rows = match read_gauge_rows(run, harmonic, periods) {
         Ok(r) => r,

@@ -187,6 +187,7 @@ pub fn resummarise(run_dir: &std::path::Path) -> Result<Summary, String> {
         wall_seconds: old.wall_seconds,
         particle_steps: old.particle_steps_per_second * old.wall_seconds,
     };
+    // the speed as written, not its quotient again (which may differ in the last bit)
     Ok(Summary {
         particle_steps_per_second: old.particle_steps_per_second,
         ..summarise(&case, &rec, &totals)
@@ -208,13 +209,17 @@ const SOUND_SHARE: f64 = 2.0 / 3.0;
 /// two thirds of the water column's quarter-wave sound frequency with a free surface,
 /// without an upper end otherwise.
 pub fn peak_band(case: &Case) -> [f64; 2] {
-    let top = if case.derived.free_surface {
-        let f = quarter_wave_sound_frequency(case.derived.c0, case.tank.water_depth);
-        SOUND_SHARE * f * case.derived.period
-    } else {
-        f64::INFINITY
-    };
+    let top = column_sound_frequency(case)
+        .map_or(f64::INFINITY, |f| SOUND_SHARE * f * case.derived.period);
     [MIN_PEAK_F, top]
+}
+
+/// The quarter-wave sound frequency of a case's water column (per unit time), with a
+/// free surface; None without one.
+pub fn column_sound_frequency(case: &Case) -> Option<f64> {
+    case.derived
+        .free_surface
+        .then(|| quarter_wave_sound_frequency(case.derived.c0, case.tank.water_depth))
 }
 
 /// What a summary needs of a run besides its records.

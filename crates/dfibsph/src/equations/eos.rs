@@ -99,7 +99,6 @@ mod tests {
     fn quarter_wave_frequency_is_the_lowest_mode_of_the_column() {
         let (c0, d, n) = (75.6, 7.0, 400usize);
         let dy = d / n as f64;
-        // unknowns p_0 .. p_{n-1} (p_n = 0 at the surface); tridiagonal -p'' = lambda p
         // -p'' = lambda p on p_0 .. p_{n-1} (p_n = 0 at the surface), tridiagonal;
         // the bottom's mirror point p_{-1} = p_1 doubles row 0's coupling
         let e = 1.0 / (dy * dy);
