@@ -4,6 +4,9 @@ directories, or their study.csv files), for example a tank against one twice as 
 
     scripts/tank-check.py STUDY_A STUDY_B [--tolerance 0.05]
 
+A and B may also be run directories (`dfibsph run`'s, or a study's runs/NAME), each
+holding its summary.json; two single runs are compared whatever their case names.
+
 For every case both hold and each of cd_rms, cl_rms, cl_mean and eta_rms it prints A, B,
 the difference B - A relative to |B| (B is the reference), the combined standard error
 sqrt(se_A^2 + se_B^2) of the two values from their period-to-period scatter (the
@@ -31,6 +34,11 @@ def main(argv):
         sys.exit(__doc__)
     a, b = rows(argv[1]), rows(argv[2])
     common = [c for c in a if c in b]
+    if not common and len(a) == 1 and len(b) == 1:
+        # two single runs of one case in two tanks: compare them under A's name
+        (name,) = a
+        b = {name: next(iter(b.values()))}
+        common = [name]
     if not common:
         sys.exit("no finished case in both studies")
     print(f"A = {argv[1]}, B = {argv[2]} (reference), tolerance {100 * tol:g} %")

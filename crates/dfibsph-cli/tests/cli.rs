@@ -181,6 +181,35 @@ fn fit_line(text: &str, d_min: &str, gauges: &str) -> Vec<f64> {
         .collect()
 }
 
+/// `gauges` on the shipped row of gauges at KC = 10 in the tank twice as long (36 a side,
+/// 3 to 150 D) gives the damped fits that docs/study/README.md quotes: from 15 D on, k
+/// 0.932 and 0.918 of linear theory's, decay rates 0.0059 and 0.0097 per D, K_r 0.058
+/// and 0.010 at the nearest gauge and 0.285 and 0.136 at the farthest, with 2.1 and
+/// 3.1 % of the energy left.
+#[test]
+fn gauges_fits_waves_that_decay_along_the_row() {
+    let row = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../docs/study/tank-check-kc10-double-row"
+    );
+    let out = dfibsph().args(["gauges", row]).output().unwrap();
+    assert_success(&out);
+    let text = String::from_utf8(out.stdout).unwrap();
+    let sides: Vec<&str> = text.split("with a decay in space").skip(1).collect();
+    assert_eq!(sides.len(), 2, "{text}");
+    let wants = [
+        [15.0, 30.0, 0.932, 0.0059, 0.01992, 0.058, 0.285, 0.0208],
+        [15.0, 30.0, 0.918, 0.00973, 0.02372, 0.010, 0.136, 0.0314],
+    ];
+    for (side, want) in sides.iter().zip(wants) {
+        let got = fit_line(side, "15.0", "30");
+        assert_eq!(got.len(), 8, "{got:?}");
+        for (g, w) in got.iter().zip(want) {
+            assert!((g - w).abs() <= 0.0005 * w.abs().max(1.0), "{got:?}");
+        }
+    }
+}
+
 /// `gauges` on the shipped row of gauges at KC = 3 (20 a side) gives the fits that
 /// docs/study/README.md quotes: from 2 D on the left, K_r 0.035 at the fitted k 0.906
 /// of linear theory's with 0.23 % of the energy left, 0.070 at linear theory's k; at

@@ -11,10 +11,20 @@
 //! third wave, the bound harmonic e^{-i n k_1 x} (k_1 linear theory's at f0, travelling
 //! away from the body with the forcing wave), can be fitted beside the free pair.
 //!
+//! Far from the body a wave that loses energy as it travels (in the bottom boundary
+//! layer, or to the scheme's dissipation at a coarse spacing) falls off with distance,
+//! which two waves of constant amplitude cannot follow: the damped fit gives both waves
+//! a decay rate alpha in space, I e^{-(alpha + ik) x} + R e^{(alpha + ik) x}, so that
+//! each decays along its own direction of travel, and K_r = |R/I| e^{2 alpha x} then
+//! depends on where it is read.
+//!
 //! Distances are from the body; in each fit x runs from the first gauge used, away
 //! from the body, so the "incident" wave is the one the body radiates.
 
-use super::reflection::{fit_wavenumber, fit_wavenumber_beside, fit_waves, least_squares};
+use super::reflection::{
+    fit_columns, fit_wavenumber, fit_wavenumber_beside, fit_waves, golden_minimum, least_squares,
+    K_FIT_RANGE,
+};
 use realfft::num_complex::Complex64 as C;
 
 /// One gauge of a row: its distance from the body and its complex amplitude a - i b at
@@ -57,6 +67,27 @@ pub struct BoundFit {
     pub residual_alone: f64,
 }
 
+/// The two free waves with a decay rate in space fitted to the gauges at d >= `d_min`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DampedFit {
+    pub d_min: f64,
+    pub gauges: usize,
+    /// The wavenumber of least residual over linear theory's.
+    pub k_over_linear: f64,
+    /// The amplitude's decay rate per unit length, alpha.
+    pub decay: f64,
+    /// K_r = |R/I| e^{2 alpha x} at the nearest and at the farthest gauge used.
+    pub kr_nearest: f64,
+    pub kr_farthest: f64,
+    /// |I| at the nearest gauge, and the residual over sum |Z|^2.
+    pub incident: f64,
+    pub residual: f64,
+}
+
+/// The largest decay rate the damped fit searches, over linear theory's wavenumber
+/// (an e-folding length of 0.64 wavelengths).
+pub const DECAY_FIT_MAX_OVER_K: f64 = 0.25;
+
 /// A row's fits for each nearest distance.
 #[derive(Debug, Clone, PartialEq)]
 pub struct RowFits {
@@ -64,6 +95,8 @@ pub struct RowFits {
     pub gauges: Vec<RowGauge>,
     /// One fit per d_min with at least three gauges beyond it.
     pub free: Vec<FreeFit>,
+    /// One damped fit per d_min with at least four gauges beyond it.
+    pub damped: Vec<DampedFit>,
     /// With a bound wavenumber: one fit per d_min with at least four gauges beyond it.
     pub with_bound: Vec<BoundFit>,
 }
@@ -105,10 +138,75 @@ pub fn fit_row(mut gauges: Vec<RowGauge>, k_lin: f64, k_bound: Option<f64>) -> R
             .map(|first| bound_fit(&gauges, first, k_lin, kb))
             .collect()
     });
+    let damped = (0..gauges.len().saturating_sub(3))
+        .map(|first| damped_fit(&gauges, first, k_lin))
+        .collect();
     RowFits {
         gauges,
         free,
+        damped,
         with_bound,
+    }
+}
+
+/// The incident and reflected amplitudes (I, R) of waves of wavenumber `k` decaying at
+/// `alpha` along their directions of travel, fitted to `z` at `x`, and the residual.
+pub fn damped_least_squares(x: &[f64], z: &[C], k: f64, alpha: f64) -> Option<(C, C, f64)> {
+    let incident = x
+        .iter()
+        .map(|&xm| C::from_polar((-alpha * xm).exp(), -k * xm));
+    let reflected = x
+        .iter()
+        .map(|&xm| C::from_polar((alpha * xm).exp(), k * xm));
+    let (c, residual) = fit_columns(&[incident.collect(), reflected.collect()], z)?;
+    Some((c[0], c[1], residual))
+}
+
+/// The (k, alpha) of least residual of [`damped_least_squares`], k within
+/// [`K_FIT_RANGE`] of `k_lin` and alpha within [0, `DECAY_FIT_MAX_OVER_K` k_lin]: a scan
+/// on a grid, then golden-section searches along each in turn around the best point.
+fn fit_damped_wave(x: &[f64], z: &[C], k_lin: f64) -> Option<(f64, f64)> {
+    const K_STEPS: usize = 180;
+    const ALPHA_STEPS: usize = 50;
+    let cost = |k: f64, a: f64| damped_least_squares(x, z, k, a).map_or(f64::INFINITY, |f| f.2);
+    let (k_lo, k_hi) = (K_FIT_RANGE.0 * k_lin, K_FIT_RANGE.1 * k_lin);
+    let a_hi = DECAY_FIT_MAX_OVER_K * k_lin;
+    let (dk, da) = ((k_hi - k_lo) / K_STEPS as f64, a_hi / ALPHA_STEPS as f64);
+    let grid = (0..=K_STEPS).flat_map(|i| (0..=ALPHA_STEPS).map(move |j| (i, j)));
+    let best = grid
+        .map(|(i, j)| (k_lo + i as f64 * dk, j as f64 * da))
+        .map(|(k, a)| (k, a, cost(k, a)))
+        .filter(|p| p.2.is_finite())
+        .min_by(|p, q| p.2.total_cmp(&q.2))?;
+    let (mut k, mut a) = (best.0, best.1);
+    for _ in 0..4 {
+        k = golden_minimum(|v| cost(v, a), (k - dk).max(k_lo), (k + dk).min(k_hi));
+        a = golden_minimum(|v| cost(k, v), (a - da).max(0.0), (a + da).min(a_hi));
+    }
+    Some(if cost(k, a) <= best.2 {
+        (k, a)
+    } else {
+        (best.0, best.1)
+    })
+}
+
+/// The damped fit over the gauges from index `first` on.
+fn damped_fit(gauges: &[RowGauge], first: usize, k_lin: f64) -> DampedFit {
+    let (x, z, energy) = beyond(gauges, first);
+    let fit = fit_damped_wave(&x, &z, k_lin)
+        .and_then(|(k, a)| Some((k, a, damped_least_squares(&x, &z, k, a)?)));
+    let nan = f64::NAN;
+    let (k, a, (i, r, res)) = fit.unwrap_or((nan, nan, (C::new(nan, 0.0), C::default(), nan)));
+    let far = x.last().copied().unwrap_or(0.0);
+    DampedFit {
+        d_min: gauges[first].distance,
+        gauges: z.len(),
+        k_over_linear: k / k_lin,
+        decay: a,
+        kr_nearest: r.norm() / i.norm(),
+        kr_farthest: r.norm() / i.norm() * (2.0 * a * far).exp(),
+        incident: i.norm(),
+        residual: res / energy,
     }
 }
 
@@ -193,6 +291,53 @@ mod tests {
         assert!((far.k_over_linear - 1.0).abs() < 1e-3, "{far:?}");
         assert!(far.residual_fitted < 1e-6, "{far:?}");
         assert!(fits.with_bound.is_empty());
+    }
+
+    /// Waves that decay along their directions of travel: the damped fit recovers k,
+    /// the decay rate and K_r at both ends, where waves of constant amplitude leave a
+    /// residual and a K_r of neither end.
+    #[test]
+    fn the_damped_fit_recovers_waves_that_decay_in_space() {
+        let k_lin = std::f64::consts::TAU / 71.3;
+        let (k, alpha, kr) = (0.93 * k_lin, 0.007, 0.05);
+        let d: Vec<f64> = (0..=24).map(|v| 30.0 + 5.0 * f64::from(v)).collect();
+        let gauges: Vec<RowGauge> = d
+            .iter()
+            .map(|&dm| {
+                let x = dm - d[0];
+                RowGauge {
+                    distance: dm,
+                    amplitude: C::from_polar(0.02 * (-alpha * x).exp(), -k * x)
+                        + C::from_polar(0.02 * kr * (alpha * x).exp(), k * x + 0.4),
+                }
+            })
+            .collect();
+        let fits = fit_row(gauges, k_lin, None);
+        assert_eq!(fits.damped.len(), d.len() - 3);
+        let f = &fits.damped[0];
+        assert!((f.k_over_linear - 0.93).abs() < 1e-6, "{f:?}");
+        assert!((f.decay - alpha).abs() < 1e-7, "{f:?}");
+        assert!((f.kr_nearest - kr).abs() < 1e-6, "{f:?}");
+        let far = kr * (2.0 * alpha * (d[d.len() - 1] - d[0])).exp();
+        assert!((f.kr_farthest - far).abs() < 1e-5, "{f:?}");
+        assert!(
+            (f.incident - 0.02).abs() < 1e-8 && f.residual < 1e-10,
+            "{f:?}"
+        );
+        let free = &fits.free[0];
+        assert!(free.residual_fitted > 0.01, "{free:?}");
+        // without decay the damped fit is the free fit at the fitted k
+        let still: Vec<RowGauge> = d
+            .iter()
+            .map(|&dm| RowGauge {
+                distance: dm,
+                amplitude: C::from_polar(0.02, -k * dm) + C::from_polar(0.002, k * dm),
+            })
+            .collect();
+        let fits = fit_row(still, k_lin, None);
+        let (f, free) = (&fits.damped[0], &fits.free[0]);
+        assert!(f.decay < 1e-7 && (f.kr_nearest - 0.1).abs() < 1e-6, "{f:?}");
+        assert!((free.kr_fitted - 0.1).abs() < 1e-6, "{free:?}");
     }
 
     /// Free waves of k' = 0.9 k read as reflection at linear k, not at the fitted k.

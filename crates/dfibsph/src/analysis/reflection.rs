@@ -234,18 +234,23 @@ pub fn fit_wavenumber_beside(x: &[f64], z: &[C], k_lin: f64, extra: &[f64]) -> O
         .map(|j| (lo + j as f64 * dk, cost(lo + j as f64 * dk)))
         .filter(|(_, c)| c.is_finite())
         .min_by(|a, b| a.1.total_cmp(&b.1))?;
-    let (mut a, mut b) = ((best.0 - dk).max(lo), (best.0 + dk).min(hi));
+    let k = golden_minimum(cost, (best.0 - dk).max(lo), (best.0 + dk).min(hi));
+    Some(if cost(k) <= best.1 { k } else { best.0 })
+}
+
+/// The minimum of `f` on [lo, hi] by golden-section search (f unimodal there).
+pub fn golden_minimum(f: impl Fn(f64) -> f64, lo: f64, hi: f64) -> f64 {
     let g = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut a, mut b) = (lo, hi);
     for _ in 0..60 {
         let (c, d) = (b - g * (b - a), a + g * (b - a));
-        if cost(c) <= cost(d) {
+        if f(c) <= f(d) {
             b = d;
         } else {
             a = c;
         }
     }
-    let k = 0.5 * (a + b);
-    Some(if cost(k) <= best.1 { k } else { best.0 })
+    0.5 * (a + b)
 }
 
 /// The least-squares amplitudes c_w of waves e^{-i k_w x} (a negative k_w: a wave
@@ -258,6 +263,13 @@ pub fn fit_waves(x: &[f64], z: &[C], ks: &[f64]) -> Option<(Vec<C>, f64)> {
         .iter()
         .map(|&k| x.iter().map(|&xm| C::from_polar(1.0, -k * xm)).collect())
         .collect();
+    fit_columns(&columns, z)
+}
+
+/// The least-squares coefficients c_w of the columns (each a wave's value at every
+/// gauge) fitted to gauge amplitudes `z`, minimising sum_m |Z_m - sum_w c_w col_w[m]|^2,
+/// and that residual; None where the normal equations are singular.
+pub fn fit_columns(columns: &[Vec<C>], z: &[C]) -> Option<(Vec<C>, f64)> {
     let dot = |u: &[C], v: &[C]| -> C { u.iter().zip(v).map(|(a, b)| a.conj() * b).sum() };
     let normal: Vec<Vec<C>> = columns
         .iter()
@@ -269,7 +281,7 @@ pub fn fit_waves(x: &[f64], z: &[C], ks: &[f64]) -> Option<(Vec<C>, f64)> {
         .iter()
         .enumerate()
         .map(|(m, zm)| {
-            let fit: C = c.iter().zip(&columns).map(|(cw, col)| cw * col[m]).sum();
+            let fit: C = c.iter().zip(columns).map(|(cw, col)| cw * col[m]).sum();
             (zm - fit).norm_sqr()
         })
         .sum();
