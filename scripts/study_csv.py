@@ -22,9 +22,8 @@ def rows(path):
 
 def run_row(run_dir):
     """A run's study quantities as a study.csv row, from its summary.json: the first
-    body's cd_rms, cl_rms, cl_mean and the elevation above the body (the gauge a
-    `[layout]` names above_cylinder, else the one nearest the body's mean x, as
-    study.csv takes it), with their standard errors."""
+    body's cd_rms, cl_rms, cl_mean and, where the run has the gauge a `[layout]` names
+    above_cylinder, its eta_rms, with their standard errors."""
     with open(run_dir + "/summary.json") as f:
         s = json.load(f)
     body = s["bodies"][0]

@@ -198,13 +198,14 @@ fn damped_fit(gauges: &[RowGauge], first: usize, k_lin: f64) -> DampedFit {
     let nan = f64::NAN;
     let (k, a, (i, r, res)) = fit.unwrap_or((nan, nan, (C::new(nan, 0.0), C::default(), nan)));
     let far = x.last().copied().unwrap_or(0.0);
+    let kr_nearest = r.norm() / i.norm();
     DampedFit {
         d_min: gauges[first].distance,
         gauges: z.len(),
         k_over_linear: k / k_lin,
         decay: a,
-        kr_nearest: r.norm() / i.norm(),
-        kr_farthest: r.norm() / i.norm() * (2.0 * a * far).exp(),
+        kr_nearest,
+        kr_farthest: kr_nearest * (2.0 * a * far).exp(),
         incident: i.norm(),
         residual: res / energy,
     }
