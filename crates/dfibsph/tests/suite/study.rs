@@ -1,6 +1,7 @@
-//! Studies: expansion of the shipped paper study, one-line errors for bad study files, a
-//! coarse two-case study run end to end (study.csv, figures, report.md), resuming after
-//! an interruption, and failing cases reported while the rest go on.
+//! Studies: every shipped case and study file resolves, expansion of the shipped paper
+//! study, one-line errors for bad study files, a coarse two-case study run end to end
+//! (study.csv, figures, report.md), resuming after an interruption, and failing cases
+//! reported while the rest go on.
 
 use dfibsph::analysis::waves::LinearWave;
 use dfibsph::study::{self, run_study, Event, StudyOptions};
@@ -59,6 +60,44 @@ fn png_size(path: &Path) -> (u32, u32) {
         .unwrap();
     let info = r.info();
     (info.width, info.height)
+}
+
+/// Every `.toml` below `cases/` (the examples, the paper's study, the validation and
+/// tank-check files) reads and resolves: a study file to all its cases, a case file to
+/// its case. A change of the formats that leaves a shipped file behind fails here.
+#[test]
+fn every_shipped_case_and_study_file_resolves() {
+    let root = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../cases"));
+    let mut dirs = vec![root.to_path_buf()];
+    let (mut cases, mut studies) = (0, 0);
+    while let Some(dir) = dirs.pop() {
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            if path.is_dir() {
+                dirs.push(path);
+                continue;
+            }
+            if path.extension().and_then(|e| e.to_str()) != Some("toml") {
+                continue;
+            }
+            let text = dfibsph::case::read_text(&path).unwrap();
+            if study::is_study_text(&text) {
+                let s =
+                    study::load(&path, None).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+                assert!(!s.cases.is_empty(), "{}: no cases", path.display());
+                studies += 1;
+            } else {
+                dfibsph::case::parse(&text, &path.display().to_string())
+                    .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+                cases += 1;
+            }
+        }
+    }
+    // cases/ holds both kinds; a walk that found none of one kind has gone wrong
+    assert!(
+        cases >= 10 && studies >= 10,
+        "{cases} case files, {studies} study files"
+    );
 }
 
 #[test]
