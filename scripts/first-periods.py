@@ -28,6 +28,7 @@ import tomllib
 
 # the keys of the resolved case that a shorter run of the same case may change
 MAY_DIFFER = {
+    ("case", "description"),
     ("run", "end_time"),
     ("run", "periods"),
     ("run", "analysis_periods"),
@@ -50,7 +51,7 @@ def check_same_case(full, short):
     """Exit with the first key, other than those of MAY_DIFFER, that differs."""
     a, b = flatten(full), flatten(short)
     for key in sorted(set(a) | set(b)):
-        if key[-1] == "description" or key in MAY_DIFFER:
+        if key in MAY_DIFFER:
             continue
         if a.get(key) != b.get(key):
             sys.exit(
@@ -61,21 +62,28 @@ def check_same_case(full, short):
         sys.exit("error: run.end_time: the short run is longer than the full one")
 
 
+def write_whole(path, text):
+    """Write `text` to `path` through a temporary file, so that no half-written file is
+    ever left at `path`."""
+    with open(path + ".part", "w") as f:
+        f.write(text)
+    os.replace(path + ".part", path)
+
+
 def cut_rows(src, dst, end):
     """Copy the header and the rows up to and including the first with t >= end (as the
     runner's own end test, with its 1e-12 relative tolerance); the last t kept."""
-    last = None
-    with open(src) as f, open(dst + ".part", "w") as g:
+    last, kept = None, []
+    with open(src) as f:
         header = f.readline()
-        g.write(header)
+        kept.append(header)
         column = header.rstrip("\n").split(",").index("t")
         for line in f:
-            t = float(line.split(",")[column])
-            g.write(line)
-            last = t
-            if t >= end - 1e-12 * max(end, 1.0):
+            last = float(line.split(",")[column])
+            kept.append(line)
+            if last >= end - 1e-12 * max(end, 1.0):
                 break
-    os.replace(dst + ".part", dst)
+    write_whole(dst, "".join(kept))
     return last
 
 
@@ -108,12 +116,7 @@ def main(argv):
         wall_seconds=None,
         particle_steps_per_second=None,
     )
-    with open(os.path.join(short_dir, "summary.json.part"), "w") as f:
-        json.dump(summary, f, indent=2)
-    os.replace(
-        os.path.join(short_dir, "summary.json.part"),
-        os.path.join(short_dir, "summary.json"),
-    )
+    write_whole(os.path.join(short_dir, "summary.json"), json.dumps(summary, indent=2))
     binary = os.environ.get("DFIBSPH_BIN", "dfibsph")
     subprocess.run([binary, "summarise", short_dir], check=True)
 
@@ -129,8 +132,7 @@ def cut_probes(full_dir, short_dir):
         sys.exit(
             "error: probes.csv: the full run has line probes; a cut cannot give the short run's"
         )
-    with open(os.path.join(short_dir, "probes.csv"), "w") as g:
-        g.write(header)
+    write_whole(os.path.join(short_dir, "probes.csv"), header)
 
 
 if __name__ == "__main__":
