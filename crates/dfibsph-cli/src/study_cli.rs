@@ -196,6 +196,9 @@ pub fn study(a: StudyArgs) -> ExitCode {
             ExitCode::from(3)
         };
     }
+    if let Err(code) = quote_resolution(&a.out, &s) {
+        return code;
+    }
     if let Err(code) = regenerate(&a.out, &study::FigureOptions::default()) {
         return code;
     }
@@ -294,6 +297,9 @@ fn collect(s: &study::Study, opts: &StudyOptions) -> ExitCode {
         Ok(p) => p,
         Err(e) => return refuse(&e, e.is_io()),
     };
+    if let Err(code) = quote_resolution(out, s) {
+        return code;
+    }
     if let Err(code) = regenerate(out, &study::FigureOptions::default()) {
         return code;
     }
@@ -491,6 +497,20 @@ fn report_event(e: Event) {
             "{case}: an earlier finished run with other settings or another version was moved to {}",
             to.display()
         ),
+    }
+}
+
+/// Keep the rows of the study file's `[resolution]` directories in OUT for the report;
+/// a directory that cannot be read is a warning.
+fn quote_resolution(out: &Path, s: &study::Study) -> Result<(), ExitCode> {
+    match study::resolution::write(out, &s.resolution) {
+        Ok(problems) => {
+            for p in problems {
+                eprintln!("warning: {p}");
+            }
+            Ok(())
+        }
+        Err(e) => Err(refuse(&e, e.is_io())),
     }
 }
 

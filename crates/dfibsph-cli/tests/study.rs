@@ -3,7 +3,8 @@
 //! SIGTERM stops every running case with a checkpoint (exit 143) and `--resume`
 //! continues them to the bytes of a study never interrupted; a case changed since its
 //! checkpoint starts again. An `--out` holding a run is refused without `--resume` or
-//! `--force`; `--slurm` writes the job array; bad options are refused in one line.
+//! `--force`; `--slurm` writes the job array; bad options are refused in one line; a
+//! `[resolution]` quotes other studies' rows at the top of the report.
 
 mod common;
 
@@ -350,6 +351,30 @@ fn sigterm_checkpoints_every_running_case_and_resume_matches_an_uninterrupted_st
         table_without_wall_time(&out),
         table_without_wall_time(&want)
     );
+    // a [resolution] listing the uninterrupted study quotes its rows at the top of the
+    // report, naming a directory it cannot read; without it the quote goes again
+    let with_resolution = format!("{TWO_CASES}[resolution]\nstudies = [\"want\", \"missing\"]\n");
+    std::fs::write(dir.join("study.toml"), with_resolution).unwrap();
+    let o = study_cmd(&dir, &out, &["--collect"]).output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{err}");
+    assert!(
+        err.lines()
+            .any(|l| l.starts_with("warning: resolution study ") && l.contains("missing")),
+        "{err}"
+    );
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    let top = report.split("## Results").next().unwrap();
+    assert!(top.contains("## Resolution"), "{report}");
+    assert_eq!(top.matches(" | want |\n").count(), 2, "{top}");
+    assert_eq!(top.matches(" | this study |\n").count(), 2, "{top}");
+    assert!(out.join("resolution.json").is_file());
+    std::fs::write(dir.join("study.toml"), TWO_CASES).unwrap();
+    let o = study_cmd(&dir, &out, &["--collect"]).output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(!out.join("resolution.json").exists());
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(!report.contains("## Resolution"), "{report}");
     // collected with another spacing, the finished cases are named as of other settings
     let o = study_cmd(&dir, &out, &["--collect", "--dx", "0.25"])
         .output()

@@ -3,6 +3,7 @@
 
 use super::findings::{evaluate, Finding};
 use super::reflection::TARGET_KR;
+use super::resolution::ResolutionRow;
 use super::run::{read_manifest, Manifest};
 use super::spec::StudyError;
 use super::table::{fmt_num, read_rows, write_tables, CaseRow};
@@ -68,6 +69,7 @@ pub fn write_outputs_with(out: &Path, opts: &FigureOptions) -> Result<Outputs, S
         .iter()
         .find(|r| r.ok())
         .and_then(|r| read_geometry(&r.run_dir).ok());
+    let resolution = super::resolution::read(out)?;
     let text = report_text(
         &m.name,
         &m.description,
@@ -75,6 +77,7 @@ pub fn write_outputs_with(out: &Path, opts: &FigureOptions) -> Result<Outputs, S
         &findings,
         geo.as_ref(),
         &done.warnings,
+        &resolution,
     );
     let path = out.join("report.md");
     write_bytes_atomic(&path, text.as_bytes()).map_err(|e| StudyError::io(&path, e))?;
@@ -261,7 +264,7 @@ fn table_head(head: &[&str]) -> String {
 
 /// `v ± se` (the standard error to two significant figures, v to its last digit), or
 /// `v` alone where the error is not available.
-fn with_error(v: f64, se: f64) -> String {
+pub(super) fn with_error(v: f64, se: f64) -> String {
     if !(v.is_finite() && se.is_finite() && se > 0.0) {
         return fmt_num(v);
     }
@@ -513,6 +516,7 @@ pub fn report_text(
     findings: &[Finding],
     geo: Option<&RunGeometry>,
     warnings: &[String],
+    resolution: &[ResolutionRow],
 ) -> String {
     let done = rows.iter().filter(|r| r.ok()).count();
     let failed = rows
@@ -542,6 +546,11 @@ pub fn report_text(
         rows.len() - done - failed,
         wall
     );
+    let quoted = super::resolution::section(rows, resolution);
+    if !quoted.is_empty() {
+        s += &quoted;
+        s += "\n";
+    }
     s += "## Results\n\nElevation: the gauge nearest the mean cylinder position. Peaks: \
           largest spectral amplitude over the analysis window at f/f0 >= 0.25 and, with \
           a free surface, below two thirds of the water column's quarter-wave sound \

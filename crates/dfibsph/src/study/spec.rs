@@ -8,7 +8,7 @@
 
 use crate::case::{self, Case, CaseError};
 use serde::Deserialize;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use toml::{Table, Value};
 
 /// The study file as written.
@@ -21,6 +21,15 @@ struct StudyInput {
     /// How to run the study on a Slurm cluster; read by the command line (`--slurm`).
     slurm: Option<Table>,
     layout: Option<Layout>,
+    resolution: Option<ResolutionSection>,
+}
+
+/// Study directories of the same cases at other spacings, whose results the report
+/// quotes at its top.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ResolutionSection {
+    studies: Vec<String>,
 }
 
 #[derive(Debug, Clone, Deserialize)]
@@ -254,6 +263,9 @@ pub struct Study {
     pub cases: Vec<StudyCase>,
     /// The `[slurm]` table as written (checked by whoever writes the job script).
     pub slurm: Option<Table>,
+    /// `[resolution] studies`: study directories of the same cases at other spacings,
+    /// relative to the study file's directory as written there.
+    pub resolution: Vec<PathBuf>,
 }
 
 /// Default samples of forces and gauges per period.
@@ -378,7 +390,32 @@ pub fn parse(text: &str, file: &str, dir: &Path, dx: Option<f64>) -> Result<Stud
         submergence: input.grid.submergence,
         cases,
         slurm: input.slurm,
+        resolution: resolution_dirs(input.resolution.as_ref(), dir)?,
     })
+}
+
+/// The `[resolution]` directories, relative to `dir`: at least one, none empty or
+/// listed twice. Whether they hold studies is for the report to say.
+fn resolution_dirs(r: Option<&ResolutionSection>, dir: &Path) -> Result<Vec<PathBuf>, StudyError> {
+    let Some(r) = r else {
+        return Ok(Vec::new());
+    };
+    let key = "resolution.studies";
+    if r.studies.is_empty() {
+        return Err(StudyError::invalid(
+            key,
+            "must list at least one study directory",
+        ));
+    }
+    for (k, d) in r.studies.iter().enumerate() {
+        if d.trim().is_empty() {
+            return Err(StudyError::invalid(key, "an entry is empty"));
+        }
+        if r.studies[..k].contains(d) {
+            return Err(StudyError::invalid(key, format!("{d} is listed twice")));
+        }
+    }
+    Ok(r.studies.iter().map(|d| dir.join(d)).collect())
 }
 
 /// Grid values: at least one, positive, finite, no repeats.

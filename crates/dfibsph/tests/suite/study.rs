@@ -470,6 +470,20 @@ fn bad_study_files_are_refused_in_one_line() {
         &format!("[study]\nbase_case = \"base.toml\"\nsamples_per_period = 0\n{grid}"),
         "study.samples_per_period",
     );
+    refused(
+        &format!("[study]\nbase_case = \"base.toml\"\n{grid}[resolution]\nstudies = []\n"),
+        "resolution.studies: must list at least one study directory",
+    );
+    refused(
+        &format!(
+            "[study]\nbase_case = \"base.toml\"\n{grid}[resolution]\nstudies = [\"a\", \"a\"]\n"
+        ),
+        "resolution.studies: a is listed twice",
+    );
+    refused(
+        &format!("[study]\nbase_case = \"base.toml\"\n{grid}[resolution]\nstudy = [\"a\"]\n"),
+        "unknown field `study`",
+    );
     // an override the case resolver refuses names the case and the key
     refused(
         &format!("[study]\nbase_case = \"base.toml\"\n{grid}[overrides.numerics]\ncfl = 5\n"),
