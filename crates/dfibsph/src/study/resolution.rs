@@ -7,6 +7,7 @@
 //! written again from the directory alone (`dfibsph plot study DIR`) or after the
 //! directory has moved.
 
+use super::report::with_error;
 use super::spec::StudyError;
 use super::table::{fmt_num, CaseRow};
 use crate::output::atomic::write_bytes_atomic;
@@ -205,8 +206,9 @@ fn groups<'a>(own: &[CaseRow], all: &'a [ResolutionRow]) -> Vec<Vec<&'a Resoluti
 }
 
 /// The report's section: every row of the study's cases that another study holds, at
-/// each spacing (its own finished rows among them), and the change between the two finest spacings of each
-/// case and window. Empty where the study names no other study or none holds its cases.
+/// each spacing (its own finished rows among them), and the change between the two
+/// finest spacings of each case and window. Empty where the study names no other study
+/// or none holds its cases.
 pub fn section(own: &[CaseRow], other: &[ResolutionRow]) -> String {
     let mut all: Vec<ResolutionRow> = own
         .iter()
@@ -268,11 +270,6 @@ pub fn section(own: &[CaseRow], other: &[ResolutionRow]) -> String {
         );
     }
     s
-}
-
-/// `v ± se` as the report's results table writes it.
-fn with_error(v: f64, se: f64) -> String {
-    super::report::with_error(v, se)
 }
 
 #[cfg(test)]
