@@ -196,10 +196,7 @@ pub fn study(a: StudyArgs) -> ExitCode {
             ExitCode::from(3)
         };
     }
-    if let Err(code) = quote_resolution(&a.out, &s) {
-        return code;
-    }
-    if let Err(code) = regenerate(&a.out, &study::FigureOptions::default()) {
+    if let Err(code) = regenerate_for(&a.out, &s) {
         return code;
     }
     if failed.is_empty() {
@@ -297,10 +294,7 @@ fn collect(s: &study::Study, opts: &StudyOptions) -> ExitCode {
         Ok(p) => p,
         Err(e) => return refuse(&e, e.is_io()),
     };
-    if let Err(code) = quote_resolution(out, s) {
-        return code;
-    }
-    if let Err(code) = regenerate(out, &study::FigureOptions::default()) {
+    if let Err(code) = regenerate_for(out, s) {
         return code;
     }
     let mut code = ExitCode::SUCCESS;
@@ -500,18 +494,15 @@ fn report_event(e: Event) {
     }
 }
 
-/// Keep the rows of the study file's `[resolution]` directories in OUT for the report;
-/// a directory that cannot be read is a warning.
-fn quote_resolution(out: &Path, s: &study::Study) -> Result<(), ExitCode> {
-    match study::resolution::write(out, &s.resolution) {
-        Ok(problems) => {
-            for p in problems {
-                eprintln!("warning: {p}");
-            }
-            Ok(())
-        }
-        Err(e) => Err(refuse(&e, e.is_io())),
+/// `regenerate` with the study file at hand: first keep the rows of its `[resolution]`
+/// directories in OUT for the report (a directory that cannot be read is a warning).
+fn regenerate_for(out: &Path, s: &study::Study) -> Result<(), ExitCode> {
+    let problems =
+        study::resolution::write(out, &s.resolution).map_err(|e| refuse(&e, e.is_io()))?;
+    for p in problems {
+        eprintln!("warning: {p}");
     }
+    regenerate(out, &study::FigureOptions::default())
 }
 
 /// Rewrite study.csv, the figures and report.md, printing each file written (stdout);

@@ -3,9 +3,9 @@
 //! report.
 //!
 //! The rows are read from those directories' `study.csv` when a study is run or
-//! collected with its study file and kept in `OUT/resolution.json`, so that the report keeps them when it is
-//! written again from the directory alone (`dfibsph plot study DIR`) or after the
-//! directory has moved.
+//! collected with its study file and kept in `OUT/resolution.json`, so that the report
+//! keeps them when it is written again from the directory alone (`dfibsph plot study
+//! DIR`) or after the directory has moved.
 
 use super::report::with_error;
 use super::spec::StudyError;
@@ -41,25 +41,26 @@ fn pairs_nan_if_null<'de, D: serde::Deserializer<'de>>(d: D) -> Result<[(f64, f6
     <[(Option<f64>, Option<f64>); 4]>::deserialize(d).map(|q| q.map(|(v, se)| (nan(v), nan(se))))
 }
 
-/// Names of the quantities of [`ResolutionRow::quantities`], in their order.
+/// Names of the quantities of [`ResolutionRow::quantities`], in their order (that of
+/// study.csv's `*_se` columns).
 const QUANTITIES: [&str; 4] = ["cd_rms", "cl_rms", "cl_mean", "eta_rms"];
+
+/// The quantity whose change is given as a difference, not relative: cl_mean, whose sign
+/// changes with the spacing.
+const CL_MEAN: usize = 2;
 
 impl ResolutionRow {
     /// The row of a finished case of the study in directory `study`.
     pub fn of(study: &str, r: &CaseRow) -> Self {
-        let se = &r.standard_errors;
+        let values = [r.cd_rms, r.cl_rms, r.cl_mean, r.eta_rms];
+        let se = r.standard_errors.columns();
         ResolutionRow {
             study: study.to_string(),
             case: r.name.clone(),
             dx: r.dx,
             periods: r.periods,
             analysis_periods: r.analysis_periods,
-            quantities: [
-                (r.cd_rms, se.cd_rms),
-                (r.cl_rms, se.cl_rms),
-                (r.cl_mean, se.cl_mean),
-                (r.eta_rms, se.eta_rms),
-            ],
+            quantities: std::array::from_fn(|q| (values[q], se[q])),
         }
     }
 
@@ -82,11 +83,11 @@ pub fn gather(dirs: &[PathBuf]) -> (Vec<ResolutionRow>, Vec<String>) {
             .map(|n| n.to_string_lossy().into_owned())
             .unwrap_or_else(|| dir.display().to_string());
         let path = dir.join("study.csv");
-        match std::fs::read_to_string(&path) {
-            Ok(text) => match table_rows(&label, &text) {
-                Ok(r) => rows.extend(r),
-                Err(e) => problems.push(format!("resolution study {}: {e}", path.display())),
-            },
+        let read = std::fs::read_to_string(&path)
+            .map_err(|e| e.to_string())
+            .and_then(|text| table_rows(&label, &text));
+        match read {
+            Ok(r) => rows.extend(r),
             Err(e) => problems.push(format!("resolution study {}: {e}", path.display())),
         }
     }
@@ -162,7 +163,7 @@ pub fn read(out: &Path) -> Result<Vec<ResolutionRow>, StudyError> {
 fn change(quantity: usize, coarse: (f64, f64), fine: (f64, f64)) -> (f64, f64) {
     let d = fine.0 - coarse.0;
     let combined = coarse.1.hypot(fine.1);
-    let relative = if QUANTITIES[quantity] == "cl_mean" {
+    let relative = if quantity == CL_MEAN {
         d
     } else {
         d / fine.0.abs()
@@ -171,7 +172,7 @@ fn change(quantity: usize, coarse: (f64, f64), fine: (f64, f64)) -> (f64, f64) {
 }
 
 fn format_change(quantity: usize, (c, over_se): (f64, f64)) -> String {
-    let c = if QUANTITIES[quantity] == "cl_mean" {
+    let c = if quantity == CL_MEAN {
         format!("{c:+.3}")
     } else {
         format!("{:+.1} %", 100.0 * c)

@@ -73,7 +73,7 @@ impl StandardErrors {
     };
 
     /// In the order of study.csv's `*_se` columns.
-    fn columns(&self) -> [f64; 4] {
+    pub fn columns(&self) -> [f64; 4] {
         [self.cd_rms, self.cl_rms, self.cl_mean, self.eta_rms]
     }
 }
