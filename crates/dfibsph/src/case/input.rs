@@ -15,6 +15,9 @@ pub struct CaseInput {
     pub run: Option<RunSection>,
     pub gauges: Option<Vec<GaugeSection>>,
     pub line_probes: Option<Vec<LineProbeSection>>,
+    /// The derived quantities a run's `case.resolved.toml` records: read and ignored, since
+    /// they are computed again from the rest, so that such a file runs again as a case.
+    pub derived: Option<serde::de::IgnoredAny>,
 }
 
 #[derive(Debug, Clone, Default, Deserialize)]

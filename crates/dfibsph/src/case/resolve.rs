@@ -506,7 +506,9 @@ fn resolve_tank(
                 "cannot be combined with gravity (flow.froude)",
             );
         }
-        if tank.water_depth.is_some() || !fluid_blocks.is_empty() {
+        // a water depth of the whole height is what a run's case.resolved.toml writes
+        let partial = tank.water_depth.is_some_and(|d| !agree(d, height));
+        if partial || !fluid_blocks.is_empty() {
             return err(
                 "tank.periodic_y",
                 "fills the tank: give neither tank.water_depth nor fluid_blocks",
@@ -644,7 +646,9 @@ fn flow_scales(
     let period = match flow.keulegan_carpenter {
         Some(kc) => kc * reference_length / u_amp,
         None => {
-            if run.periods.is_some() {
+            // with end_time beside it (a run's case.resolved.toml), periods must be 1:
+            // `resolve_run` checks that
+            if run.periods.is_some() && run.end_time.is_none() {
                 return err(
                     "run.periods",
                     "needs a period (flow.keulegan_carpenter); give run.end_time instead",
@@ -725,15 +729,31 @@ fn sound_scales(
     }
 }
 
+/// Whether two values a file gives for one quantity agree, to the rounding of their
+/// decimal form in a written file.
+fn agree(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-12 * a.abs().max(b.abs()).max(1.0)
+}
+
 /// `[run]`: the run's length and the intervals of samples, snapshots and checkpoints.
 fn resolve_run(run: &RunSection, period: f64) -> Result<ResolvedRun, CaseError> {
-    if run.periods.is_some() && run.end_time.is_some() {
-        return err("run", "give either periods or end_time, not both");
-    }
     let end_time = match (run.periods, run.end_time) {
         (Some(p), None) => positive("run.periods", p)? * period,
         (None, Some(t)) => positive("run.end_time", t)?,
-        _ => 6.0 * period,
+        // both, as a run's case.resolved.toml writes them: they must tell the same length
+        (Some(p), Some(t)) => {
+            let t = positive("run.end_time", t)?;
+            if !agree(positive("run.periods", p)? * period, t) {
+                return err(
+                    "run",
+                    format!(
+                        "periods = {p} (T = {period}) and end_time = {t} differ: give one of them"
+                    ),
+                );
+            }
+            t
+        }
+        (None, None) => 6.0 * period,
     };
     if !end_time.is_finite() {
         return err(
@@ -987,24 +1007,41 @@ fn resolve_body(k: usize, b: BodySection, cx: &BodyContext) -> Result<ResolvedBo
         );
     }
     let r = 0.5 * d;
+    // the centre's depth below still water that a submergence H/D gives
+    let depth_of = |s: f64| -> Result<f64, CaseError> {
+        if !cx.free_surface {
+            return err(
+                key("submergence"),
+                "needs a free surface (the tank is full and closed)",
+            );
+        }
+        if !s.is_finite() || s <= 0.0 {
+            return err(
+                key("submergence"),
+                format!("must be positive (H/D, still water to body top), got {s}"),
+            );
+        }
+        Ok(cx.water_depth - s * d - r)
+    };
     let (center, submergence) = match (b.center, b.center_x, b.submergence) {
         (Some(c), None, None) => (c, None),
-        (None, Some(x), Some(s)) => {
-            if !cx.free_surface {
+        (None, Some(x), Some(s)) => ([x, depth_of(s)?], Some(s)),
+        // both, as a run's case.resolved.toml writes them: they must put the body at the
+        // same depth
+        (Some(c), None, Some(s)) => {
+            let y = depth_of(s)?;
+            if !agree(y, c[1]) {
                 return err(
                     key("submergence"),
-                    "needs a free surface (the tank is full and closed)",
+                    format!(
+                        "{s} puts the centre at y = {y}, center at y = {}: give one of them",
+                        c[1]
+                    ),
                 );
             }
-            if !s.is_finite() || s <= 0.0 {
-                return err(
-                    key("submergence"),
-                    format!("must be positive (H/D, still water to body top), got {s}"),
-                );
-            }
-            ([x, cx.water_depth - s * d - r], Some(s))
+            (c, Some(s))
         }
-        (Some(_), _, _) => {
+        (Some(_), Some(_), _) => {
             return err(
                 key("center"),
                 "give either center or center_x with submergence, not both",

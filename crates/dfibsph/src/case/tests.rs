@@ -140,6 +140,28 @@ fn resolved_case_is_valid_toml() {
     assert!(back.contains_key("derived") && back.contains_key("bodies"));
 }
 
+/// A run's `case.resolved.toml` (derived values, centre and submergence, periods and end
+/// time all written out) reads back as the case that wrote it.
+#[test]
+fn resolved_case_reads_back_as_the_same_case() {
+    let c = parse(BASE, "t").unwrap();
+    let text = toml::to_string(&c).unwrap();
+    let again = parse(&text, "case.resolved.toml").unwrap();
+    assert_eq!(toml::to_string(&again).unwrap(), text);
+}
+
+#[test]
+fn center_and_submergence_that_disagree_are_refused() {
+    let msg = refusal(&with(&[("center_x = 10", "center = [10, 5.5]")]));
+    assert_eq!(
+        msg,
+        "bodies[0].submergence: 0.5 puts the centre at y = 6, center at y = 5.5: give one of them"
+    );
+    // water depth 7 - H/D 0.5 - radius 0.5
+    let agreeing = parse(&with(&[("center_x = 10", "center = [10, 6]")]), "t").unwrap();
+    assert_eq!(agreeing.bodies[0].center, [10.0, 6.0]);
+}
+
 #[test]
 fn unknown_key_is_refused_by_name() {
     let msg = refusal(&with(&[("dx = 0.1", "dx = 0.1\nsmoothing = 2")]));
@@ -198,9 +220,14 @@ fn case_too_large_is_refused() {
 }
 
 #[test]
-fn periods_and_end_time_together_are_refused() {
+fn periods_and_end_time_that_disagree_are_refused() {
     let msg = refusal(&format!("{BASE}\n[run]\nperiods = 2\nend_time = 5\n"));
-    assert!(msg.starts_with("run:"), "{msg}");
+    assert_eq!(
+        msg,
+        "run: periods = 2 (T = 10) and end_time = 5 differ: give one of them"
+    );
+    let agreeing = format!("{BASE}\n[run]\nperiods = 2\nend_time = 20\n");
+    assert_eq!(parse(&agreeing, "t").unwrap().run.end_time, 20.0);
 }
 
 #[test]

@@ -64,7 +64,8 @@ fn png_size(path: &Path) -> (u32, u32) {
 
 /// Every `.toml` below `cases/` (the examples, the paper's study, the validation and
 /// tank-check files) reads and resolves: a study file to all its cases, a case file to
-/// its case. A change of the formats that leaves a shipped file behind fails here.
+/// its case. A change of the formats that leaves a shipped file behind fails here. Each
+/// case, as its run writes it to `case.resolved.toml`, reads back as the same case.
 #[test]
 fn every_shipped_case_and_study_file_resolves() {
     let root = Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../cases"));
@@ -85,10 +86,14 @@ fn every_shipped_case_and_study_file_resolves() {
                 let s =
                     study::load(&path, None).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
                 assert!(!s.cases.is_empty(), "{}: no cases", path.display());
+                for c in &s.cases {
+                    assert_reads_back(&c.case, &format!("{} {}", path.display(), c.name));
+                }
                 studies += 1;
             } else {
-                dfibsph::case::parse(&text, &path.display().to_string())
+                let case = dfibsph::case::parse(&text, &path.display().to_string())
                     .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+                assert_reads_back(&case, &path.display().to_string());
                 cases += 1;
             }
         }
@@ -98,6 +103,15 @@ fn every_shipped_case_and_study_file_resolves() {
         cases >= 10 && studies >= 10,
         "{cases} case files, {studies} study files"
     );
+}
+
+/// `case` written as a run writes `case.resolved.toml` parses as a case file again, to
+/// the same resolved case.
+fn assert_reads_back(case: &dfibsph::case::Case, what: &str) {
+    let text = toml::to_string(case).unwrap();
+    let again = dfibsph::case::parse(&text, "case.resolved.toml")
+        .unwrap_or_else(|e| panic!("{what}: its case.resolved.toml: {e}"));
+    assert_eq!(toml::to_string(&again).unwrap(), text, "{what}");
 }
 
 #[test]
