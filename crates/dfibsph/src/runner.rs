@@ -166,7 +166,7 @@ fn prepare_out_dir(case: &Case, out: &Path) -> Result<(), RunError> {
     for dir in [out, &vtk] {
         remove_stale_temporaries(dir).map_err(io_err(dir))?;
     }
-    let resolved = toml::to_string(case).expect("a resolved case always serialises");
+    let resolved = case.resolved_text();
     let path = out.join("case.resolved.toml");
     write_bytes_atomic(&path, resolved.as_bytes()).map_err(io_err(&path))
 }

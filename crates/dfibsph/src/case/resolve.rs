@@ -21,6 +21,14 @@ pub struct Case {
     pub line_probes: Vec<LineProbeSpec>,
 }
 
+impl Case {
+    /// The text of `case.resolved.toml`: what a run writes, what a study compares a run
+    /// directory against, and what `case::parse` reads back as this same case.
+    pub fn resolved_text(&self) -> String {
+        toml::to_string(self).expect("a resolved case always serialises")
+    }
+}
+
 #[derive(Debug, Clone, Serialize, Deserialize)]
 pub struct CaseInfo {
     pub name: String,

@@ -135,7 +135,7 @@ fn defaults_are_the_papers_values() {
 #[test]
 fn resolved_case_is_valid_toml() {
     let c = parse(BASE, "t").unwrap();
-    let text = toml::to_string(&c).unwrap();
+    let text = c.resolved_text();
     let back: toml::Table = toml::from_str(&text).unwrap();
     assert!(back.contains_key("derived") && back.contains_key("bodies"));
 }
@@ -144,10 +144,9 @@ fn resolved_case_is_valid_toml() {
 /// time all written out) reads back as the case that wrote it.
 #[test]
 fn resolved_case_reads_back_as_the_same_case() {
-    let c = parse(BASE, "t").unwrap();
-    let text = toml::to_string(&c).unwrap();
+    let text = parse(BASE, "t").unwrap().resolved_text();
     let again = parse(&text, "case.resolved.toml").unwrap();
-    assert_eq!(toml::to_string(&again).unwrap(), text);
+    assert_eq!(again.resolved_text(), text);
 }
 
 #[test]
@@ -365,7 +364,7 @@ fn background_pressure_defaults_to_the_suction_estimate_without_a_free_surface()
         0.0
     );
     // the resolved file records the number the rule gave
-    let text = toml::to_string(&c).unwrap();
+    let text = c.resolved_text();
     assert!(
         text.contains(&format!("background_pressure = {}", want)),
         "{text}"

@@ -164,7 +164,7 @@ pub fn read_manifest(out: &Path) -> Result<Manifest, StudyError> {
 /// The status of `case` in `out`, compared against its resolved case text.
 pub fn status(out: &Path, case: &StudyCase) -> CaseStatus {
     let dir = run_dir(out, &case.name);
-    let want = toml::to_string(&case.case).unwrap_or_default();
+    let want = case.case.resolved_text();
     let finished = || crate::summary::read(&dir.join("summary.json")).is_ok();
     match std::fs::read_to_string(dir.join("case.resolved.toml")) {
         Ok(have) if have == want => {}
@@ -422,7 +422,7 @@ fn start_point(
 
 /// Whether the run directory's `case.resolved.toml` is the case the study expands to.
 fn resolved_matches(dir: &Path, c: &StudyCase) -> bool {
-    let want = toml::to_string(&c.case).unwrap_or_default();
+    let want = c.case.resolved_text();
     std::fs::read_to_string(dir.join("case.resolved.toml")).is_ok_and(|have| have == want)
 }
 

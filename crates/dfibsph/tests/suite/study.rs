@@ -105,13 +105,13 @@ fn every_shipped_case_and_study_file_resolves() {
     );
 }
 
-/// `case` written as a run writes `case.resolved.toml` parses as a case file again, to
-/// the same resolved case.
+/// `case` as a run writes it to `case.resolved.toml` parses as a case file again, to the
+/// same resolved case.
 fn assert_reads_back(case: &dfibsph::case::Case, what: &str) {
-    let text = toml::to_string(case).unwrap();
+    let text = case.resolved_text();
     let again = dfibsph::case::parse(&text, "case.resolved.toml")
         .unwrap_or_else(|e| panic!("{what}: its case.resolved.toml: {e}"));
-    assert_eq!(toml::to_string(&again).unwrap(), text, "{what}");
+    assert_eq!(again.resolved_text(), text, "{what}");
 }
 
 #[test]
