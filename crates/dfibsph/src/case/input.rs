@@ -15,9 +15,10 @@ pub struct CaseInput {
     pub run: Option<RunSection>,
     pub gauges: Option<Vec<GaugeSection>>,
     pub line_probes: Option<Vec<LineProbeSection>>,
-    /// The derived quantities a run's `case.resolved.toml` records: read and ignored, since
-    /// they are computed again from the rest, so that such a file runs again as a case.
-    pub derived: Option<serde::de::IgnoredAny>,
+    /// The derived quantities a run's `case.resolved.toml` records, so that such a file
+    /// runs again as a case. They are computed again from the rest and checked against
+    /// these (`check_recorded_derived`), never read.
+    pub derived: Option<toml::Table>,
 }
 
 #[derive(Debug, Clone, Default, Deserialize)]

@@ -208,6 +208,7 @@ impl CaseInput {
     /// first body), the bodies, the sound speed and background pressure, the run, the
     /// probes, and the size and time-step estimates.
     pub fn resolve(self) -> Result<Case, CaseError> {
+        let recorded = self.derived;
         let info = self.case.unwrap_or_default();
         let flow_in = self.flow.unwrap_or_default();
         let num_in = self.numerics.unwrap_or_default();
@@ -279,7 +280,7 @@ impl CaseInput {
             );
         }
 
-        Ok(Case {
+        let case = Case {
             case: CaseInfo {
                 name: info.name.unwrap_or_else(|| "case".into()),
                 description: info.description.unwrap_or_default(),
@@ -315,7 +316,53 @@ impl CaseInput {
             bodies,
             gauges,
             line_probes,
-        })
+        };
+        if let Some(recorded) = &recorded {
+            check_recorded_derived(recorded, &case.derived)?;
+        }
+        Ok(case)
+    }
+}
+
+/// The `[derived]` table of a run's case.resolved.toml is computed again from the rest
+/// of the file, never read. A value there that differs from the computed one (a case
+/// edited after the run, a derived value edited in the hope of setting it, or a version
+/// that computes it otherwise) would make the file say one thing and run another, so it
+/// is refused. The two size estimates are left out: they estimate this version's cost,
+/// not the case.
+fn check_recorded_derived(recorded: &toml::Table, derived: &Derived) -> Result<(), CaseError> {
+    const ESTIMATES: [&str; 2] = ["particles_estimate", "memory_estimate_bytes"];
+    let computed = toml::Table::try_from(derived).expect("the derived quantities form a table");
+    for (key, value) in recorded {
+        let field = format!("derived.{key}");
+        let Some(want) = computed.get(key) else {
+            return err(
+                field,
+                "is not a derived quantity ([derived] records what a run computed, and is checked, not read)",
+            );
+        };
+        if !ESTIMATES.contains(&key.as_str()) && !same_value(value, want) {
+            return err(
+                field,
+                format!(
+                    "{value} in the file, {want} computed from the rest of it: [derived] is checked, not read; set the inputs, and remove the table after editing them"
+                ),
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Whether a recorded value is the computed one, numbers compared as `agree` does.
+fn same_value(a: &toml::Value, b: &toml::Value) -> bool {
+    use toml::Value::{Array, Float, Integer};
+    match (a, b) {
+        (Float(x), Float(y)) => agree(*x, *y),
+        (Integer(i), Float(x)) | (Float(x), Integer(i)) => agree(*i as f64, *x),
+        (Array(x), Array(y)) => {
+            x.len() == y.len() && x.iter().zip(y).all(|(p, q)| same_value(p, q))
+        }
+        _ => a == b,
     }
 }
 

@@ -149,6 +149,40 @@ fn resolved_case_reads_back_as_the_same_case() {
     assert_eq!(again.resolved_text(), text);
 }
 
+/// A resolved file's `[derived]` is checked against what the rest computes: an edited
+/// derived value, a case edited under a stale table, or a key that is not a derived
+/// quantity is refused by name; the size estimates are not checked.
+#[test]
+fn recorded_derived_values_that_disagree_are_refused() {
+    let text = parse(BASE, "t").unwrap().resolved_text();
+    let c0 = parse(BASE, "t").unwrap().derived.c0;
+    let edit = |from: &str, to: &str| {
+        assert!(text.contains(from), "{from}");
+        text.replacen(from, to, 1)
+    };
+    let msg = refusal(&edit(&format!("c0 = {c0}"), "c0 = 20.0"));
+    assert!(
+        msg.starts_with(&format!("derived.c0: 20.0 in the file, {c0} computed")),
+        "{msg}"
+    );
+    let msg = refusal(&edit("dx = 0.1\n", "dx = 0.05\n"));
+    assert!(
+        msg.starts_with("derived.") && msg.contains("computed from the rest"),
+        "{msg}"
+    );
+    let msg = refusal(&edit("[derived]\n", "[derived]\nc1 = 3.0\n"));
+    assert!(
+        msg.starts_with("derived.c1: is not a derived quantity"),
+        "{msg}"
+    );
+    let estimate = parse(BASE, "t").unwrap().derived.particles_estimate;
+    let cheaper = edit(
+        &format!("particles_estimate = {estimate}"),
+        "particles_estimate = 1",
+    );
+    assert_eq!(parse(&cheaper, "t").unwrap().resolved_text(), text);
+}
+
 #[test]
 fn center_and_submergence_that_disagree_are_refused() {
     let msg = refusal(&with(&[("center_x = 10", "center = [10, 5.5]")]));
