@@ -203,7 +203,7 @@ pub fn csv_text(rows: &[CaseRow]) -> String {
             r.name,
             r.keulegan_carpenter,
             r.submergence,
-            r.dx,
+            spacing_text(r.dx),
             fmt_num(r.periods),
             fmt_num(r.analysis_periods),
             status
@@ -226,6 +226,15 @@ pub fn csv_text(rows: &[CaseRow]) -> String {
         s.push('\n');
     }
     s
+}
+
+/// The spacing as the case gives it (every digit), empty for a case not run.
+fn spacing_text(dx: f64) -> String {
+    if dx.is_finite() {
+        dx.to_string()
+    } else {
+        String::new()
+    }
 }
 
 /// A number for a table: at most 6 decimals, empty when not available.
