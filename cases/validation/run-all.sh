@@ -4,7 +4,8 @@
 # they name changed). Two cases at a time with one thread each (results do not depend on
 # the thread count). The longest, dutsch-kc5-dx0.025-cell9, is about 7e9 particle-steps
 # (under 2 hours with 2 threads on an idle 2-core machine, some 3.5 hours on the one
-# thread it gets here). Summaries in OUTDIR/NAME/summary.json; then, for example,
+# thread it gets here). Run again, it skips the finished cases and continues the others
+# from their checkpoints. Summaries in OUTDIR/NAME/summary.json; then, for example,
 #   ./target/release/dfibsph plot cycle OUTDIR/dutsch-kc5 --reference cases/validation/dutsch1998_kc5_re100_inline_force.csv
 # Usage: bash cases/validation/run-all.sh [OUTDIR]   (default runs/validation)
 set -uo pipefail
@@ -16,7 +17,7 @@ run() {
   local c=$1 f=${2:-cases/validation/$1.toml}
   [ -f "$f" ] || f=cases/$1.toml
   [ -f "$out/$c/summary.json" ] && return 0
-  ./target/release/dfibsph run "$f" --out "$out/$c" --threads 1 > "$out/$c.log" 2>&1 || echo "$c: run failed (status $?)"
+  ./target/release/dfibsph run "$f" --out "$out/$c" --threads 1 --resume >> "$out/$c.log" 2>&1 || echo "$c: run failed (status $?)"
 }
 # The cell-size check at dx = 0.1 D: the quick case over 4 periods (last 2 analysed) in
 # periodic cells of 6, 9 and 12 D.

@@ -20,6 +20,7 @@ use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 use std::time::Instant;
 
+mod out_dir;
 mod slurm;
 mod study_cli;
 
@@ -38,15 +39,21 @@ struct Cli {
 enum Command {
     /// Run a case and write its outputs to DIR.
     Run {
+        /// The case file (docs/case-format.md), or a run's case.resolved.toml.
         case: PathBuf,
-        #[arg(long)]
+        /// The run directory DIR: created if missing; one that holds a run already is
+        /// refused unless --resume or --force says what to do with it.
+        #[arg(long, value_name = "DIR")]
         out: PathBuf,
         /// Worker threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
         /// Continue from the newest valid checkpoint in DIR (from the start if it has none).
-        #[arg(long)]
+        #[arg(long, conflicts_with = "force")]
         resume: bool,
+        /// Clear DIR (a run directory) first and run from the start.
+        #[arg(long)]
+        force: bool,
         /// The backend that runs the particle loops: fast, reference, gpu, or auto (the GPU when an adapter can run it, else fast).
         #[arg(long, default_value_t = BackendKind::Fast)]
         backend: BackendKind,
@@ -54,6 +61,7 @@ enum Command {
     /// Validate a case (or a study file: every case of it) and print derived quantities
     /// and the cost, with a wall-time estimate from a short timing on this machine.
     Check {
+        /// A case file or a study file.
         case: PathBuf,
         /// Threads the estimate is for, as `run --threads` (default: all cores).
         #[arg(long)]
@@ -75,6 +83,7 @@ enum Command {
     /// harmonic of the forcing, and the reflection (Mansard & Funke) from the gauges
     /// beyond each distance from the body, at linear theory's and at the fitted k.
     Gauges {
+        /// A finished run's directory (its case.resolved.toml and gauges.csv).
         run: PathBuf,
         /// The harmonic n of the forcing frequency f0 to analyse; at n >= 2 the forcing
         /// wave's bound harmonic is also fitted beside the free waves.
@@ -87,6 +96,7 @@ enum Command {
     /// Write the summary.json of finished runs again from their records, by this
     /// version's analysis (after it changed); the runs' own statistics are kept.
     Summarise {
+        /// Run directories of finished runs.
         #[arg(required = true)]
         runs: Vec<PathBuf>,
     },
@@ -95,6 +105,7 @@ enum Command {
         /// Particle spacing in diameters.
         #[arg(long, default_value_t = 0.04)]
         dx: f64,
+        /// Worker threads (default: all cores).
         #[arg(long)]
         threads: Option<usize>,
         /// Time steps to time (after one untimed warm-up step).
@@ -114,7 +125,9 @@ enum PlotCommand {
     /// C_d over one limit cycle (the analysed cycles folded onto one period), optionally
     /// against a reference curve of (t/T, F_x/(rho U^2 D)).
     Cycle {
+        /// A finished run's directory (its case.resolved.toml and forces.csv).
         run: PathBuf,
+        /// A CSV of (t/T, F_x/(rho U^2 D)) to draw beside the run's cycle.
         #[arg(long)]
         reference: Option<PathBuf>,
         /// Label of the reference curve.
@@ -126,6 +139,7 @@ enum PlotCommand {
     },
     /// Vorticity around the body with the free surface at phases of the last cycle.
     Vorticity {
+        /// A finished run's directory (its snapshots in vtk/).
         run: PathBuf,
         /// Phases in degrees, comma-separated.
         #[arg(long, value_delimiter = ',', default_values_t = [0.0, 90.0, 180.0, 270.0])]
@@ -189,6 +203,7 @@ fn main() -> ExitCode {
             out,
             threads,
             resume,
+            force,
             backend,
         } => {
             if let Err(code) = set_threads(threads) {
@@ -198,6 +213,9 @@ fn main() -> ExitCode {
                 Ok(c) => c,
                 Err(e) => return case_refused(&e),
             };
+            if let Err(code) = out_dir::check(&out, &out_dir::RUN, resume, force) {
+                return code;
+            }
             let stop = match install_stop_handlers(true) {
                 Ok(s) => s,
                 Err(e) => {

@@ -1,7 +1,7 @@
 //! The `study`, `plot vorticity` and `plot study` subcommands.
 
-use crate::slurm;
 use crate::{bad_input, refuse};
+use crate::{out_dir, slurm};
 use dfibsph::backend::BackendKind;
 use dfibsph::figures::vorticity::{self, VorticityOptions};
 use dfibsph::postprocess::PostError;
@@ -14,8 +14,11 @@ use std::sync::Mutex;
 /// The options of `dfibsph study`.
 #[derive(clap::Args, Debug)]
 pub struct StudyArgs {
+    /// The study file (docs/study-format.md).
     pub study: PathBuf,
-    #[arg(long)]
+    /// The study directory DIR: each case's run in DIR/runs/NAME, and study.csv,
+    /// report.md and figures/ beside them.
+    #[arg(long, value_name = "DIR")]
     pub out: PathBuf,
     /// Cases run at the same time.
     #[arg(long, default_value_t = 1)]
@@ -111,7 +114,7 @@ pub fn study(a: StudyArgs) -> ExitCode {
     if a.collect {
         return collect(&s, &opts);
     }
-    if let Err(code) = check_out_dir(&a.out, a.resume, a.force) {
+    if let Err(code) = out_dir::check(&a.out, &out_dir::STUDY, a.resume, a.force) {
         return code;
     }
     if a.slurm {
@@ -227,58 +230,6 @@ fn resume_command() -> String {
         words.push("--resume".into());
     }
     words.join(" ")
-}
-
-/// What `--out DIR` holds before a study runs into it.
-#[derive(Debug, PartialEq)]
-enum OutDir {
-    /// Missing, empty, or only a `slurm/` folder (a job script written before).
-    Empty,
-    /// A study's files (study.json, cases/ or runs/).
-    Study,
-    /// Other files only: never cleared.
-    Other,
-}
-
-fn out_dir_state(out: &Path) -> Result<OutDir, std::io::Error> {
-    let entries = match std::fs::read_dir(out) {
-        Ok(e) => e,
-        Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(OutDir::Empty),
-        Err(e) => return Err(e),
-    };
-    let mut state = OutDir::Empty;
-    for e in entries {
-        let name = e?.file_name();
-        match name.to_str() {
-            Some("study.json" | "cases" | "runs") => return Ok(OutDir::Study),
-            Some("slurm") => {}
-            _ => state = OutDir::Other,
-        }
-    }
-    Ok(state)
-}
-
-/// Refuse to run into a directory holding a run unless `--resume` (continue it) or
-/// `--force` (clear it first) says what to do; never clear a directory that is not a
-/// study's.
-fn check_out_dir(out: &Path, resume: bool, force: bool) -> Result<(), ExitCode> {
-    let state = out_dir_state(out)
-        .map_err(|e| refuse(&format!("{}: cannot read: {e}", out.display()), true))?;
-    match state {
-        OutDir::Empty => Ok(()),
-        OutDir::Other => Err(bad_input(&format!(
-            "--out {}: holds files that are not a study's; choose a new or empty directory",
-            out.display()
-        ))),
-        OutDir::Study if resume => Ok(()),
-        OutDir::Study if force => std::fs::remove_dir_all(out).map_err(|e| {
-            refuse(&format!("{}: cannot clear: {e}", out.display()), true)
-        }),
-        OutDir::Study => Err(bad_input(&format!(
-            "--out {}: holds a study run already; add --resume to continue it or --force to clear it and start again",
-            out.display()
-        ))),
-    }
 }
 
 /// `--collect`: study.csv, report.md and the figures from the finished cases in DIR.

@@ -575,6 +575,39 @@ fn short_run_writes_every_output() {
     for e in std::fs::read_dir(&out_dir).unwrap() {
         assert!(!e.unwrap().file_name().to_string_lossy().contains(".tmp"));
     }
+    // the same --out again: refused in one line and left as it was, unless --force
+    // clears the run's files (a stale snapshot too) and runs it again
+    let rerun = |extra: &[&str]| {
+        dfibsph()
+            .arg("run")
+            .arg(&case)
+            .arg("--out")
+            .arg(&out_dir)
+            .args(["--threads", "2"])
+            .args(extra)
+            .output()
+            .unwrap()
+    };
+    let out = rerun(&[]);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(
+        err.contains("holds a run already") && err.contains("--resume") && err.contains("--force"),
+        "{err}"
+    );
+    assert_eq!(
+        std::fs::read_to_string(out_dir.join("forces.csv")).unwrap(),
+        forces
+    );
+    let stale = out_dir.join("vtk/snapshot_99999.vtu");
+    std::fs::write(&stale, "old").unwrap();
+    assert_success(&rerun(&["--force"]));
+    assert!(!stale.exists());
+    assert_eq!(
+        std::fs::read_to_string(out_dir.join("forces.csv")).unwrap(),
+        forces
+    );
 }
 
 #[test]
