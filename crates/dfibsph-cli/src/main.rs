@@ -490,7 +490,7 @@ fn run(
     }
 }
 
-fn format_seconds(s: f64) -> String {
+pub(crate) fn format_seconds(s: f64) -> String {
     if !s.is_finite() {
         return "-".into();
     }

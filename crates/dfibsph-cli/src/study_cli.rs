@@ -58,6 +58,11 @@ pub struct StudyArgs {
     /// nothing).
     #[arg(long, conflicts_with_all = ["slurm", "case", "force"])]
     pub collect: bool,
+    /// Print where each case of the study in DIR stands (finished, failed, stopped
+    /// partway at the time of its newest checkpoint, or not started) and the work left;
+    /// run nothing and change nothing.
+    #[arg(long, conflicts_with_all = ["slurm", "case", "force", "collect", "resume"])]
+    pub status: bool,
     /// With --slurm: the partition (overrides slurm.partition).
     #[arg(long, requires = "slurm")]
     pub partition: Option<String>,
@@ -83,6 +88,9 @@ pub fn study(a: StudyArgs) -> ExitCode {
         Ok(s) => s,
         Err(e) => return refuse(&e, e.is_io()),
     };
+    if a.status {
+        return print_status(&s, &a.out);
+    }
     let flags = slurm::Flags {
         partition: a.partition.clone(),
         account: a.account.clone(),
@@ -230,6 +238,79 @@ fn resume_command() -> String {
         words.push("--resume".into());
     }
     words.join(" ")
+}
+
+/// `--status`: a line per case and the work left, on stdout.
+fn print_status(s: &study::Study, out: &Path) -> ExitCode {
+    use study::progress::Stand;
+    if !out.join("study.json").is_file() {
+        return bad_input(&format!(
+            "--out {}: not a study directory (no study.json): no case has run there",
+            out.display()
+        ));
+    }
+    let cases = study::progress::progress(out, s);
+    let count = |f: fn(&Stand) -> bool| cases.iter().filter(|c| f(&c.stand)).count();
+    println!(
+        "study {} in {}: {} cases, {} finished, {} partway, {} not started, {} failed, {} of other settings",
+        s.name,
+        out.display(),
+        cases.len(),
+        count(|x| matches!(x, Stand::Finished { .. })),
+        count(|x| matches!(x, Stand::Partway { .. })),
+        count(|x| matches!(x, Stand::NotStarted)),
+        count(|x| matches!(x, Stand::Failed(_))),
+        count(|x| matches!(x, Stand::OtherSettings)),
+    );
+    let width = cases.iter().map(|c| c.name.len()).max().unwrap_or(4).max(4);
+    println!("{:width$}  {:>8}  state", "case", "wall s");
+    for c in &cases {
+        let (wall, state) = match &c.stand {
+            Stand::Finished { wall_seconds } => (*wall_seconds, "finished".to_string()),
+            Stand::Failed(reason) => (f64::NAN, format!("failed: {reason}")),
+            Stand::Partway {
+                time: Some(t),
+                wall_seconds,
+            } => (
+                *wall_seconds,
+                format!(
+                    "partway: checkpoint at t = {t:.4} of {} ({:.0} %)",
+                    c.end_time,
+                    100.0 * t / c.end_time
+                ),
+            ),
+            Stand::Partway { time: None, .. } => {
+                (f64::NAN, "started, no checkpoint yet".to_string())
+            }
+            Stand::NotStarted => (f64::NAN, "not started".to_string()),
+            Stand::OtherSettings => (
+                f64::NAN,
+                "finished with other settings (running the case sets it aside)".to_string(),
+            ),
+        };
+        let wall = if wall.is_finite() {
+            format!("{wall:.0}")
+        } else {
+            String::new()
+        };
+        println!("{:width$}  {wall:>8}  {state}", c.name);
+    }
+    let left: f64 = cases.iter().map(|c| c.remaining_particle_steps).sum();
+    let mut rates: Vec<f64> = cases
+        .iter()
+        .map(|c| c.particle_steps_per_second)
+        .filter(|r| r.is_finite() && *r > 0.0)
+        .collect();
+    rates.sort_by(f64::total_cmp);
+    let mut line = format!("left: about {left:.2e} particle-steps");
+    if let Some(&rate) = rates.get(rates.len() / 2) {
+        line += &format!(
+            ", {} at {rate:.2e} particle-steps/s (the median speed of the finished cases)",
+            crate::format_seconds(left / rate)
+        );
+    }
+    println!("{line}");
+    ExitCode::SUCCESS
 }
 
 /// `--collect`: study.csv, report.md and the figures from the finished cases in DIR.

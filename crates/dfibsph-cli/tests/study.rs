@@ -304,11 +304,53 @@ fn sigterm_checkpoints_every_running_case_and_resume_matches_an_uninterrupted_st
             )),
         "{err}"
     );
+    let mut stopped_at = Vec::new();
     for r in &runs {
         assert!(!r.join("summary.json").exists(), "{err}");
         let ck = dfibsph::checkpoint::read(&r.join("checkpoint.bin")).unwrap();
         assert!(ck.solver.progress.time > 0.0);
+        stopped_at.push(ck.solver.progress.time);
     }
+
+    // --status names each stopped case with the time of its checkpoint, and changes nothing
+    let status = |out: &std::path::Path| {
+        let o = study_cmd(&dir, out, &["--status"]).output().unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        String::from_utf8(o.stdout).unwrap()
+    };
+    let before = std::fs::read(runs[0].join("checkpoint.bin")).unwrap();
+    let text = status(&out);
+    assert!(
+        text.lines()
+            .next()
+            .unwrap()
+            .contains("2 cases, 0 finished, 2 partway"),
+        "{text}"
+    );
+    for (c, t) in ["kc1-h0.5", "kc1.5-h0.5"].iter().zip(&stopped_at) {
+        assert!(
+            text.lines().any(|l| l.starts_with(&format!("{c} "))
+                && l.contains(&format!("partway: checkpoint at t = {t:.4} of "))),
+            "{c}: {text}"
+        );
+    }
+    assert!(
+        text.lines().last().unwrap().starts_with("left: about "),
+        "{text}"
+    );
+    assert_eq!(
+        std::fs::read(runs[0].join("checkpoint.bin")).unwrap(),
+        before
+    );
+    let done = status(&want);
+    assert!(
+        done.lines()
+            .next()
+            .unwrap()
+            .contains("2 cases, 2 finished, 0 partway"),
+        "{done}"
+    );
+    assert!(done.contains("left: about 0.00e0 particle-steps"), "{done}");
 
     // --resume continues both from their checkpoints, to the same bytes; a damaged
     // newest checkpoint is passed over, with a warning, for the one before it

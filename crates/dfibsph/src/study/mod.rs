@@ -9,6 +9,7 @@
 //! The study file format is in `docs/study-format.md`.
 
 pub mod findings;
+pub mod progress;
 pub mod reflection;
 pub mod report;
 pub mod resolution;

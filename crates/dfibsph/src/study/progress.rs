@@ -1,0 +1,101 @@
+//! Where each case of a study stands, read from its run directory without changing
+//! anything there: finished, failed, stopped partway (at the time of its newest valid
+//! checkpoint), or not started; and the work left, in particle-steps.
+
+use super::run::{run_dir, status, CaseStatus};
+use super::{Study, StudyCase};
+use crate::checkpoint;
+use std::path::Path;
+
+/// The state of one case's run directory.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Stand {
+    Finished {
+        wall_seconds: f64,
+    },
+    Failed(String),
+    /// Started: `time` is that of its newest valid checkpoint (None: none yet), with
+    /// the wall seconds spent up to it.
+    Partway {
+        time: Option<f64>,
+        wall_seconds: f64,
+    },
+    NotStarted,
+    /// A finished run of other settings, which running the case sets aside.
+    OtherSettings,
+}
+
+#[derive(Debug, Clone)]
+pub struct CaseProgress {
+    pub name: String,
+    pub stand: Stand,
+    pub end_time: f64,
+    /// The particle-steps left to run (the case's estimate for the part not run; 0 for
+    /// a finished or failed case).
+    pub remaining_particle_steps: f64,
+    /// The speed of a finished run (NaN otherwise).
+    pub particle_steps_per_second: f64,
+}
+
+/// Every case of `study` in `out`.
+pub fn progress(out: &Path, study: &Study) -> Vec<CaseProgress> {
+    study.cases.iter().map(|c| case_progress(out, c)).collect()
+}
+
+fn case_progress(out: &Path, c: &StudyCase) -> CaseProgress {
+    let dir = run_dir(out, &c.name);
+    let (end_time, d) = (c.case.run.end_time, &c.case.derived);
+    let whole = d.particles_estimate as f64 * d.steps_estimate;
+    let mut rate = f64::NAN;
+    let stand = match status(out, c) {
+        CaseStatus::Finished => {
+            let s = crate::summary::read(&dir.join("summary.json"));
+            rate = s.as_ref().map_or(f64::NAN, |s| s.particle_steps_per_second);
+            Stand::Finished {
+                wall_seconds: s.map_or(f64::NAN, |s| s.wall_seconds),
+            }
+        }
+        CaseStatus::Failed(reason) => Stand::Failed(reason),
+        CaseStatus::OtherSettings => Stand::OtherSettings,
+        CaseStatus::NotRun if dir.join("case.resolved.toml").is_file() => {
+            match newest_checkpoint(&dir, c) {
+                Some((time, wall_seconds)) => Stand::Partway {
+                    time: Some(time),
+                    wall_seconds,
+                },
+                None => Stand::Partway {
+                    time: None,
+                    wall_seconds: 0.0,
+                },
+            }
+        }
+        CaseStatus::NotRun => Stand::NotStarted,
+    };
+    let remaining_particle_steps = match &stand {
+        Stand::Finished { .. } | Stand::Failed(_) => 0.0,
+        Stand::Partway { time: Some(t), .. } => whole * (1.0 - t / end_time).clamp(0.0, 1.0),
+        _ => whole,
+    };
+    CaseProgress {
+        name: c.name.clone(),
+        stand,
+        end_time,
+        remaining_particle_steps,
+        particle_steps_per_second: rate,
+    }
+}
+
+/// The simulated time and wall seconds of the newest checkpoint of `c` in `dir` that
+/// reads whole and belongs to the case; unlike a resume, it renames nothing.
+fn newest_checkpoint(dir: &Path, c: &StudyCase) -> Option<(f64, f64)> {
+    [checkpoint::FILE, checkpoint::PREV_FILE]
+        .iter()
+        .filter_map(|name| {
+            let path = dir.join(name);
+            let ck = checkpoint::read(&path).ok()?;
+            checkpoint::check_belongs(&ck, &c.case, &path.display().to_string()).ok()?;
+            Some(ck)
+        })
+        .max_by_key(|ck| ck.solver.progress.step)
+        .map(|ck| (ck.solver.progress.time, ck.runner.wall_seconds))
+}
