@@ -3,6 +3,8 @@
 //! the files of an old run and a new one are never mixed.
 
 use crate::{bad_input, refuse};
+use dfibsph::checkpoint;
+use dfibsph::study::resolution;
 use std::path::Path;
 use std::process::ExitCode;
 
@@ -35,8 +37,8 @@ pub const RUN: Kind = Kind {
         "gauges.csv",
         "probes.csv",
         "summary.json",
-        "checkpoint.bin",
-        "checkpoint.prev.bin",
+        checkpoint::FILE,
+        checkpoint::PREV_FILE,
         "vtk",
     ],
     outputs: &["cd-cycle.png", "vorticity.png"],
@@ -54,7 +56,7 @@ pub const STUDY: Kind = Kind {
         "report.md",
         "figures",
         "failures.txt",
-        "resolution.json",
+        resolution::FILE,
         "slurm",
     ],
     ignored: &["slurm"],

@@ -288,11 +288,7 @@ fn print_status(s: &study::Study, out: &Path) -> ExitCode {
                 "finished with other settings (running the case sets it aside)".to_string(),
             ),
         };
-        let wall = if wall.is_finite() {
-            format!("{wall:.0}")
-        } else {
-            String::new()
-        };
+        let wall = study::table::fmt_seconds(wall);
         println!("{:width$}  {wall:>8}  {state}", c.name);
     }
     let left: f64 = cases.iter().map(|c| c.remaining_particle_steps).sum();

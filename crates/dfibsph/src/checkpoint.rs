@@ -229,6 +229,21 @@ pub struct Found {
     pub skipped: Vec<CheckpointError>,
 }
 
+/// The newest checkpoint of `case` in `dir` that reads whole and belongs to the case,
+/// for a look at how far a run got: unlike [`find_latest`] it renames nothing and
+/// reports nothing.
+pub fn newest_readable(dir: &Path, case: &Case) -> Option<Checkpoint> {
+    [FILE, PREV_FILE]
+        .iter()
+        .filter_map(|name| {
+            let path = dir.join(name);
+            let ck = read(&path).ok()?;
+            check_belongs(&ck, case, &path.display().to_string()).ok()?;
+            Some(ck)
+        })
+        .max_by_key(|ck| ck.solver.progress.step)
+}
+
 /// The newest valid checkpoint of `case` in `dir`: `Ok(None)` when there is no
 /// checkpoint file at all; a truncated or corrupted file is passed over for the other
 /// one (and renamed to `NAME.corrupt`, so that the next rotation cannot push the good

@@ -4,7 +4,6 @@
 
 use super::run::{run_dir, status, CaseStatus};
 use super::{Study, StudyCase};
-use crate::checkpoint;
 use std::path::Path;
 
 /// The state of one case's run directory.
@@ -58,15 +57,10 @@ fn case_progress(out: &Path, c: &StudyCase) -> CaseProgress {
         CaseStatus::Failed(reason) => Stand::Failed(reason),
         CaseStatus::OtherSettings => Stand::OtherSettings,
         CaseStatus::NotRun if dir.join("case.resolved.toml").is_file() => {
-            match newest_checkpoint(&dir, c) {
-                Some((time, wall_seconds)) => Stand::Partway {
-                    time: Some(time),
-                    wall_seconds,
-                },
-                None => Stand::Partway {
-                    time: None,
-                    wall_seconds: 0.0,
-                },
+            let ck = crate::checkpoint::newest_readable(&dir, &c.case);
+            Stand::Partway {
+                time: ck.as_ref().map(|ck| ck.solver.progress.time),
+                wall_seconds: ck.map_or(0.0, |ck| ck.runner.wall_seconds),
             }
         }
         CaseStatus::NotRun => Stand::NotStarted,
@@ -83,19 +77,4 @@ fn case_progress(out: &Path, c: &StudyCase) -> CaseProgress {
         remaining_particle_steps,
         particle_steps_per_second: rate,
     }
-}
-
-/// The simulated time and wall seconds of the newest checkpoint of `c` in `dir` that
-/// reads whole and belongs to the case; unlike a resume, it renames nothing.
-fn newest_checkpoint(dir: &Path, c: &StudyCase) -> Option<(f64, f64)> {
-    [checkpoint::FILE, checkpoint::PREV_FILE]
-        .iter()
-        .filter_map(|name| {
-            let path = dir.join(name);
-            let ck = checkpoint::read(&path).ok()?;
-            checkpoint::check_belongs(&ck, &c.case, &path.display().to_string()).ok()?;
-            Some(ck)
-        })
-        .max_by_key(|ck| ck.solver.progress.step)
-        .map(|ck| (ck.solver.progress.time, ck.runner.wall_seconds))
 }

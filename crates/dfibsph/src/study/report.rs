@@ -6,7 +6,7 @@ use super::reflection::TARGET_KR;
 use super::resolution::ResolutionRow;
 use super::run::{read_manifest, Manifest};
 use super::spec::StudyError;
-use super::table::{fmt_num, read_rows, write_tables, CaseRow};
+use super::table::{fmt_num, fmt_seconds, read_rows, write_tables, CaseRow};
 use crate::analysis::reflection::{BAND_MAX_F_OVER_F0, MIN_SPACING_FRACTION};
 use crate::analysis::waves::LinearWave;
 use crate::figures::vorticity::{plot_vorticity, VorticityOptions};
@@ -327,11 +327,7 @@ fn results_table(rows: &[CaseRow]) -> String {
         for v in [r.cd_peak, r.cl_peak, r.eta_peak] {
             c.push(fmt_num(v));
         }
-        c.push(if r.wall_seconds.is_finite() {
-            format!("{:.0}", r.wall_seconds)
-        } else {
-            String::new()
-        });
+        c.push(fmt_seconds(r.wall_seconds));
         s += &table_row(&c);
     }
     s
@@ -603,13 +599,18 @@ pub fn report_text(
 mod tests {
     use super::*;
 
+    /// A row of case "a" with no values and the given status.
+    fn blank_row(kc: f64, h: f64, status: &str) -> CaseRow {
+        let mut r = crate::study::table::read_row(Path::new("/nonexistent"), "a", kc, h);
+        r.status = status.into();
+        r
+    }
+
     #[test]
     fn spectra_cover_the_highest_peak_the_report_names() {
-        let row = |status: &str, cl_peak: f64| {
-            let mut r = crate::study::table::read_row(Path::new("/nonexistent"), "a", 3.0, 1.0);
-            r.status = status.into();
-            r.cl_peak = cl_peak;
-            r
+        let row = |status: &str, cl_peak: f64| CaseRow {
+            cl_peak,
+            ..blank_row(3.0, 1.0, status)
         };
         let rows = vec![
             row("ok", 2.2),
@@ -636,11 +637,9 @@ mod tests {
     /// cells empty: no "NaN" in the report.
     #[test]
     fn cases_without_values_write_no_nan() {
-        let row = |status: &str, wall: f64| {
-            let mut r = crate::study::table::read_row(Path::new("/nonexistent"), "a", 3.0, 1.0);
-            r.status = status.into();
-            r.wall_seconds = wall;
-            r
+        let row = |status: &str, wall_seconds: f64| CaseRow {
+            wall_seconds,
+            ..blank_row(3.0, 1.0, status)
         };
         let rows = vec![
             row("ok", 120.4),
@@ -662,11 +661,9 @@ mod tests {
 
     #[test]
     fn a_trend_line_breaks_at_a_case_that_did_not_finish() {
-        let row = |h: f64, status: &str, v: f64| {
-            let mut r = crate::study::table::read_row(Path::new("/nonexistent"), "a", 7.0, h);
-            r.status = status.into();
-            r.cl_mean = v;
-            r
+        let row = |h: f64, status: &str, cl_mean: f64| CaseRow {
+            cl_mean,
+            ..blank_row(7.0, h, status)
         };
         let rows = vec![
             row(0.5, "ok", -1.5),

@@ -237,6 +237,15 @@ fn spacing_text(dx: f64) -> String {
     }
 }
 
+/// Seconds for a table: whole seconds, empty when not recorded.
+pub fn fmt_seconds(v: f64) -> String {
+    if v.is_finite() {
+        format!("{v:.0}")
+    } else {
+        String::new()
+    }
+}
+
 /// A number for a table: at most 6 decimals, empty when not available.
 pub fn fmt_num(v: f64) -> String {
     if !v.is_finite() {
