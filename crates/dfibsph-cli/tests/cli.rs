@@ -62,7 +62,7 @@ fn bad_inputs_are_refused_with_one_line() {
     );
     refused(
         &GOOD.replace("reynolds = 100", "reynolds = \"high\""),
-        "bad.toml:",
+        "bad.toml:19: flow.reynolds: invalid type",
     );
     refused("not toml at all [", "bad.toml:");
 }

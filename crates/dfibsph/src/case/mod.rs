@@ -6,6 +6,7 @@
 //! amplitude U = 1 and the reference density rho0 = 1 (docs/method-notes.md, "Units").
 
 mod input;
+mod key_path;
 mod resolve;
 
 pub use input::CaseInput;
@@ -86,24 +87,43 @@ pub fn parse(text: &str, file: &str) -> Result<Case, CaseError> {
     input.resolve()
 }
 
-/// A TOML error as one line: file, line number and toml's own message (its first line).
+/// Parse, validate and resolve case text that the program wrote (a study's case, its
+/// base case merged with the overrides): its line numbers are not the user's, so a
+/// refusal names the key alone.
+pub(crate) fn parse_generated(text: &str) -> Result<Case, CaseError> {
+    let input: CaseInput = toml::from_str(text).map_err(|e| {
+        let key = e.span().and_then(|s| key_path::key_path_at(text, s.start));
+        CaseError::invalid(key.unwrap_or_else(|| "case".into()), first_line(&e))
+    })?;
+    input.resolve()
+}
+
+/// A TOML error as one line: file, line number, the key there (when the text is TOML
+/// and the error is at a key or value) and toml's own message (its first line).
 pub(crate) fn syntax_error(e: &toml::de::Error, text: &str, file: &str) -> CaseError {
-    let line = e
-        .span()
+    let span = e.span();
+    let line = span
+        .as_ref()
         .map(|s| text[..s.start.min(text.len())].matches('\n').count() + 1)
         .unwrap_or(0);
-    let reason = e
-        .message()
-        .lines()
-        .next()
-        .unwrap_or("invalid TOML")
-        .trim()
-        .to_string();
+    let reason = match span.and_then(|s| key_path::key_path_at(text, s.start)) {
+        Some(key) => format!("{key}: {}", first_line(e)),
+        None => first_line(e),
+    };
     CaseError::Syntax {
         file: file.to_string(),
         line,
         reason,
     }
+}
+
+fn first_line(e: &toml::de::Error) -> String {
+    e.message()
+        .lines()
+        .next()
+        .unwrap_or("invalid TOML")
+        .trim()
+        .to_string()
 }
 
 #[cfg(test)]

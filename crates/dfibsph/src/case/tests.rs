@@ -205,9 +205,17 @@ fn unknown_key_is_refused_by_name() {
 }
 
 #[test]
-fn wrong_type_is_refused_with_line() {
+fn wrong_type_is_refused_with_line_and_key() {
     let msg = refusal(&with(&[("dx = 0.1", "dx = \"fine\"")]));
-    assert!(msg.starts_with("test.toml:7:"), "{msg}");
+    assert!(
+        msg.starts_with("test.toml:7: numerics.dx: invalid type: string \"fine\""),
+        "{msg}"
+    );
+    let msg = refusal(&with(&[("dx = 0.1", "dx = 0.1\nspeed = 3")]));
+    assert!(
+        msg.starts_with("test.toml:8: numerics.speed: unknown field `speed`"),
+        "{msg}"
+    );
 }
 
 #[test]

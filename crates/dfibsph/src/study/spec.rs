@@ -507,7 +507,7 @@ fn expand(base: &Table, p: &Point) -> Result<StudyCase, StudyError> {
     let to_case = |t: &Table| -> Result<(String, Case), StudyError> {
         let text =
             toml::to_string(t).map_err(|e| StudyError::invalid("overrides", e.to_string()))?;
-        let case = case::parse(&text, &name).map_err(|source| StudyError::Case {
+        let case = case::parse_generated(&text).map_err(|source| StudyError::Case {
             case: name.clone(),
             source,
         })?;

@@ -505,7 +505,12 @@ fn bad_study_files_are_refused_in_one_line() {
     );
     refused(
         &format!("[study]\nbase_case = \"base.toml\"\n{grid}[overrides.tank]\nwidth = 5\n"),
-        "unknown field `width`",
+        "study case kc1-h0.5: tank.width: unknown field `width`",
+    );
+    // a value of the wrong type: the key, not a line of the case text the study wrote
+    refused(
+        &format!("[study]\nbase_case = \"base.toml\"\n{grid}[overrides.numerics]\ncfl = \"x\"\n"),
+        "study case kc1-h0.5: numerics.cfl: invalid type: string \"x\"",
     );
     // a submergence that puts the body through the bottom
     refused(
