@@ -12,6 +12,7 @@ use dfibsph::case::{self, Case};
 use dfibsph::checkpoint;
 use dfibsph::runner::{self, Progress, RunError, RunOptions};
 use dfibsph::solver::Solver;
+use dfibsph::study::reflection::RowWindow;
 use indicatif::{ProgressBar, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -92,6 +93,14 @@ enum Command {
         /// Analyse the last P periods (default: the case's analysis periods).
         #[arg(long, value_name = "P")]
         periods: Option<f64>,
+        /// End the window at time T (default: the end of the records): a window that
+        /// closes before anything reflected at the layers is back at the gauges measures
+        /// the floor of the separation.
+        #[arg(long, value_name = "T")]
+        until: Option<f64>,
+        /// Use only the gauges at most D from the body.
+        #[arg(long, value_name = "D")]
+        within: Option<f64>,
     },
     /// Write the summary.json of finished runs again from their records, by this
     /// version's analysis (after it changed); the runs' own statistics are kept.
@@ -258,7 +267,17 @@ fn main() -> ExitCode {
             run,
             harmonic,
             periods,
-        } => gauge_rows(&run, harmonic as usize, periods),
+            until,
+            within,
+        } => gauge_rows(
+            &run,
+            harmonic as usize,
+            RowWindow {
+                periods,
+                until,
+                within,
+            },
+        ),
         Command::Summarise { runs } => summarise_again(&runs),
         Command::Bench {
             dx,
@@ -827,12 +846,12 @@ fn summarise_again(runs: &[PathBuf]) -> ExitCode {
 }
 
 /// `dfibsph gauges`: print each side's gauges and fits.
-fn gauge_rows(run: &Path, harmonic: usize, periods: Option<f64>) -> ExitCode {
+fn gauge_rows(run: &Path, harmonic: usize, span: RowWindow) -> ExitCode {
     use dfibsph::study::reflection::read_gauge_rows;
     if let Err(code) = require_run_files(run, &["case.resolved.toml", "gauges.csv"]) {
         return code;
     }
-    let rows = match read_gauge_rows(run, harmonic, periods) {
+    let rows = match read_gauge_rows(run, harmonic, span) {
         Ok(r) => r,
         Err(e) => {
             eprintln!("error: {e}");

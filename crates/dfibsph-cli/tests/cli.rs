@@ -275,6 +275,82 @@ fn gauges_fits_a_row_and_refuses_a_side_without_three() {
     assert_eq!(out.status.code(), Some(2));
 }
 
+/// `gauges --until T --within D` fits what the records cut by hand give: gauges.csv
+/// up to t = T and, in it and in case.resolved.toml, only the gauges at most D from the
+/// body (the row at KC = 7 in the tank twice as long, 2 periods ending at the last sample
+/// up to t = 29, the 18 gauges a side within 60 D). Every line but the first, which names the directory, is
+/// the same. A window past the records' end, a distance that is not positive and a
+/// distance that leaves fewer than three gauges on a side are refused with one line.
+#[test]
+fn gauges_until_and_within_fit_the_records_cut_by_hand() {
+    let row = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../docs/study/tank-check-kc7-double-row"
+    );
+    let far = |name: &str| {
+        let n = name.trim_matches('"');
+        n.strip_prefix("left_")
+            .or(n.strip_prefix("right_"))
+            .and_then(|d| d.parse::<u32>().ok())
+            .is_some_and(|d| d > 60)
+    };
+    let dir = temp("gauges-cut");
+    let case = std::fs::read_to_string(format!("{row}/case.resolved.toml")).unwrap();
+    let mut tables: Vec<&str> = case.split("[[gauges]]").collect();
+    tables.retain(|t| {
+        !t.lines()
+            .any(|l| l.strip_prefix("name = ").is_some_and(far))
+    });
+    std::fs::write(dir.join("case.resolved.toml"), tables.join("[[gauges]]")).unwrap();
+    let csv = std::fs::read_to_string(format!("{row}/gauges.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let keep: Vec<usize> = (0..header.len()).filter(|&i| !far(header[i])).collect();
+    let pick = |cells: Vec<&str>| keep.iter().map(|&i| cells[i]).collect::<Vec<_>>().join(",");
+    let mut cut = vec![pick(header.clone())];
+    let mut until = String::new();
+    for line in lines {
+        let cells: Vec<&str> = line.split(',').collect();
+        if cells[0].parse::<f64>().unwrap() <= 29.0 {
+            until = cells[0].to_string();
+            cut.push(pick(cells));
+        }
+    }
+    std::fs::write(dir.join("gauges.csv"), cut.join("\n") + "\n").unwrap();
+    let by_hand = dfibsph()
+        .arg("gauges")
+        .arg(&dir)
+        .args(["--periods", "2"])
+        .output()
+        .unwrap();
+    assert_success(&by_hand);
+    let args = ["--periods", "2", "--until", &until, "--within", "60"];
+    let by_options = dfibsph().args(["gauges", row]).args(args).output().unwrap();
+    assert_success(&by_options);
+    let body = |o: &std::process::Output| {
+        let text = String::from_utf8(o.stdout.clone()).unwrap();
+        let rest = text.split_once('\n').unwrap().1.to_string();
+        let first = |d: &str| rest.lines().any(|l| l.split_whitespace().next() == Some(d));
+        assert!(first("60.0") && !first("65.0"), "{text}");
+        rest
+    };
+    assert_eq!(body(&by_hand), body(&by_options));
+    for (args, why) in [
+        (["--until", "70.5"], "until: 70.5 is not within the records"),
+        (["--within", "0"], "within: must be a positive distance"),
+        (
+            ["--within", "5"],
+            "fewer than three gauges on the left of the body within 5",
+        ),
+    ] {
+        let out = dfibsph().args(["gauges", row]).args(args).output().unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert_eq!(err.trim().lines().count(), 1, "{err}");
+        assert!(err.contains(why), "{err}");
+    }
+}
+
 /// `summarise` on a committed grid case writes its summary.json again, the same bytes
 /// (the committed one was written by this analysis): the lift peak of kc7-h1 read below
 /// the sound of the water column, at 1.94 f0 where the sound's 17.5 f0 was the largest.

@@ -63,6 +63,8 @@ pub struct RunGeometry {
     pub amplitude: f64,
     /// Interval of the VTU snapshots (`run.snapshot_every`; NaN if absent).
     pub snapshot_every: f64,
+    /// Kinematic viscosity (`derived.nu`).
+    pub nu: f64,
 }
 
 /// Read [`RunGeometry`] from `RUN/case.resolved.toml`.
@@ -95,6 +97,7 @@ pub fn read_geometry(run_dir: &Path) -> Result<RunGeometry, PostError> {
         free_surface: d.free_surface,
         amplitude: d.amplitude,
         snapshot_every: case.run.snapshot_every,
+        nu: d.nu,
     })
 }
 

@@ -597,6 +597,7 @@ mod tests {
             free_surface,
             amplitude: 0.8,
             snapshot_every: 1.25,
+            nu: 0.01,
         }
     }
 

@@ -12,6 +12,12 @@ pub const LINEAR_R2: f64 = 0.9;
 /// A spectral peak is resolved only over an analysis window of at least this many
 /// periods (bins f0/4 apart or closer, so f0 and 2 f0 are four bins apart).
 pub const MIN_SPECTRAL_PERIODS: f64 = 4.0;
+/// Vortex shedding is resolved only where the Stokes layer of the body's oscillation,
+/// sqrt(2 nu / omega), where its vorticity forms and separates, spans at least this
+/// many particle spacings. At KC = 3 the resolution study still sees the lift move at
+/// 1.5 spacings (dx = 0.0667 D: C_l mean +0.049 from 0.1 D); the paper's dx = 0.04 D
+/// gives 2.4.
+pub const MIN_STOKES_LAYER_SPACINGS: f64 = 2.0;
 
 /// The verdict on one finding.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -22,8 +28,9 @@ pub enum Verdict {
     /// The runs cannot decide it: a spectral finding with an analysis window shorter
     /// than [`MIN_SPECTRAL_PERIODS`], a trend with a point of its line not finished, or
     /// a trend that no pair breaks by more than the period-to-period scatter while some
-    /// pair lies within it ([`SCATTER_SIGMAS`]), or a count of checks whose verdict the
-    /// checks within the scatter could tip.
+    /// pair lies within it ([`SCATTER_SIGMAS`]), a count of checks whose verdict the
+    /// checks within the scatter could tip, or vortex shedding where the Stokes layer
+    /// spans fewer than [`MIN_STOKES_LAYER_SPACINGS`] particle spacings.
     NotResolved,
     /// No finished case bears on it.
     NoData,
@@ -89,6 +96,9 @@ enum Needs {
     Spectral(fn(&CaseRow) -> bool),
     /// Trends along lines of constant key: every case of each line finished.
     Lines(fn(&CaseRow) -> f64, &'static str),
+    /// The vortices of the finished cases this selects: a Stokes layer of at least
+    /// [`MIN_STOKES_LAYER_SPACINGS`] particle spacings.
+    StokesLayer(fn(&CaseRow) -> bool),
     Nothing,
 }
 
@@ -106,8 +116,15 @@ fn needs() -> [Needs; 11] {
         Lines(kc, "KC"),
         Lines(kc, "KC"),
         Lines(hd, "H/D"),
-        Nothing,
+        StokesLayer(|r| r.keulegan_carpenter == 3.0),
     ]
+}
+
+/// The Stokes layer of the body's oscillation, sqrt(2 nu / omega), over the particle
+/// spacing (NaN where the row does not know them).
+pub fn stokes_layer_spacings(r: &CaseRow) -> f64 {
+    let omega = 2.0 * std::f64::consts::PI / r.period;
+    (2.0 * r.nu / omega).sqrt() / r.dx
 }
 
 /// Why the runs cannot decide a finding (None if they can): every row of the study
@@ -142,6 +159,32 @@ fn unresolved(rows: &[CaseRow], needs: Needs) -> Option<String> {
                 format!(
                     "a trend needs every case of its line finished: {}",
                     open.join("; ")
+                )
+            })
+        }
+        Needs::StokesLayer(select) => {
+            let coarse: Vec<String> = rows
+                .iter()
+                .filter(|r| r.ok() && select(r))
+                .filter(|r| {
+                    let n = stokes_layer_spacings(r);
+                    n.is_nan() || n < MIN_STOKES_LAYER_SPACINGS
+                })
+                .map(|r| {
+                    format!(
+                        "{} (sqrt(2 nu / omega) = {:.3} D, {:.2} dx)",
+                        r.name,
+                        stokes_layer_spacings(r) * r.dx / r.diameter,
+                        stokes_layer_spacings(r)
+                    )
+                })
+                .collect();
+            (!coarse.is_empty()).then(|| {
+                format!(
+                    "vortex shedding needs the Stokes layer, where the vorticity forms and \
+                     separates, to span at least {MIN_STOKES_LAYER_SPACINGS} particle \
+                     spacings: {}",
+                    coarse.join(", ")
                 )
             })
         }
@@ -604,8 +647,8 @@ fn f11(rows: &[&CaseRow]) -> (Verdict, String) {
         })
         .collect();
     let s = format!(
-        "vortex shedding is judged from the vorticity figures; spectral evidence at KC = 3 \
-         (the paper pairs no shedding, H/D >= 1, with a transverse-force peak at f0, item 2, \
+        "the vorticity at four phases is in figures/cases/NAME-vorticity.png; spectral \
+         evidence at KC = 3 (the paper pairs no shedding, H/D >= 1, with a transverse-force peak at f0, item 2, \
          and the vortex street at H/D = 0.5 with 2 f0, item 3): {}",
         parts.join("; ")
     );
@@ -653,6 +696,34 @@ mod tests {
         assert_eq!(verdict(&other, 4).0, Verdict::NotResolved);
         // the in-line force of item 1 at f0 in every case, one window short
         assert_eq!(verdict(&other, 1).0, Verdict::NotResolved);
+    }
+
+    /// Vortex shedding at KC = 3 (item 11), period 3, nu = 0.01: the Stokes layer is
+    /// sqrt(2 nu / omega) = sqrt(0.03 / pi) = 0.0977 D. At dx = 0.167 D that is 0.585 dx:
+    /// "not resolved"; at dx = 0.04 D it is 2.44 dx: judged from the figures. A KC = 10
+    /// case at a coarse spacing does not touch it.
+    #[test]
+    fn vortex_shedding_with_an_unresolved_stokes_layer_is_not_resolved() {
+        let case = |kc: f64, dx: f64| {
+            let mut r = row(kc, 0.5, 5.0, 2.0, 1.0);
+            (r.dx, r.period, r.nu, r.diameter) = (dx, 3.0, 0.01, 1.0);
+            r
+        };
+        let delta = (0.03 / std::f64::consts::PI).sqrt();
+        let r = case(3.0, 0.167);
+        assert!((stokes_layer_spacings(&r) - delta / 0.167).abs() < 1e-12);
+        let (v, e) = verdict(&[r], 11);
+        assert_eq!(v, Verdict::NotResolved, "{e}");
+        assert!(
+            e.contains("kc3-h0.5 (sqrt(2 nu / omega) = 0.098 D, 0.59 dx)"),
+            "{e}"
+        );
+        let fine = [case(3.0, 0.04), case(10.0, 0.2)];
+        assert_eq!(verdict(&fine, 11).0, Verdict::FromFigures);
+        // a row that does not know its spacing cannot resolve it
+        let mut unknown = case(3.0, 0.04);
+        unknown.nu = f64::NAN;
+        assert_eq!(verdict(&[unknown], 11).0, Verdict::NotResolved);
     }
 
     /// C_l rms along KC = 7 rising with H/D (item 5 fails) where the middle case has not

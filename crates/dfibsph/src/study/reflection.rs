@@ -182,15 +182,27 @@ pub struct GaugeRows {
     pub sides: Vec<(&'static str, RowFits)>,
 }
 
+/// Which samples and gauges [`read_gauge_rows`] fits.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct RowWindow {
+    /// The last `periods` periods (default: the case's analysis periods) ...
+    pub periods: Option<f64>,
+    /// ... ending at this time (default: the end of the records), so that a window can
+    /// close before anything reflected at the layers is back at the gauges.
+    pub until: Option<f64>,
+    /// Only the gauges at most this far from the body (default: all of them).
+    pub within: Option<f64>,
+}
+
 /// The gauges on each side of the body of the finished run in `run_dir` (every gauge of
 /// its `case.resolved.toml` but one at the first body's x, at its distance from that
-/// x), fitted at `harmonic` times the forcing frequency over the last `periods`
-/// periods of `gauges.csv` (default: the case's analysis periods). An error names what
-/// is missing: a body, a free surface, three gauges on a side.
+/// x), fitted at `harmonic` times the forcing frequency over the window of `gauges.csv`
+/// that `span` picks. An error names what is missing (a body, a free surface, three
+/// gauges on a side) or the option that is out of range.
 pub fn read_gauge_rows(
     run_dir: &Path,
     harmonic: usize,
-    periods: Option<f64>,
+    span: RowWindow,
 ) -> Result<GaugeRows, String> {
     let file = run_dir.join("case.resolved.toml");
     let case = crate::case::read_resolved(&file).map_err(|e| e.to_string())?;
@@ -198,9 +210,13 @@ pub fn read_gauge_rows(
     if harmonic == 0 {
         return Err("harmonic: must be at least 1".into());
     }
-    let periods = periods.unwrap_or(case.run.analysis_periods);
+    let periods = span.periods.unwrap_or(case.run.analysis_periods);
     if !(periods.is_finite() && periods > 0.0) {
         return Err(format!("periods: must be positive, not {periods}"));
+    }
+    let within = span.within.unwrap_or(f64::INFINITY);
+    if within.is_nan() || within <= 0.0 {
+        return Err(format!("within: must be a positive distance, not {within}"));
     }
     let body_x = case
         .bodies
@@ -216,12 +232,22 @@ pub fn read_gauge_rows(
         ));
     };
     let rec = read_gauges(&run_dir.join(GAUGES_FILE), &case).map_err(|e| e.to_string())?;
-    let t_end = rec.gauge_t.last().copied().unwrap_or(f64::NAN);
-    let w = window(&rec.gauge_t, t_end - (periods + 1e-9) * d.period, t_end);
+    let last = rec.gauge_t.last().copied().unwrap_or(f64::NAN);
+    let t_end = span.until.unwrap_or(last);
+    if t_end.is_nan() || t_end > last + 1e-9 {
+        return Err(format!(
+            "until: {t_end} is not within the records, which end at t = {last}"
+        ));
+    }
+    let w = window(
+        &rec.gauge_t,
+        t_end - (periods + 1e-9) * d.period,
+        t_end + 1e-9,
+    );
     let t = &rec.gauge_t[w.clone()];
     if t.len() < 2 {
         return Err(format!(
-            "{}: no samples in the last {periods} periods",
+            "{}: no samples in the {periods} periods up to t = {t_end}",
             GAUGES_FILE
         ));
     }
@@ -232,7 +258,10 @@ pub fn read_gauge_rows(
             .gauges
             .iter()
             .zip(&rec.gauge_eta)
-            .filter(|(gauge, _)| sign * (gauge.x - body_x) > 1e-9)
+            .filter(|(gauge, _)| {
+                let distance = sign * (gauge.x - body_x);
+                distance > 1e-9 && distance <= within + 1e-9
+            })
             .map(|(gauge, eta)| RowGauge {
                 distance: sign * (gauge.x - body_x),
                 amplitude: complex_amplitude(t, &eta[w.clone()], wave.omega),
@@ -240,7 +269,10 @@ pub fn read_gauge_rows(
             .collect();
         if gauges.len() < 3 {
             return Err(format!(
-                "{file}: fewer than three gauges on the {side} of the body"
+                "{file}: fewer than three gauges on the {side} of the body{}",
+                span.within
+                    .map(|d| format!(" within {d} of it"))
+                    .unwrap_or_default()
             ));
         }
         sides.push((side, fit_row(gauges, wave.k, k_bound)));

@@ -42,6 +42,8 @@ pub struct CaseRow {
     pub body_center: [f64; 2],
     pub diameter: f64,
     pub water_depth: f64,
+    /// Kinematic viscosity, for the Stokes layer of the body's oscillation.
+    pub nu: f64,
     /// The reflection on each side ([`super::reflection`]; empty without gauge pairs).
     pub reflection: Vec<SideReflection>,
     pub run_dir: PathBuf,
@@ -107,6 +109,7 @@ pub fn read_row(out: &Path, name: &str, kc: f64, h: f64) -> CaseRow {
         body_center: [f64::NAN; 2],
         diameter: f64::NAN,
         water_depth: f64::NAN,
+        nu: f64::NAN,
         reflection: Vec::new(),
         run_dir: dir.clone(),
     };
@@ -118,6 +121,7 @@ pub fn read_row(out: &Path, name: &str, kc: f64, h: f64) -> CaseRow {
         row.water_depth = g.water_depth;
         row.body_center = g.body_center;
         row.diameter = g.diameter;
+        row.nu = g.nu;
     }
     if let Ok(reason) = std::fs::read_to_string(dir.join("failure.txt")) {
         row.status = format!("failed: {}", reason.trim());
