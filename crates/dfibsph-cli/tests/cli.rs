@@ -278,8 +278,8 @@ fn gauges_fits_a_row_and_refuses_a_side_without_three() {
 /// `gauges --until T --within D` fits what the records cut by hand give: gauges.csv
 /// up to t = T and, in it and in case.resolved.toml, only the gauges at most D from the
 /// body (the row at KC = 7 in the tank twice as long, 2 periods ending at the last sample
-/// up to t = 29, the 18 gauges a side within 60 D). Every line but the first, which names the directory, is
-/// the same. A window past the records' end, a distance that is not positive and a
+/// up to t = 29, the 18 gauges a side within 60 D). Every line but the first, which names
+/// the directory, is the same. A window past the records' end, a distance that is not positive and a
 /// distance that leaves fewer than three gauges on a side are refused with one line.
 #[test]
 fn gauges_until_and_within_fit_the_records_cut_by_hand() {
