@@ -166,17 +166,15 @@ fn unresolved(rows: &[CaseRow], needs: Needs) -> Option<String> {
             let coarse: Vec<String> = rows
                 .iter()
                 .filter(|r| r.ok() && select(r))
-                .filter(|r| {
+                .filter_map(|r| {
                     let n = stokes_layer_spacings(r);
-                    n.is_nan() || n < MIN_STOKES_LAYER_SPACINGS
-                })
-                .map(|r| {
-                    format!(
-                        "{} (sqrt(2 nu / omega) = {:.3} D, {:.2} dx)",
-                        r.name,
-                        stokes_layer_spacings(r) * r.dx / r.diameter,
-                        stokes_layer_spacings(r)
-                    )
+                    (n.is_nan() || n < MIN_STOKES_LAYER_SPACINGS).then(|| {
+                        let thickness = n * r.dx / r.diameter;
+                        format!(
+                            "{} (sqrt(2 nu / omega) = {thickness:.3} D, {n:.2} dx)",
+                            r.name
+                        )
+                    })
                 })
                 .collect();
             (!coarse.is_empty()).then(|| {
@@ -648,8 +646,9 @@ fn f11(rows: &[&CaseRow]) -> (Verdict, String) {
         .collect();
     let s = format!(
         "the vorticity at four phases is in figures/cases/NAME-vorticity.png; spectral \
-         evidence at KC = 3 (the paper pairs no shedding, H/D >= 1, with a transverse-force peak at f0, item 2, \
-         and the vortex street at H/D = 0.5 with 2 f0, item 3): {}",
+         evidence at KC = 3 (the paper pairs no shedding, H/D >= 1, with a \
+         transverse-force peak at f0, item 2, and the vortex street at H/D = 0.5 with \
+         2 f0, item 3): {}",
         parts.join("; ")
     );
     (Verdict::FromFigures, s)
