@@ -51,11 +51,12 @@ struct GridSection {
 
 /// `[layout]`: the tank, damping layers and gauges sized per KC from the linear
 /// wavelength L of the forcing frequency (docs/study-format.md, "`[layout]`").
-#[derive(Debug, Clone, Copy, Deserialize)]
+#[derive(Debug, Clone, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Layout {
-    /// Width of each damping layer, in wavelengths.
-    pub damping_wavelengths: f64,
+    /// Width of each damping layer, in wavelengths: one for every KC, or one per
+    /// `grid.keulegan_carpenter` value, in its order.
+    pub damping_wavelengths: PerKc,
     /// The layers' relaxation rate at the wall, in units of the forcing's angular
     /// frequency (`tank.damping_rate = damping_rate x 2 pi / T`); None: the paper's
     /// factor per step.
@@ -78,6 +79,35 @@ pub struct Layout {
     /// length lies between the outer gauges and the layers.
     #[serde(default = "default_factor")]
     pub length_factor: f64,
+}
+
+/// A `[layout]` value given once for every KC or once per KC of the grid.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(
+    untagged,
+    expecting = "a number, or an array of numbers with one per grid.keulegan_carpenter value"
+)]
+pub enum PerKc {
+    One(f64),
+    Each(Vec<f64>),
+}
+
+impl PerKc {
+    /// The value at the `i`-th KC of the grid.
+    pub fn at(&self, i: usize) -> f64 {
+        match self {
+            PerKc::One(v) => *v,
+            PerKc::Each(v) => v[i],
+        }
+    }
+
+    /// Every value given.
+    fn values(&self) -> &[f64] {
+        match self {
+            PerKc::One(v) => std::slice::from_ref(v),
+            PerKc::Each(v) => v,
+        }
+    }
 }
 
 fn default_spacing() -> f64 {
@@ -113,21 +143,38 @@ pub struct TankPlan {
 }
 
 impl Layout {
-    /// Refuse values that cannot make a tank (one line naming the key).
-    fn check(&self) -> Result<(), StudyError> {
+    /// Refuse values that cannot make a tank for a grid of `kc_count` KC values (one
+    /// line naming the key).
+    fn check(&self, kc_count: usize) -> Result<(), StudyError> {
+        if let PerKc::Each(v) = &self.damping_wavelengths {
+            if v.len() != kc_count {
+                return Err(StudyError::invalid(
+                    "layout.damping_wavelengths",
+                    format!(
+                        "has {} values for the {kc_count} of grid.keulegan_carpenter: give one per KC, or one number for all",
+                        v.len()
+                    ),
+                ));
+            }
+        }
+        let widths = self
+            .damping_wavelengths
+            .values()
+            .iter()
+            .map(|&w| ("layout.damping_wavelengths", w));
         let given_rate = self.damping_rate.map(|r| ("layout.damping_rate", r));
         let given_middle = self
             .middle_gauge_wavelengths
             .map(|m| ("layout.middle_gauge_wavelengths", m));
         let positive = [
-            ("layout.damping_wavelengths", self.damping_wavelengths),
             ("layout.gauge_offset", self.gauge_offset),
             (
                 "layout.gauge_spacing_wavelengths",
                 self.gauge_spacing_wavelengths,
             ),
         ];
-        for (key, v) in positive.into_iter().chain(given_rate).chain(given_middle) {
+        let given = positive.into_iter().chain(widths);
+        for (key, v) in given.chain(given_rate).chain(given_middle) {
             if !(v.is_finite() && v > 0.0) {
                 return Err(StudyError::invalid(
                     key,
@@ -177,9 +224,10 @@ impl Layout {
         Ok(())
     }
 
-    /// The plan for a case whose forcing has this `wavelength`.
-    pub fn plan(&self, wavelength: f64) -> TankPlan {
-        let damping_length = self.damping_wavelengths * wavelength;
+    /// The plan for the case at the `kc_index`-th KC of the grid, whose forcing has
+    /// this `wavelength`.
+    pub fn plan(&self, kc_index: usize, wavelength: f64) -> TankPlan {
+        let damping_length = self.damping_wavelengths.at(kc_index) * wavelength;
         let inner = self.gauge_offset;
         let outer = inner + self.gauge_spacing_wavelengths * wavelength;
         let middle = self
@@ -338,7 +386,7 @@ pub fn parse(text: &str, file: &str, dir: &Path, dx: Option<f64>) -> Result<Stud
         merge(&mut base, o);
     }
     if let Some(l) = &input.layout {
-        l.check()?;
+        l.check(input.grid.keulegan_carpenter.len())?;
         if input
             .overrides
             .as_ref()
@@ -369,11 +417,12 @@ pub fn parse(text: &str, file: &str, dir: &Path, dx: Option<f64>) -> Result<Stud
     }
     let name = s.name.clone().unwrap_or_else(|| "study".into());
     let mut cases = Vec::new();
-    for &kc in &input.grid.keulegan_carpenter {
+    for (kc_index, &kc) in input.grid.keulegan_carpenter.iter().enumerate() {
         for &h in &input.grid.submergence {
             let point = Point {
                 study: &name,
                 kc,
+                kc_index,
                 submergence: h,
                 dx,
                 samples,
@@ -465,6 +514,8 @@ pub fn merge(base: &mut Table, over: &Table) {
 struct Point<'a> {
     study: &'a str,
     kc: f64,
+    /// Where `kc` stands in `grid.keulegan_carpenter`.
+    kc_index: usize,
     submergence: f64,
     dx: Option<f64>,
     samples: f64,
@@ -515,7 +566,7 @@ fn expand(base: &Table, p: &Point) -> Result<StudyCase, StudyError> {
     };
     let (mut text, mut case) = to_case(&t)?;
     if let Some(layout) = p.layout {
-        apply_layout(&mut t, layout, &case, p.kc)?;
+        apply_layout(&mut t, layout, &case, p)?;
         (text, case) = to_case(&t)?;
     }
     Ok(StudyCase {
@@ -540,11 +591,12 @@ pub fn forcing_wavelength(case: &Case) -> Option<f64> {
 
 /// Size the tank, the damping layers, the body's x and the gauges of `t` by `layout`,
 /// from the wavelength of the case it resolved to without them.
-fn apply_layout(t: &mut Table, layout: &Layout, case: &Case, kc: f64) -> Result<(), StudyError> {
+fn apply_layout(t: &mut Table, layout: &Layout, case: &Case, p: &Point) -> Result<(), StudyError> {
     let wavelength = forcing_wavelength(case).ok_or_else(|| {
         StudyError::invalid("layout", "needs a case with gravity and a free surface")
     })?;
-    let plan = layout.plan(wavelength);
+    let kc = p.kc;
+    let plan = layout.plan(p.kc_index, wavelength);
     let reach = case.derived.amplitude + 0.5 * case.derived.reference_length;
     if plan.inner <= reach {
         return Err(StudyError::invalid(

@@ -139,14 +139,20 @@ fn paper_study_expands_to_the_paper_grid() {
         let top = case.bodies[0].center[1] + 0.5;
         assert!((7.0 - top - c.submergence).abs() < 1e-12);
         assert_eq!(case.numerics.dx, 0.04);
-        // [layout]: layers 1.5 L wide, gauges 7 D, 7 D + L/10 and 7 D + L/4 either side,
-        // 2 D to the layer, the body in the middle; L from omega^2 = g k tanh(k h)
+        // [layout]: layers 1.5 L wide at KC = 3 and 3 L at KC = 7 and 10, gauges 7 D,
+        // 7 D + L/10 and 7 D + L/4 either side, 2 D to the layer, the body in the
+        // middle; L from omega^2 = g k tanh(k h)
         let l = LinearWave::of_period(t, 1.0 / 0.35f64.powi(2), 7.0)
             .unwrap()
             .wavelength;
-        let half = 7.0 + 0.25 * l + 2.0 + 1.5 * l;
+        let width = if c.keulegan_carpenter == 3.0 {
+            1.5
+        } else {
+            3.0
+        };
+        let half = 7.0 + 0.25 * l + 2.0 + width * l;
         assert!((case.tank.length - 2.0 * half).abs() < 1e-9, "{}", c.name);
-        assert!((case.tank.damping_length - 1.5 * l).abs() < 1e-9);
+        assert!((case.tank.damping_length - width * l).abs() < 1e-9);
         let x0 = case.bodies[0].center[0];
         assert!((x0 - half).abs() < 1e-9);
         let at: Vec<(&str, f64)> = case
@@ -175,7 +181,8 @@ fn paper_study_expands_to_the_paper_grid() {
         .iter()
         .map(|&k| s.cases[k].case.tank.length)
         .collect();
-    assert!((lengths[0] - 58.88).abs() < 0.01 && (lengths[2] - 267.59).abs() < 0.01);
+    assert!((lengths[0] - 58.88).abs() < 0.01);
+    assert!((lengths[1] - 322.20).abs() < 0.01 && (lengths[2] - 481.52).abs() < 0.01);
     let s = study::load(path, Some(0.1)).unwrap();
     assert!(s.cases.iter().all(|c| c.case.numerics.dx == 0.1));
 }
@@ -275,7 +282,45 @@ fn layout_sizes_the_tank_and_refuses_bad_values() {
         .cases
         .iter()
         .all(|c| c.case.tank.damping_rate == Some(1.5)));
+    // one layer width per KC, in the grid's order: 1 L at KC = 3, 2 L at KC = 10, the
+    // tank longer by the difference on each side and the gauges where one width puts them
+    let per_kc = load(&study_text(
+        "damping_wavelengths = [1, 2]
+gauge_offset = 5",
+        "",
+    ))
+    .unwrap();
+    for ((a, b), width) in one.cases.iter().zip(&per_kc.cases).zip([1.0, 2.0]) {
+        let (a, b) = (&a.case, &b.case);
+        let l = LinearWave::of_period(b.derived.period, 1.0 / 0.35f64.powi(2), 7.0)
+            .unwrap()
+            .wavelength;
+        assert!((b.tank.damping_length - width * l).abs() < 1e-9);
+        let extra = 2.0 * (width - 1.0) * l;
+        assert!((b.tank.length - a.tank.length - extra).abs() < 1e-9);
+        let x0 = |c: &dfibsph::case::Case| c.bodies[0].center[0];
+        for (ga, gb) in a.gauges.iter().zip(&b.gauges) {
+            assert!(((gb.x - x0(b)) - (ga.x - x0(a))).abs() < 1e-9);
+        }
+    }
     let bad = [
+        (
+            "damping_wavelengths = [1, 2, 3]
+gauge_offset = 5",
+            "",
+            "layout.damping_wavelengths",
+        ),
+        (
+            "damping_wavelengths = [1, -2]
+gauge_offset = 5",
+            "",
+            "layout.damping_wavelengths",
+        ),
+        (
+            "damping_wavelengths = \"wide\"\ngauge_offset = 5",
+            "",
+            "one per grid.keulegan_carpenter value",
+        ),
         (
             "damping_wavelengths = 0\ngauge_offset = 5",
             "",
