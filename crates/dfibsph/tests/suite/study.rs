@@ -285,8 +285,7 @@ fn layout_sizes_the_tank_and_refuses_bad_values() {
     // one layer width per KC, in the grid's order: 1 L at KC = 3, 2 L at KC = 10, the
     // tank longer by the difference on each side and the gauges where one width puts them
     let per_kc = load(&study_text(
-        "damping_wavelengths = [1, 2]
-gauge_offset = 5",
+        "damping_wavelengths = [1, 2]\ngauge_offset = 5",
         "",
     ))
     .unwrap();
@@ -305,14 +304,12 @@ gauge_offset = 5",
     }
     let bad = [
         (
-            "damping_wavelengths = [1, 2, 3]
-gauge_offset = 5",
+            "damping_wavelengths = [1, 2, 3]\ngauge_offset = 5",
             "",
             "layout.damping_wavelengths",
         ),
         (
-            "damping_wavelengths = [1, -2]
-gauge_offset = 5",
+            "damping_wavelengths = [1, -2]\ngauge_offset = 5",
             "",
             "layout.damping_wavelengths",
         ),
