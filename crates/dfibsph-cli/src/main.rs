@@ -412,6 +412,12 @@ fn run(
         case.case.name,
         out.display()
     );
+    if case.run.settle_time > 0.0 {
+        eprintln!(
+            "settling: from t = -{} to 0 the bodies rest and every fluid velocity relaxes at {} per unit time (run.settle_time, run.settle_rate)",
+            case.run.settle_time, case.run.settle_rate
+        );
+    }
     let describe = |p: &Progress| {
         format!(
             "t = {:.4}/{:.4}  step {}  dt = {:.3e}  {:.3e} particle-steps/s  ETA {}",
@@ -441,7 +447,8 @@ fn run(
         }
         match &bar {
             Some(b) => {
-                b.set_position((1000.0 * p.time / p.end_time) as u64);
+                let done = (p.time - p.start_time) / (p.end_time - p.start_time);
+                b.set_position((1000.0 * done) as u64);
                 b.set_message(describe(p));
             }
             None => {

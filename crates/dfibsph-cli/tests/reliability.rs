@@ -456,3 +456,56 @@ fn corrupted_truncated_and_foreign_checkpoints_are_refused() {
     assert!(!err.contains("panicked"), "{err}");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// A run that lets the liquid settle first (`run.settle_time`) starts its clock at
+/// -settle_time, holds the body at rest until t = 0, records from t = 0 on, and an
+/// interruption while it settles leaves a checkpoint (t < 0) from which `--resume`
+/// gives the bytes of a run never interrupted.
+#[test]
+fn a_run_interrupted_while_settling_resumes_identically_and_records_from_t_zero() {
+    use dfibsph::runner::{self, RunError, RunOptions};
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    use std::sync::Arc;
+    let text = CASE.replace(
+        "checkpoint_every = 0.04",
+        "checkpoint_every = 0.04\nsettle_time = 0.1\nsettle_rate = 4",
+    );
+    let case = dfibsph::case::parse(&text, "settling").unwrap();
+    let (d, _) = workdir("settling", &text);
+    let whole = d.join("whole");
+    runner::run(&case, &RunOptions::new(&whole), |_| {}).unwrap();
+    let forces = std::fs::read_to_string(whole.join("forces.csv")).unwrap();
+    let first_row = forces.lines().nth(1).unwrap();
+    let first_t: f64 = first_row.split(',').nth(1).unwrap().parse().unwrap();
+    let dt = case.derived.dt_estimate;
+    assert!(
+        (0.0..1.5 * dt).contains(&first_t),
+        "first record at t = {first_t}"
+    );
+
+    let parted = d.join("parted");
+    let stop = Arc::new(AtomicUsize::new(0));
+    let mut opts = RunOptions::new(&parted);
+    opts.stop = Some(Arc::clone(&stop));
+    opts.progress_seconds = 0.0;
+    let halfway = -0.5 * case.run.settle_time;
+    let stopped = runner::run(&case, &opts, |p| {
+        if p.time > halfway {
+            stop.store(130, Ordering::SeqCst);
+        }
+    });
+    let Err(RunError::Interrupted { time, .. }) = stopped else {
+        panic!("the run was not interrupted: {stopped:?}");
+    };
+    assert!(time < 0.0, "interrupted at t = {time}, after settling");
+    let ck = checkpoint::read(&parted.join(checkpoint::FILE)).unwrap();
+    assert!(ck.solver.progress.time < 0.0);
+    for b in &ck.solver.progress.body_samples {
+        assert_eq!(b.velocity.length(), 0.0, "a body moved while settling");
+    }
+    let mut opts = RunOptions::new(&parted);
+    opts.resume = true;
+    runner::run(&case, &opts, |_| {}).unwrap();
+    assert_same_outputs(&outputs(&whole), &outputs(&parted), "settling");
+    let _ = std::fs::remove_dir_all(&d);
+}

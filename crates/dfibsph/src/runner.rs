@@ -60,6 +60,9 @@ fn io_err(path: &Path) -> impl FnOnce(std::io::Error) -> RunError + '_ {
 #[derive(Clone, Copy, Debug)]
 pub struct Progress {
     pub time: f64,
+    /// The time the run started from: 0, or -run.settle_time for a run that lets the
+    /// liquid settle first.
+    pub start_time: f64,
     pub end_time: f64,
     pub step: u64,
     pub dt: f64,
@@ -73,10 +76,11 @@ pub struct Progress {
 impl Progress {
     /// Estimated wall seconds to the end at the rate so far.
     pub fn eta_seconds(&self) -> f64 {
-        if self.time <= 0.0 {
+        let done = self.time - self.start_time;
+        if done <= 0.0 {
             return f64::NAN;
         }
-        self.wall_seconds * (self.end_time - self.time) / self.time
+        self.wall_seconds * (self.end_time - self.time) / done
     }
 }
 
@@ -211,10 +215,14 @@ impl<'a> RunState<'a> {
             wall_before: 0.0,
             started,
         };
-        sample(case, &st.solver, &mut st.rec, &mut st.next_sample);
-        if case.run.snapshot_every > 0.0 && st.next_snapshot <= 0.0 {
-            snapshot(&st.solver, out, &mut st.pvd)?;
-            st.next_snapshot += case.run.snapshot_every;
+        // a run that settles first starts before t = 0: its records begin at the first
+        // step at or after t = 0 (`observe`)
+        if st.solver.progress.time >= 0.0 {
+            sample(case, &st.solver, &mut st.rec, &mut st.next_sample);
+            if case.run.snapshot_every > 0.0 && st.next_snapshot <= 0.0 {
+                snapshot(&st.solver, out, &mut st.pvd)?;
+                st.next_snapshot += case.run.snapshot_every;
+            }
         }
         Ok(st)
     }
@@ -433,6 +441,7 @@ impl<'a> RunState<'a> {
         let wall = self.wall_seconds();
         Progress {
             time: self.solver.progress.time,
+            start_time: crate::setup::start_time(self.case),
             end_time: self.case.run.end_time,
             step: self.solver.progress.step,
             dt: self.solver.progress.last_dt.map(|d| d.dt).unwrap_or(0.0),
@@ -519,7 +528,7 @@ const RECENT_EVERY: u64 = 20;
 /// The first checkpoint time of a fresh run (never, with `checkpoint_every` = 0).
 fn first_checkpoint_time(case: &Case) -> f64 {
     match case.run.checkpoint_every {
-        e if e > 0.0 => e,
+        e if e > 0.0 => crate::setup::start_time(case) + e,
         _ => f64::INFINITY,
     }
 }

@@ -53,6 +53,13 @@ pub fn bodies(case: &Case) -> Vec<Body> {
         .collect()
 }
 
+/// The time the run starts from: -run.settle_time, so that the liquid settles before the
+/// bodies start at t = 0 (`Solver`, docs/method-notes.md, "Settling").
+pub fn start_time(case: &Case) -> f64 {
+    // 0.0 - 0.0 is +0.0, where -(0.0) would write "-0.0" into the records
+    0.0 - case.run.settle_time
+}
+
 /// Hydrostatic density at height y under a free surface at y_s (rho0 = 1):
 /// rho = 1 + g (y_s - y) / c0^2, and 1 where there is no gravity or above y_s.
 pub fn hydrostatic_density(y: f64, y_surface: f64, g: f64, c0: f64) -> f64 {
@@ -127,7 +134,7 @@ pub fn initial_state(case: &Case) -> Initial {
     // body-fitted particles, moving with the body from t = 0
     let ys = case.tank.water_depth;
     for (body, fill) in bodies.iter().zip(&fills) {
-        let u0 = body.motion.velocity(0.0);
+        let u0 = body.velocity(start_time(case));
         for f in fill {
             let x = body.origin + f.offset;
             let rho = hydrostatic_density(x.y, ys, g, c0);

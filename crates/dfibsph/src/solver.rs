@@ -170,6 +170,10 @@ pub struct Solver {
     pub scheme: Scheme,
     pub rule: TimeStepRule,
     pub damping: Vec<DampingLayer>,
+    /// The case's layers and a relaxation of every fluid velocity at `run.settle_rate`
+    /// (`DampingLayer::everywhere`): the layers of the steps before t = 0, while the
+    /// liquid settles with the bodies at rest.
+    settling: Vec<DampingLayer>,
     pub period: DVec2,
     pub density_band: [f64; 2],
     background_pressure: f64,
@@ -226,12 +230,18 @@ impl Solver {
         };
         let grid =
             CellGrid::with_period(init.domain.0, init.domain.1, kernel.support(), init.period);
+        let mut settling = init.damping.clone();
+        settling.push(DampingLayer::everywhere(case.run.settle_rate));
         let mut s = Solver {
-            progress: Progress::default(),
+            progress: Progress {
+                time: setup::start_time(case),
+                ..Progress::default()
+            },
             bodies: init.bodies,
             scheme,
             rule,
             damping: init.damping,
+            settling,
             period: init.period,
             density_band: case.numerics.density_ratio_band,
             background_pressure: case.numerics.background_pressure,
@@ -244,7 +254,7 @@ impl Solver {
             observed: OnceLock::new(),
         };
         let mut particles = init.particles;
-        let bodies = kinematics(&s.bodies, 0.0);
+        let bodies = kinematics(&s.bodies, s.progress.time);
         assign_volume_of_solid(&mut particles, &bodies, s.forcing);
         s.backend.reserve(particles.len(), bodies.len())?;
         s.backend.upload(particles, &bodies, true);
@@ -319,11 +329,7 @@ impl Solver {
         let dt = ts.dt;
         let t0 = self.progress.time;
         let t_new = t0 + dt;
-        let u_s: Vec<DVec2> = self
-            .bodies
-            .iter()
-            .map(|b| b.motion.velocity(t_new))
-            .collect();
+        let u_s: Vec<DVec2> = self.bodies.iter().map(|b| b.velocity(t_new)).collect();
         let dx_s: Vec<DVec2> = self
             .bodies
             .iter()
@@ -349,11 +355,14 @@ impl Solver {
         self.progress.step += 1;
         self.progress.last_dt = Some(ts);
         self.progress.body_samples = self.sample_bodies(&forces);
-        // 6: damping layers, escaped particles; volume of solid at the new body positions
+        // 6: damping layers (and the settling relaxation before t = 0), escaped
+        // particles; volume of solid at the new body positions
         let bodies = kinematics(&self.bodies, t_new);
-        let (left, captured) = self
-            .backend
-            .after_step(&self.damping, dt, &bodies, self.forcing);
+        let layers = match t0 < 0.0 {
+            true => &self.settling,
+            false => &self.damping,
+        };
+        let (left, captured) = self.backend.after_step(layers, dt, &bodies, self.forcing);
         self.progress.left_domain += left;
         self.progress.captured += captured;
         // 7: rates at the new state for the next step
@@ -369,10 +378,10 @@ impl Solver {
             .iter()
             .zip(forces)
             .map(|(b, f)| {
-                let a = b.motion.acceleration(t);
+                let a = b.acceleration(t);
                 BodySample {
                     centre: b.centre(t),
-                    velocity: b.motion.velocity(t),
+                    velocity: b.velocity(t),
                     acceleration: a,
                     force: *f,
                     f: f.force(a),

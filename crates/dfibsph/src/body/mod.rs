@@ -23,17 +23,37 @@ pub struct Body {
 }
 
 impl Body {
-    /// Reference point at time t.
+    /// Reference point at time t. A prescribed motion starts at t = 0: before it (while
+    /// the liquid settles, `run.settle_time`) the body rests at its origin.
     pub fn centre(&self, t: f64) -> DVec2 {
-        self.origin + self.motion.displacement(t)
+        match t < 0.0 {
+            true => self.origin,
+            false => self.origin + self.motion.displacement(t),
+        }
+    }
+
+    /// Velocity at time t (zero before t = 0).
+    pub fn velocity(&self, t: f64) -> DVec2 {
+        match t < 0.0 {
+            true => DVec2::ZERO,
+            false => self.motion.velocity(t),
+        }
+    }
+
+    /// Acceleration at time t (zero before t = 0).
+    pub fn acceleration(&self, t: f64) -> DVec2 {
+        match t < 0.0 {
+            true => DVec2::ZERO,
+            false => self.motion.acceleration(t),
+        }
     }
 
     /// The body at time t as plain data.
     pub fn kinematics(&self, t: f64) -> BodyKinematics {
         BodyKinematics {
             centre: self.centre(t),
-            velocity: self.motion.velocity(t),
-            acceleration: self.motion.acceleration(t),
+            velocity: self.velocity(t),
+            acceleration: self.acceleration(t),
             outline: self.shape.plain(),
         }
     }

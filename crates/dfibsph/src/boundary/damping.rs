@@ -66,6 +66,18 @@ impl DampingLayer {
         ]
     }
 
+    /// A relaxation du/dt = -r u of every fluid particle, wherever it is: a layer whose
+    /// inner edge and wall both lie below any coordinate (s > 1 everywhere, where the
+    /// profile is 1). Used while the liquid settles (`Solver::settle`).
+    pub fn everywhere(rate: f64) -> DampingLayer {
+        DampingLayer {
+            axis: 0,
+            inner: -3.0e30,
+            wall: -1.0e30,
+            strength: Strength::Rate(rate),
+        }
+    }
+
     /// The factor a step of length `dt` applies to the velocity of a fluid particle at
     /// `x` (its coordinate along the layer's axis); 1 outside the layer.
     #[inline]
@@ -207,6 +219,15 @@ mod tests {
         assert_eq!(p.v[0], glam::DVec2::ONE);
         assert_eq!(p.v[1], glam::DVec2::ONE * decay(high.s(8.9)));
         assert!(p.v[1].x < 0.5);
+    }
+
+    #[test]
+    fn the_layer_everywhere_relaxes_every_coordinate_at_its_rate() {
+        let l = DampingLayer::everywhere(2.5);
+        for x in [-1.0e6, -3.0, 0.0, 0.7, 749.1, 1.0e9] {
+            let f = l.factor(x, 4e-3);
+            assert!((f - (-2.5f64 * 4e-3).exp()).abs() < 1e-16, "{x}: {f}");
+        }
     }
 
     #[test]

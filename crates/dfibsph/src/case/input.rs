@@ -135,6 +135,8 @@ pub struct RunSection {
     pub snapshot_start: Option<f64>,
     pub analysis_periods: Option<f64>,
     pub checkpoint_every: Option<f64>,
+    pub settle_time: Option<f64>,
+    pub settle_rate: Option<f64>,
 }
 
 #[derive(Debug, Clone, Default, Deserialize)]

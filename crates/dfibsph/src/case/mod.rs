@@ -13,7 +13,7 @@ pub use input::CaseInput;
 pub use resolve::{
     memory_warning, BodyMotion, Case, GaugeSpec, LineProbeSpec, ResolvedBody, ResolvedNumerics,
     ResolvedRun, ResolvedTank, BYTES_PER_PARTICLE, DEFAULT_DENSITY_RATIO_BAND,
-    DEFAULT_KERNEL_CORRECTION,
+    DEFAULT_KERNEL_CORRECTION, DEFAULT_SETTLE_RATE,
 };
 
 use std::path::Path;

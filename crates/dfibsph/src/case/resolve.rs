@@ -127,6 +127,17 @@ pub struct ResolvedRun {
     pub analysis_periods: f64,
     /// Simulated time between checkpoints; 0: none.
     pub checkpoint_every: f64,
+    /// Time the liquid settles before t = 0, the bodies held at rest and every fluid
+    /// velocity relaxed at `settle_rate` (`Solver::settle`); 0: none (the paper's start).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub settle_time: f64,
+    /// Relaxation rate of the fluid velocities while settling, per unit time.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub settle_rate: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 #[derive(Debug, Clone, Serialize, Deserialize)]
@@ -305,7 +316,7 @@ impl CaseInput {
                 amplitude: scales.amplitude,
                 dt_viscous,
                 dt_estimate,
-                steps_estimate: (run.end_time / dt_estimate).ceil(),
+                steps_estimate: ((run.end_time + run.settle_time) / dt_estimate).ceil(),
                 particles_estimate,
                 memory_estimate_bytes: particles_estimate as f64 * BYTES_PER_PARTICLE,
             },
@@ -516,6 +527,13 @@ pub const DEFAULT_KERNEL_CORRECTION: crate::equations::correction::CorrectionMod
 /// lets impacts through and stops a density that has halved or doubled
 /// (docs/method-notes.md, "Stability guard and particles leaving").
 pub const DEFAULT_DENSITY_RATIO_BAND: [f64; 2] = [0.5, 2.0];
+
+/// The fluid velocities' relaxation rate while the liquid settles (`run.settle_rate`), per
+/// unit time: below twice the angular frequency of the waves the liquid's initial
+/// adjustment sends out at depth 7 D (omega > 0.25 for wavelengths up to about 250 D), so
+/// that they ring down as e^(-r t / 2) rather than creep back (docs/method-notes.md,
+/// "Settling before the start").
+pub const DEFAULT_SETTLE_RATE: f64 = 0.5;
 
 /// `[tank]` and `[[fluid_blocks]]`: the tank, the liquid's blocks, and whether the
 /// liquid has a free surface.
@@ -852,6 +870,7 @@ fn resolve_run(run: &RunSection, period: f64) -> Result<ResolvedRun, CaseError> 
             format!("must be >= 0 (0: no checkpoints), got {checkpoint_every}"),
         );
     }
+    let (settle_time, settle_rate) = resolve_settling(run)?;
     Ok(ResolvedRun {
         end_time,
         periods,
@@ -860,7 +879,32 @@ fn resolve_run(run: &RunSection, period: f64) -> Result<ResolvedRun, CaseError> 
         snapshot_start,
         analysis_periods,
         checkpoint_every,
+        settle_time,
+        settle_rate,
     })
+}
+
+/// `run.settle_time` (>= 0, default 0) and `run.settle_rate` (> 0, default
+/// [`DEFAULT_SETTLE_RATE`], given only with a settle time).
+fn resolve_settling(run: &RunSection) -> Result<(f64, f64), CaseError> {
+    let time = run.settle_time.unwrap_or(0.0);
+    if !time.is_finite() || time < 0.0 {
+        return err(
+            "run.settle_time",
+            format!("must be >= 0 (0: no settling), got {time}"),
+        );
+    }
+    if time == 0.0 {
+        return match run.settle_rate {
+            Some(_) => err("run.settle_rate", "needs run.settle_time > 0".to_string()),
+            None => Ok((0.0, 0.0)),
+        };
+    }
+    let rate = positive(
+        "run.settle_rate",
+        run.settle_rate.unwrap_or(DEFAULT_SETTLE_RATE),
+    )?;
+    Ok((time, rate))
 }
 
 /// `[[gauges]]`: free-surface elevation gauges.

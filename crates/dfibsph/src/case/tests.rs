@@ -516,3 +516,36 @@ fn damping_rate_must_be_positive_and_needs_layers() {
     // without it the layers keep the paper's factor per step
     assert_eq!(parse(&with(&[]), "t.toml").unwrap().tank.damping_rate, None);
 }
+
+#[test]
+fn settling_is_off_unless_asked_for_and_its_keys_are_checked() {
+    let c = parse(BASE, "test.toml").unwrap();
+    assert_eq!((c.run.settle_time, c.run.settle_rate), (0.0, 0.0));
+    assert!(!c.resolved_text().contains("settle"));
+    let c = parse(&format!("{BASE}[run]\nsettle_time = 5\n"), "test.toml").unwrap();
+    assert_eq!(
+        (c.run.settle_time, c.run.settle_rate),
+        (5.0, DEFAULT_SETTLE_RATE)
+    );
+    let steps = (c.run.end_time + 5.0) / c.derived.dt_estimate;
+    assert_eq!(c.derived.steps_estimate, steps.ceil());
+    let again = parse(&c.resolved_text(), "case.resolved.toml").unwrap();
+    assert_eq!(
+        (again.run.settle_time, again.run.settle_rate),
+        (5.0, DEFAULT_SETTLE_RATE)
+    );
+    for (extra, key) in [
+        ("settle_time = -1", "run.settle_time:"),
+        (
+            "settle_rate = 2",
+            "run.settle_rate: needs run.settle_time > 0",
+        ),
+        (
+            "settle_time = 5\nsettle_rate = 0",
+            "run.settle_rate: must be positive",
+        ),
+    ] {
+        let msg = refusal(&format!("{BASE}[run]\n{extra}\n"));
+        assert!(msg.contains(key), "{msg}");
+    }
+}

@@ -67,7 +67,10 @@ fn case_progress(out: &Path, c: &StudyCase) -> CaseProgress {
     };
     let remaining_particle_steps = match &stand {
         Stand::Finished { .. } | Stand::Failed(_) => 0.0,
-        Stand::Partway { time: Some(t), .. } => whole * (1.0 - t / end_time).clamp(0.0, 1.0),
+        Stand::Partway { time: Some(t), .. } => {
+            let start = crate::setup::start_time(&c.case);
+            whole * (1.0 - (t - start) / (end_time - start)).clamp(0.0, 1.0)
+        }
         _ => whole,
     };
     CaseProgress {

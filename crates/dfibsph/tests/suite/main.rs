@@ -10,6 +10,7 @@ mod divergence;
 mod hydrostatic;
 mod oscillating_cylinder;
 mod outputs;
+mod settling;
 mod sound_in_the_column;
 mod study;
 mod tank_at_rest;
