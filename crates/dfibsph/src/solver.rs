@@ -170,10 +170,9 @@ pub struct Solver {
     pub scheme: Scheme,
     pub rule: TimeStepRule,
     pub damping: Vec<DampingLayer>,
-    /// The case's layers and a relaxation of every fluid velocity at `run.settle_rate`
-    /// (`DampingLayer::everywhere`): the layers of the steps before t = 0, while the
-    /// liquid settles with the bodies at rest.
-    settling: Vec<DampingLayer>,
+    /// `run.settle_rate`: on the steps before t = 0, while the liquid settles with the
+    /// bodies at rest, every fluid velocity relaxes at this rate besides the layers.
+    settle_rate: f64,
     pub period: DVec2,
     pub density_band: [f64; 2],
     background_pressure: f64,
@@ -230,8 +229,6 @@ impl Solver {
         };
         let grid =
             CellGrid::with_period(init.domain.0, init.domain.1, kernel.support(), init.period);
-        let mut settling = init.damping.clone();
-        settling.push(DampingLayer::everywhere(case.run.settle_rate));
         let mut s = Solver {
             progress: Progress {
                 time: setup::start_time(case),
@@ -241,7 +238,7 @@ impl Solver {
             scheme,
             rule,
             damping: init.damping,
-            settling,
+            settle_rate: case.run.settle_rate,
             period: init.period,
             density_band: case.numerics.density_ratio_band,
             background_pressure: case.numerics.background_pressure,
@@ -358,8 +355,13 @@ impl Solver {
         // 6: damping layers (and the settling relaxation before t = 0), escaped
         // particles; volume of solid at the new body positions
         let bodies = kinematics(&self.bodies, t_new);
+        let settling: Vec<DampingLayer>;
         let layers = match t0 < 0.0 {
-            true => &self.settling,
+            true => {
+                let everywhere = DampingLayer::everywhere(self.settle_rate);
+                settling = self.damping.iter().copied().chain([everywhere]).collect();
+                &settling
+            }
             false => &self.damping,
         };
         let (left, captured) = self.backend.after_step(layers, dt, &bodies, self.forcing);
