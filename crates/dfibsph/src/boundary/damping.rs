@@ -68,7 +68,7 @@ impl DampingLayer {
 
     /// A relaxation du/dt = -r u of every fluid particle, wherever it is: a layer whose
     /// inner edge and wall both lie below any coordinate (s > 1 everywhere, where the
-    /// profile is 1). Used while the liquid settles (`Solver::settle`).
+    /// profile is 1). Used while the liquid settles (`Solver::step_with`).
     pub fn everywhere(rate: f64) -> DampingLayer {
         DampingLayer {
             axis: 0,

@@ -128,7 +128,7 @@ pub struct ResolvedRun {
     /// Simulated time between checkpoints; 0: none.
     pub checkpoint_every: f64,
     /// Time the liquid settles before t = 0, the bodies held at rest and every fluid
-    /// velocity relaxed at `settle_rate` (`Solver::settle`); 0: none (the paper's start).
+    /// velocity relaxed at `settle_rate` (`Solver::step_with`); 0: none (the paper's start).
     #[serde(default, skip_serializing_if = "is_zero")]
     pub settle_time: f64,
     /// Relaxation rate of the fluid velocities while settling, per unit time.
@@ -1248,6 +1248,8 @@ fn resolve_ramp(
 ) -> Result<f64, CaseError> {
     const DEFAULT_RAMP_PERIODS: f64 = 0.5;
     match (motion, value) {
+        // 0 is what a fixed body's case.resolved.toml holds, so it reads back
+        (BodyMotion::Fixed, Some(v)) if v == 0.0 => Ok(0.0),
         (BodyMotion::Fixed, Some(_)) => err(
             key("ramp_periods"),
             "applies only to motion = \"oscillate\"",
