@@ -1249,7 +1249,7 @@ fn resolve_ramp(
     const DEFAULT_RAMP_PERIODS: f64 = 0.5;
     match (motion, value) {
         // 0 is what a fixed body's case.resolved.toml holds, so it reads back
-        (BodyMotion::Fixed, Some(v)) if v == 0.0 => Ok(0.0),
+        (BodyMotion::Fixed, Some(0.0)) => Ok(0.0),
         (BodyMotion::Fixed, Some(_)) => err(
             key("ramp_periods"),
             "applies only to motion = \"oscillate\"",
