@@ -54,7 +54,7 @@ pub fn bodies(case: &Case) -> Vec<Body> {
 }
 
 /// The time the run starts from: -run.settle_time, so that the liquid settles before the
-/// bodies start at t = 0 (`Solver`, docs/method-notes.md, "Settling").
+/// bodies start at t = 0 (`Solver`, docs/method-notes.md, "Settling before the start").
 pub fn start_time(case: &Case) -> f64 {
     // 0.0 - 0.0 is +0.0, where -(0.0) would write "-0.0" into the records
     0.0 - case.run.settle_time

@@ -23,29 +23,25 @@ pub struct Body {
 }
 
 impl Body {
-    /// Reference point at time t. A prescribed motion starts at t = 0: before it (while
-    /// the liquid settles, `run.settle_time`) the body rests at its origin.
+    /// The motion, from t = 0 on: before it (while the liquid settles, `run.settle_time`)
+    /// the body rests at its origin.
+    fn moving(&self, t: f64) -> Option<&dyn Motion> {
+        (t >= 0.0).then_some(&*self.motion)
+    }
+
+    /// Reference point at time t.
     pub fn centre(&self, t: f64) -> DVec2 {
-        match t < 0.0 {
-            true => self.origin,
-            false => self.origin + self.motion.displacement(t),
-        }
+        self.origin + self.moving(t).map_or(DVec2::ZERO, |m| m.displacement(t))
     }
 
     /// Velocity at time t (zero before t = 0).
     pub fn velocity(&self, t: f64) -> DVec2 {
-        match t < 0.0 {
-            true => DVec2::ZERO,
-            false => self.motion.velocity(t),
-        }
+        self.moving(t).map_or(DVec2::ZERO, |m| m.velocity(t))
     }
 
     /// Acceleration at time t (zero before t = 0).
     pub fn acceleration(&self, t: f64) -> DVec2 {
-        match t < 0.0 {
-            true => DVec2::ZERO,
-            false => self.motion.acceleration(t),
-        }
+        self.moving(t).map_or(DVec2::ZERO, |m| m.acceleration(t))
     }
 
     /// The body at time t as plain data.

@@ -530,7 +530,7 @@ pub const DEFAULT_DENSITY_RATIO_BAND: [f64; 2] = [0.5, 2.0];
 
 /// The fluid velocities' relaxation rate while the liquid settles (`run.settle_rate`), per
 /// unit time: below twice the angular frequency of the waves the liquid's initial
-/// adjustment sends out at depth 7 D (omega > 0.25 for wavelengths up to about 250 D), so
+/// adjustment sends out at depth 7 D (omega > 0.25 for wavelengths up to about 190 D), so
 /// that they ring down as e^(-r t / 2) rather than creep back (docs/method-notes.md,
 /// "Settling before the start").
 pub const DEFAULT_SETTLE_RATE: f64 = 0.5;
