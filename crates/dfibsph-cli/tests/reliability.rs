@@ -509,3 +509,57 @@ fn a_run_interrupted_while_settling_resumes_identically_and_records_from_t_zero(
     assert_same_outputs(&outputs(&whole), &outputs(&parted), "settling");
     let _ = std::fs::remove_dir_all(&d);
 }
+
+/// A finished run is lengthened by `--resume` with its case's end put later: the
+/// records continue from the final checkpoint to the bytes of a run of the longer case
+/// from the start (the snapshot the shorter run wrote at its end stays in the series).
+/// Any other change to the case, or an earlier end, is still refused (exit 2).
+#[test]
+fn a_finished_run_lengthened_with_resume_matches_a_run_of_the_longer_case() {
+    let (d, short) = workdir("lengthen", CASE);
+    let longer_text = CASE.replace("end_time = 0.4", "end_time = 0.6");
+    let longer = d.join("longer.toml");
+    std::fs::write(&longer, &longer_text).unwrap();
+    let (whole, lengthened) = (d.join("whole"), d.join("lengthened"));
+    run_to_end(&longer, &whole, 2, false);
+    run_to_end(&short, &lengthened, 1, false);
+    let o = run_to_end(&longer, &lengthened, 2, true);
+    let said = String::from_utf8_lossy(&o.stderr);
+    assert!(said.contains("resuming from"), "{said}");
+    let records = |out: &Path| -> Outputs {
+        outputs(out)
+            .into_iter()
+            .filter(|(n, _)| !n.starts_with("vtk/"))
+            .collect()
+    };
+    assert_same_outputs(&records(&whole), &records(&lengthened), "lengthened");
+    let pvd = std::fs::read_to_string(lengthened.join("vtk/particles.pvd")).unwrap();
+    let whole_pvd = std::fs::read_to_string(whole.join("vtk/particles.pvd")).unwrap();
+    assert_eq!(
+        pvd.matches("<DataSet").count(),
+        whole_pvd.matches("<DataSet").count() + 1,
+        "the shorter run's last snapshot"
+    );
+
+    for (what, text) in [
+        (
+            "an earlier end",
+            CASE.replace("end_time = 0.4", "end_time = 0.3"),
+        ),
+        (
+            "another key",
+            longer_text.replace("froude = 0.5", "froude = 0.45"),
+        ),
+    ] {
+        let out = d.join("refused");
+        let _ = std::fs::remove_dir_all(&out);
+        run_to_end(&short, &out, 2, false);
+        let other = d.join("other.toml");
+        std::fs::write(&other, text).unwrap();
+        let o = run_cmd(&other, &out, 2, true).output().unwrap();
+        let said = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{what}: {said}");
+        assert!(said.contains("different case"), "{what}: {said}");
+    }
+    let _ = std::fs::remove_dir_all(&d);
+}

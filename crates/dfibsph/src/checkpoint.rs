@@ -189,8 +189,26 @@ pub fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
     decode(&bytes, &name)
 }
 
-/// Refuse a checkpoint of another program version or another case.
-pub fn check_belongs(ck: &Checkpoint, case: &Case, path: &str) -> Result<(), CheckpointError> {
+/// Refuse a checkpoint of another program version or another case. A checkpoint of
+/// the case in `dir`'s `case.resolved.toml` also belongs to a case that lengthens that
+/// run ([`lengthens`]).
+pub fn check_belongs(
+    ck: &Checkpoint,
+    case: &Case,
+    dir: &Path,
+    path: &str,
+) -> Result<(), CheckpointError> {
+    check_version_and_case(ck, case, path, || lengthens(ck, case, dir))
+}
+
+/// Refuse a checkpoint of another program version, or of another case unless
+/// `lengthened` says the case lengthens the checkpoint's run.
+fn check_version_and_case(
+    ck: &Checkpoint,
+    case: &Case,
+    path: &str,
+    lengthened: impl FnOnce() -> bool,
+) -> Result<(), CheckpointError> {
     let version = env!("CARGO_PKG_VERSION");
     if ck.program_version != version {
         return Err(CheckpointError::Version {
@@ -200,7 +218,7 @@ pub fn check_belongs(ck: &Checkpoint, case: &Case, path: &str) -> Result<(), Che
         });
     }
     let fp = fingerprint(case);
-    if ck.case_fingerprint != fp {
+    if ck.case_fingerprint != fp && !lengthened() {
         return Err(CheckpointError::OtherCase {
             path: path.to_string(),
             found: ck.case_name.clone(),
@@ -210,6 +228,37 @@ pub fn check_belongs(ck: &Checkpoint, case: &Case, path: &str) -> Result<(), Che
         });
     }
     Ok(())
+}
+
+/// Whether `case` lengthens the run in `dir` that wrote `ck`: the directory's
+/// `case.resolved.toml` is the case of the checkpoint, `case` differs from it only in
+/// where the run ends (run.periods, run.end_time, run.analysis_periods, and what is
+/// derived from them: the step estimate and the default run.snapshot_start), and it
+/// ends no earlier. Nothing of a step depends on the end (the last step is not
+/// shortened to meet it), so the lengthened run continues with the steps, and the
+/// records, of a run of `case` from the start; its snapshots keep the schedule the
+/// checkpoint holds.
+pub fn lengthens(ck: &Checkpoint, case: &Case, dir: &Path) -> bool {
+    let Ok(text) = std::fs::read_to_string(dir.join("case.resolved.toml")) else {
+        return false;
+    };
+    let Ok(before) = crate::case::parse(&text, "case.resolved.toml") else {
+        return false;
+    };
+    fingerprint(&before) == ck.case_fingerprint
+        && case.run.end_time >= before.run.end_time
+        && fingerprint(&without_end(&before)) == fingerprint(&without_end(case))
+}
+
+/// The case with where it ends left out.
+fn without_end(case: &Case) -> Case {
+    let mut c = case.clone();
+    c.run.end_time = 0.0;
+    c.run.periods = 0.0;
+    c.run.analysis_periods = 0.0;
+    c.run.snapshot_start = 0.0;
+    c.derived.steps_estimate = 0.0;
+    c
 }
 
 /// Write a checkpoint into `dir` as `checkpoint.bin`, keeping the one before as
@@ -229,16 +278,17 @@ pub struct Found {
     pub skipped: Vec<CheckpointError>,
 }
 
-/// The newest checkpoint of `case` in `dir` that reads whole and belongs to the case,
-/// for a look at how far a run got: unlike [`find_latest`] it renames nothing and
-/// reports nothing.
+/// The newest checkpoint of `case` in `dir` that reads whole and belongs to the case
+/// itself (not to a shorter run it lengthens: a study does not lengthen its cases), for
+/// a look at how far a run got: unlike [`find_latest`] it renames nothing and reports
+/// nothing.
 pub fn newest_readable(dir: &Path, case: &Case) -> Option<Checkpoint> {
     [FILE, PREV_FILE]
         .iter()
         .filter_map(|name| {
             let path = dir.join(name);
             let ck = read(&path).ok()?;
-            check_belongs(&ck, case, &path.display().to_string()).ok()?;
+            check_version_and_case(&ck, case, &path.display().to_string(), || false).ok()?;
             Some(ck)
         })
         .max_by_key(|ck| ck.solver.progress.step)
@@ -270,7 +320,7 @@ pub fn find_latest(dir: &Path, case: &Case) -> Result<Option<Found>, CheckpointE
                 continue;
             }
         };
-        if let Err(e) = check_belongs(&ck, case, &path.display().to_string()) {
+        if let Err(e) = check_belongs(&ck, case, dir, &path.display().to_string()) {
             foreign.push(e);
             continue;
         }
@@ -403,6 +453,38 @@ mod tests {
         c.run.checkpoint_every = 1.0;
         assert_eq!(fingerprint(&this), fingerprint(&c));
         assert_ne!(fingerprint(&this), fingerprint(&other));
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn a_case_that_only_ends_later_lengthens_the_run_of_its_directory() {
+        let dir = std::env::temp_dir().join(format!("dfibsph-lengthen-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let this = quick_case("");
+        let ck = of_case(&this, 9, env!("CARGO_PKG_VERSION"));
+        let mut later = this.clone();
+        later.run.end_time *= 2.0;
+        later.run.analysis_periods *= 2.0;
+        later.derived.steps_estimate *= 2.0;
+        later.run.snapshot_start = later.run.end_time - later.derived.period;
+        // without the directory's case.resolved.toml nothing says what the run was
+        assert!(!lengthens(&ck, &later, &dir));
+        std::fs::write(dir.join("case.resolved.toml"), this.resolved_text()).unwrap();
+        assert!(lengthens(&ck, &later, &dir));
+        let p = dir.join(FILE).display().to_string();
+        assert!(check_belongs(&ck, &later, &dir, &p).is_ok());
+        let mut earlier = this.clone();
+        earlier.run.end_time *= 0.5;
+        assert!(!lengthens(&ck, &earlier, &dir));
+        let mut other = later.clone();
+        other.numerics.delta += 0.1;
+        assert!(!lengthens(&ck, &other, &dir));
+        let e = check_belongs(&ck, &other, &dir, &p).unwrap_err();
+        assert!(e.to_string().contains("different case"), "{e}");
+        // the study's look at how far a run got does not lengthen
+        std::fs::write(dir.join(FILE), encode(&ck)).unwrap();
+        assert!(newest_readable(&dir, &later).is_none());
+        assert!(newest_readable(&dir, &this).is_some());
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

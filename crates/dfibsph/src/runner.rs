@@ -149,13 +149,14 @@ pub fn run_from(
     mut progress: impl FnMut(&Progress),
 ) -> Result<Summary, RunError> {
     let out = &opts.out_dir;
+    if let Some(ck) = &start {
+        // before case.resolved.toml is written anew: a lengthened run is told by it
+        let path = out.join(checkpoint::FILE).display().to_string();
+        checkpoint::check_belongs(ck, case, out, &path).map_err(RunError::Checkpoint)?;
+    }
     prepare_out_dir(case, out)?;
     let mut st = match start {
-        Some(ck) => {
-            let path = out.join(checkpoint::FILE).display().to_string();
-            checkpoint::check_belongs(&ck, case, &path).map_err(RunError::Checkpoint)?;
-            RunState::resume(case, out, ck, opts.backend)?
-        }
+        Some(ck) => RunState::resume(case, out, ck, opts.backend)?,
         None => RunState::fresh(case, out, opts.backend)?,
     };
     st.advance(opts, &mut progress)?;
