@@ -210,6 +210,57 @@ fn gauges_fits_waves_that_decay_along_the_row() {
     }
 }
 
+/// K_r at the fitted k of each side's fits from d_min 12-18 D, as `gauges --within 60`
+/// prints them for the run in `docs/study/NAME` (over its analysis window).
+fn reflection_12_to_18(name: &str) -> [Vec<f64>; 2] {
+    let dir = format!("{}/../../docs/study/{name}", env!("CARGO_MANIFEST_DIR"));
+    let out = dfibsph()
+        .args(["gauges", &dir, "--within", "60"])
+        .output()
+        .unwrap();
+    assert_success(&out);
+    let text = String::from_utf8(out.stdout).unwrap();
+    let (left, right) = text.split_once("\nright:").expect(&text);
+    let fits = |side: &str| -> Vec<f64> {
+        let table = side.split("with a decay in space").next().unwrap();
+        table
+            .lines()
+            .filter_map(|l| {
+                let v: Vec<f64> = l
+                    .split_whitespace()
+                    .map(|w| w.parse::<f64>())
+                    .collect::<Result<_, _>>()
+                    .ok()?;
+                (v.len() == 7 && (12.0..=18.0).contains(&v[0])).then(|| v[4])
+            })
+            .collect()
+    };
+    [fits(left), fits(right)]
+}
+
+/// The shipped KC = 10 run in the 3 L tank with the water settled first reads K_r at f0
+/// within 5 % on both sides over its last five periods (docs/study/README.md, "What sets
+/// the floor at KC = 10": 0.030-0.048 and 0.030-0.043); the same tank unsettled reads
+/// more than 7 % on each side.
+#[test]
+fn the_settled_kc10_tank_reflects_within_5_percent_over_the_last_five_periods() {
+    for (side, k) in ["left", "right"]
+        .iter()
+        .zip(reflection_12_to_18("tank-check-kc10-settled"))
+    {
+        assert_eq!(k.len(), 4, "{side}: {k:?}");
+        assert!(
+            k.iter().all(|&r| (0.02..=0.05).contains(&r)),
+            "{side}: {k:?}"
+        );
+    }
+    for (side, k) in ["left", "right"].iter().zip(reflection_12_to_18(
+        "tank-check-kc10-double-row-wide-layers",
+    )) {
+        assert!(k.iter().all(|&r| r > 0.07), "unsettled {side}: {k:?}");
+    }
+}
+
 /// `gauges` on the shipped row of gauges at KC = 3 (20 a side) gives the fits that
 /// docs/study/README.md quotes: from 2 D on the left, K_r 0.035 at the fitted k 0.906
 /// of linear theory's with 0.23 % of the energy left, 0.070 at linear theory's k; at
