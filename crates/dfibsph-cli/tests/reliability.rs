@@ -541,6 +541,9 @@ fn a_finished_run_lengthened_with_resume_matches_a_run_of_the_longer_case() {
         "the shorter run's last snapshot"
     );
 
+    // a refused resume leaves the directory as it was: one shorter run serves both
+    let out = d.join("refused");
+    run_to_end(&short, &out, 2, false);
     for (what, text) in [
         (
             "an earlier end",
@@ -551,9 +554,6 @@ fn a_finished_run_lengthened_with_resume_matches_a_run_of_the_longer_case() {
             longer_text.replace("froude = 0.5", "froude = 0.45"),
         ),
     ] {
-        let out = d.join("refused");
-        let _ = std::fs::remove_dir_all(&out);
-        run_to_end(&short, &out, 2, false);
         let other = d.join("other.toml");
         std::fs::write(&other, text).unwrap();
         let o = run_cmd(&other, &out, 2, true).output().unwrap();

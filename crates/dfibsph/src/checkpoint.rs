@@ -189,25 +189,14 @@ pub fn read(path: &Path) -> Result<Checkpoint, CheckpointError> {
     decode(&bytes, &name)
 }
 
-/// Refuse a checkpoint of another program version or another case. A checkpoint of
-/// the case in `dir`'s `case.resolved.toml` also belongs to a case that lengthens that
-/// run ([`lengthens`]).
+/// Refuse a checkpoint of another program version or another case. With
+/// `lengthening_in`, a checkpoint of the case in that directory's `case.resolved.toml`
+/// also belongs to a case that lengthens the run ([`lengthens`]).
 pub fn check_belongs(
     ck: &Checkpoint,
     case: &Case,
-    dir: &Path,
+    lengthening_in: Option<&Path>,
     path: &str,
-) -> Result<(), CheckpointError> {
-    check_version_and_case(ck, case, path, || lengthens(ck, case, dir))
-}
-
-/// Refuse a checkpoint of another program version, or of another case unless
-/// `lengthened` says the case lengthens the checkpoint's run.
-fn check_version_and_case(
-    ck: &Checkpoint,
-    case: &Case,
-    path: &str,
-    lengthened: impl FnOnce() -> bool,
 ) -> Result<(), CheckpointError> {
     let version = env!("CARGO_PKG_VERSION");
     if ck.program_version != version {
@@ -218,7 +207,7 @@ fn check_version_and_case(
         });
     }
     let fp = fingerprint(case);
-    if ck.case_fingerprint != fp && !lengthened() {
+    if ck.case_fingerprint != fp && !lengthening_in.is_some_and(|d| lengthens(ck, case, d)) {
         return Err(CheckpointError::OtherCase {
             path: path.to_string(),
             found: ck.case_name.clone(),
@@ -288,7 +277,7 @@ pub fn newest_readable(dir: &Path, case: &Case) -> Option<Checkpoint> {
         .filter_map(|name| {
             let path = dir.join(name);
             let ck = read(&path).ok()?;
-            check_version_and_case(&ck, case, &path.display().to_string(), || false).ok()?;
+            check_belongs(&ck, case, None, &path.display().to_string()).ok()?;
             Some(ck)
         })
         .max_by_key(|ck| ck.solver.progress.step)
@@ -320,7 +309,7 @@ pub fn find_latest(dir: &Path, case: &Case) -> Result<Option<Found>, CheckpointE
                 continue;
             }
         };
-        if let Err(e) = check_belongs(&ck, case, dir, &path.display().to_string()) {
+        if let Err(e) = check_belongs(&ck, case, Some(dir), &path.display().to_string()) {
             foreign.push(e);
             continue;
         }
@@ -472,14 +461,14 @@ mod tests {
         std::fs::write(dir.join("case.resolved.toml"), this.resolved_text()).unwrap();
         assert!(lengthens(&ck, &later, &dir));
         let p = dir.join(FILE).display().to_string();
-        assert!(check_belongs(&ck, &later, &dir, &p).is_ok());
+        assert!(check_belongs(&ck, &later, Some(&dir), &p).is_ok());
         let mut earlier = this.clone();
         earlier.run.end_time *= 0.5;
         assert!(!lengthens(&ck, &earlier, &dir));
         let mut other = later.clone();
         other.numerics.delta += 0.1;
         assert!(!lengthens(&ck, &other, &dir));
-        let e = check_belongs(&ck, &other, &dir, &p).unwrap_err();
+        let e = check_belongs(&ck, &other, Some(&dir), &p).unwrap_err();
         assert!(e.to_string().contains("different case"), "{e}");
         // the study's look at how far a run got does not lengthen
         std::fs::write(dir.join(FILE), encode(&ck)).unwrap();

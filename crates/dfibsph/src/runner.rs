@@ -152,7 +152,7 @@ pub fn run_from(
     if let Some(ck) = &start {
         // before case.resolved.toml is written anew: a lengthened run is told by it
         let path = out.join(checkpoint::FILE).display().to_string();
-        checkpoint::check_belongs(ck, case, out, &path).map_err(RunError::Checkpoint)?;
+        checkpoint::check_belongs(ck, case, Some(out), &path).map_err(RunError::Checkpoint)?;
     }
     prepare_out_dir(case, out)?;
     let mut st = match start {
