@@ -1,9 +1,9 @@
 //! The reflection coefficient of each side of a finished case, from the gauges a study's
 //! `[layout]` places ([`REFLECTION_GAUGES`]) and `gauges.csv`, by the two-gauge method
-//! or, with a middle gauge, the three-gauge method with the wavenumber fitted
+//! or, with a middle gauge or a row, the least squares with the wavenumber fitted
 //! ([`crate::analysis::reflection`]), over the case's analysis window.
 
-use super::spec::REFLECTION_GAUGES;
+use super::spec::{row_gauge_name, REFLECTION_GAUGES};
 use crate::analysis::gauge_row::{fit_row, RowFits, RowGauge};
 use crate::analysis::reflection::{complex_amplitude, separate, Component};
 use crate::analysis::waves::LinearWave;
@@ -20,8 +20,8 @@ pub const TARGET_KR: f64 = 0.05;
 pub struct SideReflection {
     /// `left` or `right`.
     pub side: String,
-    /// x of the gauges, from the one nearest the body outwards (two, or three with the
-    /// middle one).
+    /// x of the gauges, from the one nearest the body outwards (two, three with the
+    /// middle one, or a row's).
     pub gauges_x: Vec<f64>,
     /// From the inner to the outer gauge over the wavelength at the forcing frequency.
     pub spacing_over_wavelength: f64,
@@ -39,7 +39,7 @@ pub struct SideReflection {
     pub second_bound: bool,
     /// The wavenumber at f0 over the linear one: with two gauges, the one the phase lag
     /// between them implies (1 for a lone incident wave as linear theory has it); with
-    /// three, the fitted one that the separation used.
+    /// three or more, the fitted one that the separation used.
     pub k_over_linear: f64,
     /// Energy-weighted K_r over the valid components up to
     /// [`crate::analysis::reflection::BAND_MAX_F_OVER_F0`] f0.
@@ -72,9 +72,11 @@ pub fn read_case(run_dir: &Path) -> Result<Vec<SideReflection>, String> {
         .iter()
         .filter_map(|&(side, inner, middle, outer)| {
             let (a, b) = (index(inner)?, index(outer)?);
-            let gauges: Vec<usize> = [Some(a), index(middle), Some(b)]
-                .into_iter()
-                .flatten()
+            let row = (1..).map_while(|j| index(&row_gauge_name(side, j)));
+            let gauges: Vec<usize> = std::iter::once(a)
+                .chain(index(middle))
+                .chain(row)
+                .chain(std::iter::once(b))
                 .collect();
             Some((side, gauges))
         })
@@ -98,7 +100,7 @@ fn height_and_kr(c: Option<&Component>) -> (f64, f64) {
 }
 
 /// The reflection on one side from `gauges` of `case`, the one nearest the body first
-/// and the outermost last (two or three).
+/// and the outermost last (two or more).
 pub fn side_reflection(
     case: &Case,
     side: &str,

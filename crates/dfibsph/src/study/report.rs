@@ -362,12 +362,12 @@ fn measured_reflection(rows: &[CaseRow]) -> String {
          of the analysis window into a wave travelling away from the cylinder (incident) \
          and one travelling towards it (reflected). With two gauges a side, by the method \
          of Goda & Suzuki (1976) with the linear dispersion relation's wavenumber; with \
-         three, by the least squares of Mansard & Funke (1980) with the wavenumber fitted \
+         three or more (a middle gauge, or a row of them), by the least squares of Mansard & Funke (1980) with the wavenumber fitted \
          per component. A component counts where its system is as well conditioned as two \
          gauges at least {MIN_SPACING_FRACTION} wavelengths from every multiple of half a \
          wavelength apart. \"at f0\": the forcing frequency; \"at 2 f0\": its second \
          harmonic, where lift and elevation peak in some cases (empty where that \
-         component does not count; \"bound\" where, with three gauges, it fits waves \
+         component does not count; \"bound\" where, with three gauges or more, it fits waves \
          travelling with the forcing wave, at twice its wavenumber, at least as well as \
          free waves: the forcing wave's own harmonic, whose height is then shown and \
          which has no reflection coefficient); \
@@ -376,7 +376,7 @@ fn measured_reflection(rows: &[CaseRow]) -> String {
          \"not resolved\": a wave at f0 reflected at the layer's inner edge cannot be back \
          at the gauges (return time at the group speed, from t = 0) before the window \
          ends, or the window holds no whole period. \
-         \"k / k_lin\" at f0, over linear theory's: with three gauges the fitted \
+         \"k / k_lin\" at f0, over linear theory's: with three gauges or more the fitted \
          wavenumber; with two, the one the phase lag from the inner to the outer gauge \
          implies, while the method takes the linear one, so a wave train off it by a \
          fraction d reads as K_r of about |sin(d k s / 2)| with nothing reflected (0.08 \
@@ -410,11 +410,7 @@ fn measured_reflection(rows: &[CaseRow]) -> String {
             s += &table_row(&[
                 r.name.clone(),
                 x.side.clone(),
-                x.gauges_x
-                    .iter()
-                    .map(|&v| fmt_num(v))
-                    .collect::<Vec<_>>()
-                    .join(", "),
+                gauges_x(&x.gauges_x),
                 fmt_num(x.spacing_over_wavelength),
                 fmt_num(x.incident_height),
                 fmt_num(x.kr_forcing),
@@ -437,6 +433,17 @@ fn measured_reflection(rows: &[CaseRow]) -> String {
         }
     }
     s + "\n"
+}
+
+/// The x of a side's gauges, from the one nearest the body: each of up to three, a
+/// row's as its count and its ends.
+fn gauges_x(x: &[f64]) -> String {
+    match x {
+        [first, .., last] if x.len() > 3 => {
+            format!("{} from {} to {}", x.len(), fmt_num(*first), fmt_num(*last))
+        }
+        _ => x.iter().map(|&v| fmt_num(v)).collect::<Vec<_>>().join(", "),
+    }
 }
 
 fn reflection_section(rows: &[CaseRow], geo: Option<&RunGeometry>) -> String {
@@ -604,6 +611,14 @@ mod tests {
         let mut r = crate::study::table::read_row(Path::new("/nonexistent"), "a", kc, h);
         r.status = status.into();
         r
+    }
+
+    #[test]
+    fn a_sides_gauges_are_listed_up_to_three_and_a_row_by_its_ends() {
+        assert_eq!(gauges_x(&[22.5, 21.25]), "22.5, 21.25");
+        assert_eq!(gauges_x(&[7.0, 8.0, 9.5]), "7, 8, 9.5");
+        let row: Vec<f64> = (0..12).map(|j| 12.0 + 3.0 * j as f64).collect();
+        assert_eq!(gauges_x(&row), "12 from 12 to 45");
     }
 
     #[test]

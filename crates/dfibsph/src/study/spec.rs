@@ -62,16 +62,26 @@ pub struct Layout {
     /// factor per step.
     #[serde(default)]
     pub damping_rate: Option<f64>,
-    /// From the body's mean x to the inner gauge of each reflection pair, in D.
-    pub gauge_offset: f64,
-    /// From the inner to the outer gauge of a pair, in wavelengths.
+    /// From the body's mean x to the inner gauge of each side, in D (one for every KC,
+    /// or one per KC).
+    pub gauge_offset: PerKc,
+    /// From the inner to the outer gauge of a side, in wavelengths (one, or one per KC).
     #[serde(default = "default_spacing")]
-    pub gauge_spacing_wavelengths: f64,
+    pub gauge_spacing_wavelengths: PerKc,
     /// From the inner gauge to a third, middle gauge of each side, in wavelengths; None:
     /// two gauges a side. With it the reflection is separated by three gauges with the
     /// wavenumber fitted (`analysis::reflection`).
     #[serde(default)]
     pub middle_gauge_wavelengths: Option<f64>,
+    /// A row of this many gauges a side, evenly spaced from the inner to the outer one
+    /// (both included), instead of a middle gauge: the reflection is then separated by
+    /// the least squares over all of them, with the wavenumber fitted.
+    #[serde(default)]
+    pub gauges_per_side: Option<usize>,
+    /// Periods of the forcing that the liquid settles at rest before the body starts
+    /// (`run.settle_time = settle_periods x T`; one, or one per KC; 0: none).
+    #[serde(default)]
+    pub settle_periods: Option<PerKc>,
     /// From the outer gauge to the inner edge of the damping layer, in D.
     #[serde(default)]
     pub clearance: f64,
@@ -110,24 +120,32 @@ impl PerKc {
     }
 }
 
-fn default_spacing() -> f64 {
-    0.25
+fn default_spacing() -> PerKc {
+    PerKc::One(0.25)
 }
 fn default_factor() -> f64 {
     1.0
 }
 
-/// The gauges a `[layout]` places: one above the body's mean position and two or three
+/// The gauges a `[layout]` places: one above the body's mean position and two or more
 /// on each side, `(side, inner gauge, middle gauge, outer gauge)`, the inner one nearest
-/// the body; the middle one only with `middle_gauge_wavelengths`.
+/// the body; the middle one only with `middle_gauge_wavelengths`; with
+/// `gauges_per_side` those between the inner and the outer one are named by
+/// [`row_gauge_name`].
 pub const ABOVE_BODY_GAUGE: &str = "above_cylinder";
 pub const REFLECTION_GAUGES: [(&str, &str, &str, &str); 2] = [
     ("left", "left_inner", "left_middle", "left_outer"),
     ("right", "right_inner", "right_middle", "right_outer"),
 ];
 
+/// The `j`-th gauge (from 1, counted outwards) of a side's row between its inner and
+/// outer gauge, e.g. `left_row_01`.
+pub fn row_gauge_name(side: &str, j: usize) -> String {
+    format!("{side}_row_{j:02}")
+}
+
 /// Where a `[layout]` puts things for one case (lengths in D).
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct TankPlan {
     /// The linear wavelength at the forcing frequency.
     pub wavelength: f64,
@@ -135,46 +153,59 @@ pub struct TankPlan {
     pub damping_length: f64,
     /// The body's mean x (the middle of the tank).
     pub body_x: f64,
-    /// Distance of the inner, the middle (if any) and the outer gauges from the body's
-    /// mean x.
+    /// Distance of the inner gauge, of those between it and the outer one (a middle
+    /// gauge, or a row's), and of the outer gauge from the body's mean x.
     pub inner: f64,
-    pub middle: Option<f64>,
+    pub between: Vec<f64>,
     pub outer: f64,
+    /// Periods the liquid settles before the body starts.
+    pub settle_periods: f64,
 }
 
 impl Layout {
+    /// Every value of `[layout]` that may be given per KC, with its key.
+    fn per_kc(&self) -> impl Iterator<Item = (&'static str, &PerKc)> {
+        [
+            (
+                "layout.damping_wavelengths",
+                Some(&self.damping_wavelengths),
+            ),
+            ("layout.gauge_offset", Some(&self.gauge_offset)),
+            (
+                "layout.gauge_spacing_wavelengths",
+                Some(&self.gauge_spacing_wavelengths),
+            ),
+            ("layout.settle_periods", self.settle_periods.as_ref()),
+        ]
+        .into_iter()
+        .filter_map(|(key, v)| v.map(|v| (key, v)))
+    }
+
     /// Refuse values that cannot make a tank for a grid of `kc_count` KC values (one
     /// line naming the key).
     fn check(&self, kc_count: usize) -> Result<(), StudyError> {
-        if let PerKc::Each(v) = &self.damping_wavelengths {
-            if v.len() != kc_count {
-                return Err(StudyError::invalid(
-                    "layout.damping_wavelengths",
-                    format!(
-                        "has {} values for the {kc_count} of grid.keulegan_carpenter: give one per KC, or one number for all",
-                        v.len()
-                    ),
-                ));
+        for (key, v) in self.per_kc() {
+            if let PerKc::Each(v) = v {
+                if v.len() != kc_count {
+                    return Err(StudyError::invalid(
+                        key,
+                        format!(
+                            "has {} values for the {kc_count} of grid.keulegan_carpenter: give one per KC, or one number for all",
+                            v.len()
+                        ),
+                    ));
+                }
             }
         }
-        let widths = self
-            .damping_wavelengths
-            .values()
-            .iter()
-            .map(|&w| ("layout.damping_wavelengths", w));
         let given_rate = self.damping_rate.map(|r| ("layout.damping_rate", r));
         let given_middle = self
             .middle_gauge_wavelengths
             .map(|m| ("layout.middle_gauge_wavelengths", m));
-        let positive = [
-            ("layout.gauge_offset", self.gauge_offset),
-            (
-                "layout.gauge_spacing_wavelengths",
-                self.gauge_spacing_wavelengths,
-            ),
-        ];
-        let given = positive.into_iter().chain(widths);
-        for (key, v) in given.chain(given_rate).chain(given_middle) {
+        let positive = self
+            .per_kc()
+            .filter(|(key, _)| *key != "layout.settle_periods")
+            .flat_map(|(key, v)| v.values().iter().map(move |&v| (key, v)));
+        for (key, v) in positive.chain(given_rate).chain(given_middle) {
             if !(v.is_finite() && v > 0.0) {
                 return Err(StudyError::invalid(
                     key,
@@ -182,11 +213,14 @@ impl Layout {
                 ));
             }
         }
-        if !(self.clearance.is_finite() && self.clearance >= 0.0) {
-            return Err(StudyError::invalid(
-                "layout.clearance",
-                format!("must be >= 0, got {}", self.clearance),
-            ));
+        let settle = self.settle_periods.iter().flat_map(|p| p.values());
+        let non_negative = [("layout.clearance", self.clearance)]
+            .into_iter()
+            .chain(settle.map(|&v| ("layout.settle_periods", v)));
+        for (key, v) in non_negative {
+            if !(v.is_finite() && v >= 0.0) {
+                return Err(StudyError::invalid(key, format!("must be >= 0, got {v}")));
+            }
         }
         if !(self.length_factor.is_finite() && self.length_factor >= 1.0) {
             return Err(StudyError::invalid(
@@ -194,8 +228,38 @@ impl Layout {
                 format!("must be at least 1, got {}", self.length_factor),
             ));
         }
-        let spacing = self.gauge_spacing_wavelengths;
-        if let Some(m) = self.middle_gauge_wavelengths {
+        for &spacing in self.gauge_spacing_wavelengths.values() {
+            self.check_gauges(spacing)?;
+        }
+        Ok(())
+    }
+
+    /// Refuse gauges a side that cannot separate the waves at the forcing frequency
+    /// when the outer one lies `spacing` wavelengths beyond the inner one.
+    fn check_gauges(&self, spacing: f64) -> Result<(), StudyError> {
+        use crate::analysis::reflection::{gauges_are_valid, spacing_is_valid};
+        if let Some(n) = self.gauges_per_side {
+            if self.middle_gauge_wavelengths.is_some() {
+                return Err(StudyError::invalid(
+                    "layout.gauges_per_side",
+                    "places the gauges between the inner and the outer one: leave out middle_gauge_wavelengths",
+                ));
+            }
+            if n < 3 {
+                return Err(StudyError::invalid(
+                    "layout.gauges_per_side",
+                    format!("must be at least 3 (two a side is the layout without it), got {n}"),
+                ));
+            }
+            if !gauges_are_valid(&row(0.0, spacing, n)) {
+                return Err(StudyError::invalid(
+                    "layout.gauges_per_side",
+                    format!(
+                        "{n} gauges over {spacing} wavelengths cannot separate the waves at the forcing frequency (every pair a whole number of half wavelengths apart, or nearly)"
+                    ),
+                ));
+            }
+        } else if let Some(m) = self.middle_gauge_wavelengths {
             if m >= spacing {
                 return Err(StudyError::invalid(
                     "layout.middle_gauge_wavelengths",
@@ -204,7 +268,7 @@ impl Layout {
                     ),
                 ));
             }
-            if !crate::analysis::reflection::gauges_are_valid(&[0.0, m, spacing]) {
+            if !gauges_are_valid(&[0.0, m, spacing]) {
                 return Err(StudyError::invalid(
                     "layout.middle_gauge_wavelengths",
                     format!(
@@ -212,7 +276,7 @@ impl Layout {
                     ),
                 ));
             }
-        } else if !crate::analysis::reflection::spacing_is_valid(spacing) {
+        } else if !spacing_is_valid(spacing) {
             return Err(StudyError::invalid(
                 "layout.gauge_spacing_wavelengths",
                 format!(
@@ -228,11 +292,16 @@ impl Layout {
     /// this `wavelength`.
     pub fn plan(&self, kc_index: usize, wavelength: f64) -> TankPlan {
         let damping_length = self.damping_wavelengths.at(kc_index) * wavelength;
-        let inner = self.gauge_offset;
-        let outer = inner + self.gauge_spacing_wavelengths * wavelength;
-        let middle = self
-            .middle_gauge_wavelengths
-            .map(|m| inner + m * wavelength);
+        let inner = self.gauge_offset.at(kc_index);
+        let outer = inner + self.gauge_spacing_wavelengths.at(kc_index) * wavelength;
+        let between = match (self.gauges_per_side, self.middle_gauge_wavelengths) {
+            (Some(n), _) => {
+                let all = row(inner, outer, n);
+                all[1..n - 1].to_vec()
+            }
+            (None, Some(m)) => vec![inner + m * wavelength],
+            (None, None) => Vec::new(),
+        };
         let half = outer + self.clearance + damping_length;
         let length = self.length_factor * 2.0 * half;
         TankPlan {
@@ -241,10 +310,18 @@ impl Layout {
             damping_length,
             body_x: 0.5 * length,
             inner,
-            middle,
+            between,
             outer,
+            settle_periods: self.settle_periods.as_ref().map_or(0.0, |p| p.at(kc_index)),
         }
     }
+}
+
+/// `n` points evenly from `from` to `to`, both included.
+fn row(from: f64, to: f64, n: usize) -> Vec<f64> {
+    (0..n)
+        .map(|j| from + (to - from) * j as f64 / (n - 1) as f64)
+        .collect()
 }
 
 /// Why a study was refused or failed as a whole (one line each).
@@ -395,6 +472,17 @@ pub fn parse(text: &str, file: &str, dir: &Path, dx: Option<f64>) -> Result<Stud
             return Err(StudyError::invalid(
                 "overrides.gauges",
                 "[layout] places the gauges: leave them out",
+            ));
+        }
+        let run = input.overrides.as_ref().and_then(|o| o.get("run"));
+        if l.settle_periods.is_some()
+            && run
+                .and_then(Value::as_table)
+                .is_some_and(|r| r.contains_key("settle_time"))
+        {
+            return Err(StudyError::invalid(
+                "overrides.run.settle_time",
+                "layout.settle_periods sets it per KC: give one of the two",
             ));
         }
         let tank = input.overrides.as_ref().and_then(|o| o.get("tank"));
@@ -603,7 +691,7 @@ fn apply_layout(t: &mut Table, layout: &Layout, case: &Case, p: &Point) -> Resul
             "layout.gauge_offset",
             format!(
                 "must exceed the body's reach (amplitude + radius = {reach:.3} at KC = {kc}), got {}",
-                layout.gauge_offset
+                plan.inner
             ),
         ));
     }
@@ -616,6 +704,10 @@ fn apply_layout(t: &mut Table, layout: &Layout, case: &Case, p: &Point) -> Resul
     }
     let body = first_body(t)?;
     body.insert("center_x".into(), Value::Float(plan.body_x));
+    if plan.settle_periods > 0.0 {
+        let settle = plan.settle_periods * case.derived.period;
+        section(t, "run")?.insert("settle_time".into(), Value::Float(settle));
+    }
     let gauge = |name: &str, x: f64| {
         let mut g = Table::new();
         g.insert("name".into(), Value::String(name.into()));
@@ -623,18 +715,24 @@ fn apply_layout(t: &mut Table, layout: &Layout, case: &Case, p: &Point) -> Resul
         Value::Table(g)
     };
     // above the body, then the left side's and the right side's in x order
-    let [(_, li, lm, lo), (_, ri, rm, ro)] = REFLECTION_GAUGES;
-    let at = |d: Option<f64>, name: &str| d.map(|d| gauge(name, plan.body_x + d));
-    let gauges = [
-        Some(gauge(ABOVE_BODY_GAUGE, plan.body_x)),
-        at(Some(-plan.outer), lo),
-        at(plan.middle.map(|m| -m), lm),
-        at(Some(-plan.inner), li),
-        at(Some(plan.inner), ri),
-        at(plan.middle, rm),
-        at(Some(plan.outer), ro),
-    ];
-    let gauges = gauges.into_iter().flatten().collect();
+    let mut gauges = vec![gauge(ABOVE_BODY_GAUGE, plan.body_x)];
+    for (sign, (side, inner, middle, outer)) in [-1.0, 1.0].into_iter().zip(REFLECTION_GAUGES) {
+        let between = plan.between.iter().enumerate().map(|(j, &d)| {
+            let name = match layout.gauges_per_side {
+                Some(_) => row_gauge_name(side, j + 1),
+                None => middle.to_string(),
+            };
+            (name, d)
+        });
+        let mut named: Vec<(String, f64)> = std::iter::once((inner.to_string(), plan.inner))
+            .chain(between)
+            .chain(std::iter::once((outer.to_string(), plan.outer)))
+            .collect();
+        if sign < 0.0 {
+            named.reverse();
+        }
+        gauges.extend(named.iter().map(|(n, d)| gauge(n, plan.body_x + sign * d)));
+    }
     t.insert("gauges".into(), Value::Array(gauges));
     Ok(())
 }

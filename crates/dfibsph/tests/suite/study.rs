@@ -139,18 +139,23 @@ fn paper_study_expands_to_the_paper_grid() {
         let top = case.bodies[0].center[1] + 0.5;
         assert!((7.0 - top - c.submergence).abs() < 1e-12);
         assert_eq!(case.numerics.dx, 0.04);
-        // [layout]: layers 1.5 L wide at KC = 3 and 3 L at KC = 7 and 10, gauges 7 D,
-        // 7 D + L/10 and 7 D + L/4 either side, 2 D to the layer, the body in the
-        // middle; L from omega^2 = g k tanh(k h)
+        // [layout]: layers 1.5 L wide at KC = 3 and 3 L at KC = 7 and 10; 12 gauges a
+        // side from 7 D to 7 D + L/4 at KC = 3 and from 12 D to 12 D + L/2 at KC = 7 and
+        // 10, 2 D to the layer, the body in the middle; L from omega^2 = g k tanh(k h);
+        // at KC = 10 the liquid settles for 2 periods
         let l = LinearWave::of_period(t, 1.0 / 0.35f64.powi(2), 7.0)
             .unwrap()
             .wavelength;
-        let width = if c.keulegan_carpenter == 3.0 {
-            1.5
+        let (width, inner, spacing, settle) = if c.keulegan_carpenter == 3.0 {
+            (1.5, 7.0, 0.25, 0.0)
+        } else if c.keulegan_carpenter == 7.0 {
+            (3.0, 12.0, 0.5, 0.0)
         } else {
-            3.0
+            (3.0, 12.0, 0.5, 2.0 * t)
         };
-        let half = 7.0 + 0.25 * l + 2.0 + width * l;
+        assert_eq!(case.run.settle_time, settle, "{}", c.name);
+        let outer = inner + spacing * l;
+        let half = outer + 2.0 + width * l;
         assert!((case.tank.length - 2.0 * half).abs() < 1e-9, "{}", c.name);
         assert!((case.tank.damping_length - width * l).abs() < 1e-9);
         let x0 = case.bodies[0].center[0];
@@ -160,19 +165,24 @@ fn paper_study_expands_to_the_paper_grid() {
             .iter()
             .map(|g| (g.name.as_str(), g.x - x0))
             .collect();
-        let want = [
-            ("above_cylinder", 0.0),
-            ("left_outer", -7.0 - 0.25 * l),
-            ("left_middle", -7.0 - 0.1 * l),
-            ("left_inner", -7.0),
-            ("right_inner", 7.0),
-            ("right_middle", 7.0 + 0.1 * l),
-            ("right_outer", 7.0 + 0.25 * l),
-        ];
-        assert_eq!(at.len(), want.len());
-        for ((n, x), (wn, wx)) in at.iter().zip(want) {
-            assert_eq!(*n, wn);
-            assert!((x - wx).abs() < 1e-9, "{n}: {x} vs {wx}");
+        assert_eq!(at.len(), 25);
+        assert_eq!(at[0], ("above_cylinder", 0.0));
+        let (left, right) = at[1..].split_at(12);
+        for (j, (&(ln, lx), &(rn, rx))) in left.iter().rev().zip(right).enumerate() {
+            let d = inner + (outer - inner) * j as f64 / 11.0;
+            let name = match j {
+                0 => "inner".to_string(),
+                11 => "outer".to_string(),
+                _ => format!("row_{j:02}"),
+            };
+            assert_eq!(
+                (ln, rn),
+                (&*format!("left_{name}"), &*format!("right_{name}"))
+            );
+            assert!(
+                (lx + d).abs() < 1e-9 && (rx - d).abs() < 1e-9,
+                "{ln}: {lx}, {rx}"
+            );
         }
         assert_eq!(case.case.name, c.name);
     }
@@ -182,7 +192,10 @@ fn paper_study_expands_to_the_paper_grid() {
         .map(|&k| s.cases[k].case.tank.length)
         .collect();
     assert!((lengths[0] - 58.88).abs() < 0.01);
-    assert!((lengths[1] - 322.20).abs() < 0.01 && (lengths[2] - 481.52).abs() < 0.01);
+    assert!(
+        (lengths[1] - 355.60).abs() < 0.01 && (lengths[2] - 527.18).abs() < 0.01,
+        "{lengths:?}"
+    );
     let s = study::load(path, Some(0.1)).unwrap();
     assert!(s.cases.iter().all(|c| c.case.numerics.dx == 0.1));
 }
@@ -302,6 +315,61 @@ fn layout_sizes_the_tank_and_refuses_bad_values() {
             assert!(((gb.x - x0(b)) - (ga.x - x0(a))).abs() < 1e-9);
         }
     }
+    // a row of five gauges a side, evenly from the inner to the outer one, named
+    // outwards; the inner gauge 5 D out at KC = 3 and 12 D at KC = 10, the outer one L/4
+    // beyond it at KC = 3 and L/2 at KC = 10
+    let row = load(&study_text(
+        "damping_wavelengths = 1\ngauge_offset = [5, 12]\n\
+         gauge_spacing_wavelengths = [0.25, 0.5]\ngauges_per_side = 5",
+        "",
+    ))
+    .unwrap();
+    for (c, (inner, spacing)) in row.cases.iter().zip([(5.0, 0.25), (12.0, 0.5)]) {
+        let c = &c.case;
+        let l = LinearWave::of_period(c.derived.period, 1.0 / 0.35f64.powi(2), 7.0)
+            .unwrap()
+            .wavelength;
+        let x0 = c.bodies[0].center[0];
+        let at: Vec<(&str, f64)> = c
+            .gauges
+            .iter()
+            .map(|g| (g.name.as_str(), g.x - x0))
+            .collect();
+        let d = |j: f64| inner + j * spacing * l / 4.0;
+        let want = [
+            ("above_cylinder", 0.0),
+            ("left_outer", -d(4.0)),
+            ("left_row_03", -d(3.0)),
+            ("left_row_02", -d(2.0)),
+            ("left_row_01", -d(1.0)),
+            ("left_inner", -d(0.0)),
+            ("right_inner", d(0.0)),
+            ("right_row_01", d(1.0)),
+            ("right_row_02", d(2.0)),
+            ("right_row_03", d(3.0)),
+            ("right_outer", d(4.0)),
+        ];
+        assert_eq!(at.len(), want.len());
+        for ((n, x), (wn, wx)) in at.iter().zip(want) {
+            assert_eq!(*n, wn);
+            assert!((x - wx).abs() < 1e-9, "{n}: {x} vs {wx}");
+        }
+        let half = d(4.0) + l;
+        assert!((c.tank.length - 2.0 * half).abs() < 1e-9);
+        assert_eq!(c.run.settle_time, 0.0);
+    }
+    // the liquid settles for a number of periods per KC: none at KC = 3, 2 T at KC = 10
+    let settled = load(&study_text(
+        "damping_wavelengths = 1\ngauge_offset = 5\nsettle_periods = [0, 2]",
+        "",
+    ))
+    .unwrap();
+    let settle: Vec<f64> = settled
+        .cases
+        .iter()
+        .map(|c| c.case.run.settle_time)
+        .collect();
+    assert_eq!(settle, [0.0, 20.0]);
     let bad = [
         (
             "damping_wavelengths = [1, 2, 3]\ngauge_offset = 5",
@@ -366,6 +434,49 @@ fn layout_sizes_the_tank_and_refuses_bad_values() {
             "overrides.tank.damping_rate",
         ),
         (
+            "damping_wavelengths = 1\ngauge_offset = [5, 6, 7]",
+            "",
+            "layout.gauge_offset",
+        ),
+        (
+            "damping_wavelengths = 1\ngauge_offset = [5, -6]",
+            "",
+            "layout.gauge_offset",
+        ),
+        (
+            "damping_wavelengths = 1\ngauge_offset = 5\ngauge_spacing_wavelengths = [0.25]",
+            "",
+            "layout.gauge_spacing_wavelengths",
+        ),
+        (
+            "damping_wavelengths = 1\ngauge_offset = 5\ngauges_per_side = 2",
+            "",
+            "layout.gauges_per_side",
+        ),
+        (
+            "damping_wavelengths = 1\ngauge_offset = 5\ngauges_per_side = 4\n\
+             middle_gauge_wavelengths = 0.1",
+            "",
+            "layout.gauges_per_side",
+        ),
+        // three gauges half a wavelength apart cannot separate the waves at f0
+        (
+            "damping_wavelengths = 1\ngauge_offset = 5\ngauges_per_side = 3\n\
+             gauge_spacing_wavelengths = 1",
+            "",
+            "layout.gauges_per_side",
+        ),
+        (
+            "damping_wavelengths = 1\ngauge_offset = 5\nsettle_periods = -1",
+            "",
+            "layout.settle_periods",
+        ),
+        (
+            "damping_wavelengths = 1\ngauge_offset = 5\nsettle_periods = 2",
+            "[overrides.run]\nsettle_time = 5\n",
+            "overrides.run.settle_time",
+        ),
+        (
             "damping_wavelengths = 1\ngauge_offset = 5\nmiddle_gauge_wavelengths = 0.3",
             "",
             "layout.middle_gauge_wavelengths",
@@ -394,13 +505,14 @@ fn layout_sizes_the_tank_and_refuses_bad_values() {
     }
 }
 
-/// A side's reflection from a study case's gauges: a wave train with K_r = 0.04 at f0
-/// and 0.1 at 2 f0 travelling out from the body on each side reads K_r = 0.04 with two
-/// gauges where its wavenumber is linear theory's, and with three (k fitted) where it is
-/// 10 % longer; three gauges also read the 0.1 at 2 f0.
+/// A side's reflection from a study case's gauges, as `read_case` collects them from a
+/// run's files: a wave train with K_r = 0.04 at f0 and 0.1 at 2 f0 travelling out from
+/// the body on each side reads K_r = 0.04 with two gauges where its wavenumber is linear
+/// theory's, and with three, or a row of six over half a wavelength (k fitted), where it
+/// is 10 % longer; three gauges and the row also read the 0.1 at 2 f0.
 #[test]
 fn a_sides_reflection_is_read_from_the_layouts_gauges() {
-    use dfibsph::study::reflection::side_reflection;
+    use dfibsph::study::reflection::read_case;
     let base = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../../cases/paper-kc10-h0.5.toml"
@@ -416,9 +528,16 @@ fn a_sides_reflection_is_read_from_the_layouts_gauges() {
         let s = study::parse(&text(middle), "t.toml", Path::new("/"), None).unwrap();
         s.cases.into_iter().next().unwrap().case
     };
-    for (middle, gauges_a_side, k_factor) in
-        [("middle_gauge_wavelengths = 0.1", 3, 0.9), ("", 2, 1.0)]
-    {
+    let variants = [
+        ("middle_gauge_wavelengths = 0.1", 3, 0.9),
+        (
+            "gauges_per_side = 6\ngauge_spacing_wavelengths = 0.5",
+            6,
+            0.9,
+        ),
+        ("", 2, 1.0),
+    ];
+    for (middle, gauges_a_side, k_factor) in variants {
         let case = read(middle);
         let (period, x0) = (case.derived.period, case.bodies[0].center[0]);
         let g = 1.0 / 0.35f64.powi(2);
@@ -434,24 +553,29 @@ fn a_sides_reflection_is_read_from_the_layouts_gauges() {
                 + 0.02 * (k2 * r - 2.0 * om * t).cos()
                 + 0.002 * (k2 * r + 2.0 * om * t + 0.3).cos()
         };
-        let t: Vec<f64> = (0..=2000)
-            .map(|j| j as f64 * 10.0 * period / 2000.0)
-            .collect();
-        let records: Vec<Vec<f64>> = case
-            .gauges
-            .iter()
-            .map(|g| t.iter().map(|&ti| eta(g.x, ti)).collect())
-            .collect();
-        let index = |n: &str| case.gauges.iter().position(|g| g.name == n).unwrap();
-        for side in ["left", "right"] {
-            let mut names = vec![format!("{side}_inner")];
-            if gauges_a_side == 3 {
-                names.push(format!("{side}_middle"));
+        // the run's files: its resolved case and gauges.csv
+        let dir = temp(&format!("reflection-{gauges_a_side}"));
+        std::fs::write(dir.join("case.resolved.toml"), case.resolved_text()).unwrap();
+        let mut csv = std::iter::once("t")
+            .chain(case.gauges.iter().map(|g| g.name.as_str()))
+            .collect::<Vec<_>>()
+            .join(",");
+        for j in 0..=2000 {
+            let t = j as f64 * 10.0 * period / 2000.0;
+            csv += &format!("\n{t}");
+            for gauge in &case.gauges {
+                csv += &format!(",{}", eta(gauge.x, t));
             }
-            names.push(format!("{side}_outer"));
-            let at: Vec<usize> = names.iter().map(|n| index(n)).collect();
-            let x = side_reflection(&case, side, &at, &t, &records);
+        }
+        std::fs::write(dir.join("gauges.csv"), csv + "\n").unwrap();
+        let sides = read_case(&dir).unwrap();
+        assert_eq!(sides.len(), 2);
+        for (x, side) in sides.iter().zip(["left", "right"]) {
+            assert_eq!(x.side, side);
             assert_eq!(x.gauges_x.len(), gauges_a_side);
+            // from the inner gauge outwards
+            let r: Vec<f64> = x.gauges_x.iter().map(|g| (g - x0).abs()).collect();
+            assert!((r[0] - 7.0).abs() < 1e-9 && r.windows(2).all(|w| w[1] > w[0]));
             assert_eq!(x.window_periods, 4);
             assert!(
                 (x.kr_forcing - 0.04).abs() < 1e-3,
@@ -460,23 +584,24 @@ fn a_sides_reflection_is_read_from_the_layouts_gauges() {
             );
             assert!((x.incident_height - 0.1).abs() < 1e-3);
             // at 2 f0 the inner and outer gauges are a whole wavelength apart: two gauges
-            // cannot separate it, three can
-            if gauges_a_side == 3 {
+            // cannot separate it, three or more can
+            if gauges_a_side >= 3 {
                 assert!((x.kr_second - 0.1).abs() < 2e-3, "{side}: {}", x.kr_second);
                 assert!((x.incident_height_second - 0.04).abs() < 1e-3);
                 assert!(!x.second_bound, "{side}: a free wave read as bound");
             } else {
                 assert!(x.kr_second.is_nan(), "{}", x.kr_second);
             }
-            // the fitted k with three gauges; with two the phase lag's, which the
-            // incoming wave moves off the truth by up to about 2 K_r / (k s) = 0.05
-            let tol = if gauges_a_side == 3 { 1e-3 } else { 0.06 };
+            // the fitted k with three gauges or more; with two the phase lag's, which
+            // the incoming wave moves off the truth by up to about 2 K_r / (k s) = 0.05
+            let tol = if gauges_a_side >= 3 { 1e-3 } else { 0.06 };
             assert!(
                 (x.k_over_linear - k_factor).abs() < tol,
                 "{}",
                 x.k_over_linear
             );
         }
+        let _ = std::fs::remove_dir_all(&dir);
     }
 }
 
