@@ -276,7 +276,7 @@ fn print_status(s: &study::Study, out: &Path) -> ExitCode {
                 format!(
                     "partway: checkpoint at t = {t:.4} of {} ({:.0} %)",
                     c.end_time,
-                    100.0 * t / c.end_time
+                    100.0 * c.fraction_done(*t)
                 ),
             ),
             Stand::Partway { time: None, .. } => {

@@ -28,6 +28,8 @@ pub enum Stand {
 pub struct CaseProgress {
     pub name: String,
     pub stand: Stand,
+    /// Where the case's run starts (before 0 while the liquid settles) and ends.
+    pub start_time: f64,
     pub end_time: f64,
     /// The particle-steps left to run (the case's estimate for the part not run; 0 for
     /// a finished or failed case).
@@ -65,19 +67,49 @@ fn case_progress(out: &Path, c: &StudyCase) -> CaseProgress {
         }
         CaseStatus::NotRun => Stand::NotStarted,
     };
-    let remaining_particle_steps = match &stand {
-        Stand::Finished { .. } | Stand::Failed(_) => 0.0,
-        Stand::Partway { time: Some(t), .. } => {
-            let start = crate::setup::start_time(&c.case);
-            whole * (1.0 - (t - start) / (end_time - start)).clamp(0.0, 1.0)
-        }
-        _ => whole,
-    };
-    CaseProgress {
+    let start_time = crate::setup::start_time(&c.case);
+    let mut p = CaseProgress {
         name: c.name.clone(),
         stand,
+        start_time,
         end_time,
-        remaining_particle_steps,
+        remaining_particle_steps: whole,
         particle_steps_per_second: rate,
+    };
+    p.remaining_particle_steps = match &p.stand {
+        Stand::Finished { .. } | Stand::Failed(_) => 0.0,
+        Stand::Partway { time: Some(t), .. } => whole * (1.0 - p.fraction_done(*t)),
+        _ => whole,
+    };
+    p
+}
+
+impl CaseProgress {
+    /// The part of the run done at time `t`, from its start (which the settling puts
+    /// before 0) to its end, within 0-1.
+    pub fn fraction_done(&self, t: f64) -> f64 {
+        ((t - self.start_time) / (self.end_time - self.start_time)).clamp(0.0, 1.0)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_settling_run_is_done_from_its_start_before_zero() {
+        let p = |start_time| CaseProgress {
+            name: "a".into(),
+            stand: Stand::NotStarted,
+            start_time,
+            end_time: 100.0,
+            remaining_particle_steps: 0.0,
+            particle_steps_per_second: f64::NAN,
+        };
+        assert_eq!(p(0.0).fraction_done(25.0), 0.25);
+        // 20 units of settling: at t = -20 nothing is done, at t = 40 half of 120 units
+        assert_eq!(p(-20.0).fraction_done(-20.0), 0.0);
+        assert_eq!(p(-20.0).fraction_done(40.0), 0.5);
+        assert_eq!(p(-20.0).fraction_done(100.0), 1.0);
     }
 }
