@@ -493,10 +493,16 @@ fn reflection_section(rows: &[CaseRow], geo: Option<&RunGeometry>) -> String {
     s += "\nWhere the return time is shorter than t0, reflected waves are in the analysed \
           window unless the damping layers absorb them; the check is then the elevation at \
           the gauges beside the damping layers (rms below, histories in the gauges figures) \
-          and a run with a longer tank or wider layers giving the same coefficients.\n\n";
+          and a run with a longer tank or wider layers giving the same coefficients \
+          (the gauges of a row between its inner and outer one are left out here; \
+          gauges.csv has them).\n\n";
     s += &table_head(&["case", "gauge", "x", "elevation rms"]);
     for r in rows.iter().filter(|r| r.ok()) {
-        for (name, x, rms) in &r.gauges {
+        let listed = r
+            .gauges
+            .iter()
+            .filter(|(name, ..)| !crate::study::spec::is_row_gauge(name));
+        for (name, x, rms) in listed {
             s += &table_row(&[r.name.clone(), name.clone(), fmt_num(*x), fmt_num(*rms)]);
         }
     }
@@ -611,6 +617,23 @@ mod tests {
         let mut r = crate::study::table::read_row(Path::new("/nonexistent"), "a", kc, h);
         r.status = status.into();
         r
+    }
+
+    #[test]
+    fn row_gauges_are_told_from_the_others_by_name() {
+        use crate::study::spec::{is_row_gauge, row_gauge_name};
+        assert!(is_row_gauge(&row_gauge_name("left", 1)));
+        assert!(is_row_gauge(&row_gauge_name("right", 10)));
+        for name in [
+            "left_inner",
+            "right_outer",
+            "left_middle",
+            "above_cylinder",
+            "left_012",
+            "left_row_x",
+        ] {
+            assert!(!is_row_gauge(name), "{name}");
+        }
     }
 
     #[test]

@@ -144,6 +144,16 @@ pub fn row_gauge_name(side: &str, j: usize) -> String {
     format!("{side}_row_{j:02}")
 }
 
+/// Whether `name` is one of a row's gauges between a side's inner and outer gauge
+/// ([`row_gauge_name`]).
+pub fn is_row_gauge(name: &str) -> bool {
+    REFLECTION_GAUGES.iter().any(|(side, ..)| {
+        name.strip_prefix(side)
+            .and_then(|n| n.strip_prefix("_row_"))
+            .is_some_and(|j| j.parse::<usize>().is_ok())
+    })
+}
+
 /// Where a `[layout]` puts things for one case (lengths in D).
 #[derive(Debug, Clone, PartialEq)]
 pub struct TankPlan {
