@@ -412,6 +412,9 @@ fn run(
         case.case.name,
         out.display()
     );
+    if let Some(n) = dfibsph::setup::water_depth_note(case) {
+        eprintln!("note: {n}");
+    }
     if case.run.settle_time > 0.0 {
         eprintln!(
             "settling: from t = -{} to 0 the bodies rest and every fluid velocity relaxes at {} per unit time (run.settle_time, run.settle_rate)",
@@ -657,6 +660,14 @@ fn check_study(s: &dfibsph::study::Study, backend: BackendKind) {
         counts[big],
         counts[big] as f64 * case::BYTES_PER_PARTICLE / (1024.0f64.powi(3))
     );
+    // the cases share their depth and dx: one note for all
+    if let Some(n) = s
+        .cases
+        .iter()
+        .find_map(|c| dfibsph::setup::water_depth_note(&c.case))
+    {
+        println!("note: {n}");
+    }
     match timed {
         Ok(e) => print_estimate(
             &format!("the study ({} cases, one at a time)", s.cases.len()),
@@ -738,6 +749,9 @@ fn print_check(c: &Case) -> f64 {
     );
     if let Some(w) = case::memory_warning(c) {
         println!("warning: {w}");
+    }
+    if let Some(n) = dfibsph::setup::water_depth_note(c) {
+        println!("note: {n}");
     }
     particle_steps
 }

@@ -60,6 +60,31 @@ pub fn start_time(case: &Case) -> f64 {
     0.0 - case.run.settle_time
 }
 
+/// The depth of the liquid the lattice fills below `tank.water_depth` (no
+/// `fluid_blocks`): the fluid particles sit at (j + 1/2) dx below it, so the liquid is a
+/// whole number of layers deep, `tank.water_depth` itself only where dx divides it.
+pub fn filled_water_depth(case: &Case) -> f64 {
+    let dx = case.numerics.dx;
+    let layers = (case.tank.water_depth / dx - 0.5).ceil().max(0.0);
+    layers * dx
+}
+
+/// A note when the lattice fills the liquid to a depth other than `tank.water_depth` by
+/// more than a millionth of dx (a case with `fluid_blocks` or no liquid has none).
+pub fn water_depth_note(case: &Case) -> Option<String> {
+    let (dx, depth) = (case.numerics.dx, case.tank.water_depth);
+    if !case.fluid_blocks.is_empty() || depth <= 0.0 {
+        return None;
+    }
+    let filled = filled_water_depth(case);
+    ((filled - depth).abs() > 1e-6 * dx).then(|| {
+        format!(
+            "the liquid is {:.0} layers of dx = {dx}, {filled:.4} deep, not tank.water_depth = {depth}: the lattice fills whole layers, and a dx that divides the depth fills it exactly",
+            filled / dx
+        )
+    })
+}
+
 /// Hydrostatic density at height y under a free surface at y_s (rho0 = 1):
 /// rho = 1 + g (y_s - y) / c0^2, and 1 where there is no gravity or above y_s.
 pub fn hydrostatic_density(y: f64, y_surface: f64, g: f64, c0: f64) -> f64 {
@@ -210,5 +235,47 @@ pub fn initial_state(case: &Case) -> Initial {
             if px { nx as f64 * dx } else { 0.0 },
             if py { ny as f64 * dx } else { 0.0 },
         ),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A tank 7 deep at spacing `dx`.
+    fn tank(dx: f64) -> Case {
+        crate::case::parse(
+            &format!(
+                "[flow]\nreynolds = 100\nkeulegan_carpenter = 10\nfroude = 0.35\n\
+                 [numerics]\ndx = {dx}\n[tank]\nlength = 12\nheight = 10\nwater_depth = 7\n\
+                 [[bodies]]\nname = \"cyl\"\ndiameter = 1\ncenter_x = 6\nsubmergence = 0.5\n"
+            ),
+            "t",
+        )
+        .unwrap()
+    }
+
+    /// The liquid is as deep as its highest fluid particle plus half a layer: 7 where dx
+    /// divides 7 (0.2, 0.14), 58 layers of 0.12 (6.96) and 42 of 0.167 (7.014) where not.
+    #[test]
+    fn the_lattice_fills_whole_layers_below_the_water_depth() {
+        for (dx, want) in [(0.2, 7.0), (0.14, 7.0), (0.12, 6.96), (0.167, 7.014)] {
+            let case = tank(dx);
+            let filled = filled_water_depth(&case);
+            assert!((filled - want).abs() < 1e-9, "dx {dx}: {filled}");
+            let init = initial_state(&case);
+            let fluid = init.particles.kind.iter().zip(&init.particles.x);
+            let top = fluid
+                .filter(|(k, _)| **k == Kind::Fluid)
+                .map(|(_, x)| x.y)
+                .fold(f64::MIN, f64::max);
+            assert!((top + 0.5 * dx - filled).abs() < 1e-9, "dx {dx}: top {top}");
+            assert_eq!(water_depth_note(&case).is_some(), want != 7.0, "dx {dx}");
+        }
+        let note = water_depth_note(&tank(0.12)).unwrap();
+        assert!(
+            note.contains("58 layers") && note.contains("6.9600"),
+            "{note}"
+        );
     }
 }
