@@ -68,27 +68,33 @@ fn case_progress(out: &Path, c: &StudyCase) -> CaseProgress {
         CaseStatus::NotRun => Stand::NotStarted,
     };
     let start_time = crate::setup::start_time(&c.case);
-    let mut p = CaseProgress {
+    let remaining_particle_steps = match &stand {
+        Stand::Finished { .. } | Stand::Failed(_) => 0.0,
+        Stand::Partway { time: Some(t), .. } => {
+            whole * (1.0 - fraction_between(start_time, end_time, *t))
+        }
+        _ => whole,
+    };
+    CaseProgress {
         name: c.name.clone(),
         stand,
         start_time,
         end_time,
-        remaining_particle_steps: whole,
+        remaining_particle_steps,
         particle_steps_per_second: rate,
-    };
-    p.remaining_particle_steps = match &p.stand {
-        Stand::Finished { .. } | Stand::Failed(_) => 0.0,
-        Stand::Partway { time: Some(t), .. } => whole * (1.0 - p.fraction_done(*t)),
-        _ => whole,
-    };
-    p
+    }
+}
+
+/// The part of a run from `start` to `end` done at time `t`, within 0-1.
+fn fraction_between(start: f64, end: f64, t: f64) -> f64 {
+    ((t - start) / (end - start)).clamp(0.0, 1.0)
 }
 
 impl CaseProgress {
     /// The part of the run done at time `t`, from its start (which the settling puts
     /// before 0) to its end, within 0-1.
     pub fn fraction_done(&self, t: f64) -> f64 {
-        ((t - self.start_time) / (self.end_time - self.start_time)).clamp(0.0, 1.0)
+        fraction_between(self.start_time, self.end_time, t)
     }
 }
 
