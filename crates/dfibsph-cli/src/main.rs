@@ -70,6 +70,9 @@ enum Command {
         /// The backend the estimate is for: fast, reference, gpu or auto.
         #[arg(long, default_value_t = BackendKind::Fast)]
         backend: BackendKind,
+        /// With a study file: the particle spacing of every case, as `study --dx`.
+        #[arg(long)]
+        dx: Option<f64>,
     },
     /// Figures from a finished run.
     Plot {
@@ -238,11 +241,12 @@ fn main() -> ExitCode {
             case,
             threads,
             backend,
+            dx,
         } => {
             if let Err(code) = set_threads(threads) {
                 return code;
             }
-            check(&case, backend)
+            check(&case, backend, dx)
         }
         Command::Plot { what } => match what {
             PlotCommand::Cycle {
@@ -528,7 +532,8 @@ pub(crate) fn format_seconds(s: f64) -> String {
 }
 
 /// `dfibsph check FILE`: a case file, or a study file (told apart by its tables).
-fn check(path: &Path, backend: BackendKind) -> ExitCode {
+/// `dfibsph check CASE` or `dfibsph check STUDY [--dx DX]`.
+fn check(path: &Path, backend: BackendKind, dx: Option<f64>) -> ExitCode {
     let backend = announce(backend);
     let text = match case::read_text(path) {
         Ok(t) => t,
@@ -537,13 +542,16 @@ fn check(path: &Path, backend: BackendKind) -> ExitCode {
     let file = path.display().to_string();
     if dfibsph::study::is_study_text(&text) {
         let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-        return match dfibsph::study::parse(&text, &file, &dir, None) {
+        return match dfibsph::study::parse(&text, &file, &dir, dx) {
             Ok(s) => {
                 check_study(&s, backend);
                 ExitCode::SUCCESS
             }
             Err(e) => refuse(&e, e.is_io()),
         };
+    }
+    if dx.is_some() {
+        return bad_input(&"--dx: only a study file takes it; a case file sets numerics.dx");
     }
     let c = match case::parse(&text, &file) {
         Ok(c) => c,

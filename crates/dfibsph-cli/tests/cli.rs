@@ -572,6 +572,58 @@ fn check_takes_a_study_file() {
     );
 }
 
+/// `check STUDY --dx DX` costs the study at that spacing, as `study --dx` would run it;
+/// a case file, which sets its own `numerics.dx`, refuses the flag in one line.
+#[test]
+fn check_takes_the_spacing_of_a_study() {
+    let study = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../cases/paper-study-coarse.toml"
+    );
+    let kc3 = |dx: Option<&str>| -> (f64, f64) {
+        let mut cmd = dfibsph();
+        cmd.args(["check", study, "--threads", "1"]);
+        if let Some(dx) = dx {
+            cmd.args(["--dx", dx]);
+        }
+        let out = cmd.output().unwrap();
+        assert_success(&out);
+        let s = String::from_utf8_lossy(&out.stdout).into_owned();
+        let row: Vec<f64> = s
+            .lines()
+            .find(|l| l.starts_with("kc3-h0.5 "))
+            .unwrap_or_else(|| panic!("{s}"))
+            .split_whitespace()
+            .skip(3)
+            .take(2)
+            .map(|v| v.parse().unwrap())
+            .collect();
+        (row[0], row[1])
+    };
+    // the study's own dx = 0.2 against 0.25: particles fall about as dx^-2 and the
+    // time step grows as dx
+    let ((n, dt), (n_coarse, dt_coarse)) = (kc3(None), kc3(Some("0.25")));
+    let ratio = n_coarse / n;
+    assert!((ratio - 0.64).abs() < 0.03, "{n} -> {n_coarse}");
+    assert!((dt_coarse / dt - 1.25).abs() < 1e-3, "{dt} -> {dt_coarse}");
+    let out = dfibsph()
+        .args(["check", study, "--dx=-0.1"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert_eq!(err.trim(), "error: --dx: must be positive, got -0.1");
+    let case = concat!(env!("CARGO_MANIFEST_DIR"), "/../../cases/dutsch-kc5.toml");
+    let out = dfibsph()
+        .args(["check", case, "--dx", "0.1"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{err}");
+    assert_eq!(err.trim().lines().count(), 1, "{err}");
+    assert!(err.starts_with("error: --dx: only a study file"), "{err}");
+}
+
 #[test]
 fn short_run_writes_every_output() {
     let dir = temp("run");
