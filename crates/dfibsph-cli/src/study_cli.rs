@@ -196,10 +196,9 @@ pub fn study(a: StudyArgs) -> ExitCode {
     if let Some(c) = &a.case {
         let ok = !failed.contains(c);
         eprintln!(
-            "case {c} {}; when every case has finished: dfibsph study {} --out {} --collect",
+            "case {c} {}; when every case has finished: {}",
             if ok { "finished" } else { "failed" },
-            slurm::shell_quote(&a.study.to_string_lossy()),
-            slurm::shell_quote(&a.out.to_string_lossy())
+            collect_command(&a.study, &a.out, a.dx)
         );
         return if ok {
             ExitCode::SUCCESS
@@ -389,10 +388,13 @@ fn write_slurm(
     if plan.to_run.is_empty() {
         let _ = std::fs::remove_file(&path);
         eprintln!(
-            "every case of the study is finished{}: nothing to submit; collect with: dfibsph study {} --out {} --collect",
-            if plan.failed.is_empty() { "" } else { " or failed (--retry-failed reruns those)" },
-            slurm::shell_quote(&study_file.to_string_lossy()),
-            slurm::shell_quote(&out.to_string_lossy())
+            "every case of the study is finished{}: nothing to submit; collect with: {}",
+            if plan.failed.is_empty() {
+                ""
+            } else {
+                " or failed (--retry-failed reruns those)"
+            },
+            collect_command(&study_file, &out, a.dx)
         );
         return ExitCode::SUCCESS;
     }
@@ -636,9 +638,21 @@ fn parse_window(text: &str) -> Result<[f64; 4], String> {
     }
 }
 
+/// The command that collects the study in `out`, with the spacing it ran at (`--dx`), so
+/// that its cases are compared with the settings they ran with.
+fn collect_command(study: &Path, out: &Path, dx: Option<f64>) -> String {
+    let dx = dx.map(|d| format!(" --dx {d}")).unwrap_or_default();
+    format!(
+        "dfibsph study {}{dx} --out {} --collect",
+        slurm::shell_quote(&study.to_string_lossy()),
+        slurm::shell_quote(&out.to_string_lossy())
+    )
+}
+
 #[cfg(test)]
 mod tests {
-    use super::parse_window;
+    use super::{collect_command, parse_window};
+    use std::path::Path;
 
     #[test]
     fn windows_are_four_increasing_pairs() {
@@ -658,5 +672,23 @@ mod tests {
                 "{bad}: {e}"
             );
         }
+    }
+
+    /// The collect command a finished `--case` prints carries the spacing the case ran
+    /// at, so that collecting it does not compare the case with the study file's dx.
+    #[test]
+    fn the_collect_command_keeps_the_spacing() {
+        let (study, out) = (
+            Path::new("cases/paper-study.toml"),
+            Path::new("runs/my out"),
+        );
+        assert_eq!(
+            collect_command(study, out, Some(0.2)),
+            "dfibsph study cases/paper-study.toml --dx 0.2 --out 'runs/my out' --collect"
+        );
+        assert_eq!(
+            collect_command(study, out, None),
+            "dfibsph study cases/paper-study.toml --out 'runs/my out' --collect"
+        );
     }
 }

@@ -261,6 +261,29 @@ fn the_settled_kc10_tank_reflects_within_5_percent_over_the_last_five_periods() 
     }
 }
 
+/// The study file's KC = 10 case run in its own tank at dx = 0.2 D reads, from its row
+/// of 12 gauges a side over the last five periods, K_r at f0 of 0.110 on the left (k
+/// 0.953 of linear theory's) and 0.038 on the right (0.939), as docs/study/README.md
+/// quotes ("The study's tank at KC = 7 and 10"): the left side is outside the 5 % target.
+#[test]
+fn the_study_tank_at_kc10_reads_its_row_of_twelve() {
+    let run = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../docs/study/paper-study-layout-dx0.2/runs/kc10-h0.5"
+    );
+    let out = dfibsph().args(["gauges", run]).output().unwrap();
+    assert_success(&out);
+    let text = String::from_utf8(out.stdout).unwrap();
+    let (left, right) = text.split_once("\nright:").expect(&text);
+    // d_min, gauges, K_r (k_lin), residual, K_r (k fitted), k/k_lin, residual
+    for (side, want) in [(left, [0.110, 0.953]), (right, [0.038, 0.939])] {
+        let got = fit_line(side, "12.0", "12");
+        assert_eq!(got.len(), 7, "{got:?}");
+        assert!((got[4] - want[0]).abs() <= 0.0005, "{got:?}");
+        assert!((got[5] - want[1]).abs() <= 0.0005, "{got:?}");
+    }
+}
+
 /// `gauges` on the shipped row of gauges at KC = 3 (20 a side) gives the fits that
 /// docs/study/README.md quotes: from 2 D on the left, K_r 0.035 at the fitted k 0.906
 /// of linear theory's with 0.23 % of the energy left, 0.070 at linear theory's k; at
