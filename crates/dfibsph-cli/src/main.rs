@@ -531,8 +531,8 @@ pub(crate) fn format_seconds(s: f64) -> String {
     format!("{}:{:02}:{:02}", s / 3600, (s / 60) % 60, s % 60)
 }
 
-/// `dfibsph check FILE`: a case file, or a study file (told apart by its tables).
-/// `dfibsph check CASE` or `dfibsph check STUDY [--dx DX]`.
+/// `dfibsph check FILE`: a case file, or a study file (told apart by its tables), which
+/// alone takes `--dx`.
 fn check(path: &Path, backend: BackendKind, dx: Option<f64>) -> ExitCode {
     let backend = announce(backend);
     let text = match case::read_text(path) {

@@ -245,6 +245,20 @@ pub struct Job<'a> {
     pub threads: usize,
     /// More options for each task's `dfibsph study` (`--dx`, `--backend`, ...).
     pub extra_args: &'a [String],
+    /// The command that collects the study when the array has ended ([`collect_command`]).
+    pub collect: &'a str,
+}
+
+/// The command that collects the study in `out`, run as `bin`, with the spacing the cases
+/// ran at (`--dx`), so that they are compared with the settings they ran with.
+pub fn collect_command(bin: &str, study: &Path, out: &Path, dx: Option<f64>) -> String {
+    let dx = dx.map(|d| format!(" --dx {d}")).unwrap_or_default();
+    format!(
+        "{} study {}{dx} --out {} --collect",
+        shell_quote(bin),
+        shell_quote(&study.to_string_lossy()),
+        shell_quote(&out.to_string_lossy())
+    )
 }
 
 /// The script's path in the study directory.
@@ -279,12 +293,7 @@ pub fn script(job: &Job, cfg: &Config) -> String {
     );
     s += "# written. Each task resumes its case from its newest checkpoint; SIGTERM before the\n";
     s += "# time limit makes it checkpoint and requeue itself. When the array has ended:\n";
-    s += &format!(
-        "#   {} study {} --out {} --collect\n",
-        q(job.bin),
-        q(job.study_file),
-        q(job.out)
-    );
+    s += &format!("#   {}\n", job.collect);
     s += &format!("#SBATCH --job-name={job_name}\n");
     s += &format!("#SBATCH --array=0-{}\n", job.cases.len().saturating_sub(1));
     s += "#SBATCH --ntasks=1\n";
@@ -436,6 +445,7 @@ mod tests {
             cases: &cases,
             threads: 4,
             extra_args: &["--dx".into(), "0.2".into()],
+            collect: "/opt/dfibsph study /s/study.toml --dx 0.2 --out /s/out --collect",
         };
         let s = script(&job, &c);
         for want in [
@@ -454,6 +464,24 @@ mod tests {
         ] {
             assert!(s.contains(want), "{want:?} not in\n{s}");
         }
+    }
+
+    /// The collect command a finished `--case` prints carries the spacing the case ran
+    /// at, so that collecting it does not compare the case with the study file's dx.
+    #[test]
+    fn the_collect_command_keeps_the_spacing() {
+        let (study, out) = (
+            Path::new("cases/paper-study.toml"),
+            Path::new("runs/my out"),
+        );
+        assert_eq!(
+            collect_command("dfibsph", study, out, Some(0.2)),
+            "dfibsph study cases/paper-study.toml --dx 0.2 --out 'runs/my out' --collect"
+        );
+        assert_eq!(
+            collect_command("dfibsph", study, out, None),
+            "dfibsph study cases/paper-study.toml --out 'runs/my out' --collect"
+        );
     }
 
     #[test]

@@ -198,7 +198,7 @@ pub fn study(a: StudyArgs) -> ExitCode {
         eprintln!(
             "case {c} {}; when every case has finished: {}",
             if ok { "finished" } else { "failed" },
-            collect_command(&a.study, &a.out, a.dx)
+            slurm::collect_command("dfibsph", &a.study, &a.out, a.dx)
         );
         return if ok {
             ExitCode::SUCCESS
@@ -394,7 +394,7 @@ fn write_slurm(
             } else {
                 " or failed (--retry-failed reruns those)"
             },
-            collect_command(&study_file, &out, a.dx)
+            slurm::collect_command("dfibsph", &study_file, &out, a.dx)
         );
         return ExitCode::SUCCESS;
     }
@@ -416,6 +416,7 @@ fn write_slurm(
         cases: &plan.to_run,
         threads: opts.threads,
         extra_args: &extra,
+        collect: &slurm::collect_command(&bin.to_string_lossy(), &study_file, &out, a.dx),
     };
     let text = slurm::script(&job, cluster);
     let logs = slurm::log_dir(&out);
@@ -438,10 +439,9 @@ fn write_slurm(
     println!("wrote {}", path.display());
     if !a.submit {
         eprintln!(
-            "submit with: sbatch {}; when the array has ended: dfibsph study {} --out {} --collect",
+            "submit with: sbatch {}; when the array has ended: {}",
             slurm::shell_quote(&path.to_string_lossy()),
-            slurm::shell_quote(&study_file.to_string_lossy()),
-            slurm::shell_quote(&out.to_string_lossy())
+            slurm::collect_command("dfibsph", &study_file, &out, a.dx)
         );
         return ExitCode::SUCCESS;
     }
@@ -468,10 +468,9 @@ fn write_slurm(
     let id = id.trim().split(';').next().unwrap_or_default();
     println!("submitted job {id}");
     eprintln!(
-        "job array {id}: {} task(s); when it has ended: dfibsph study {} --out {} --collect",
+        "job array {id}: {} task(s); when it has ended: {}",
         plan.to_run.len(),
-        slurm::shell_quote(&study_file.to_string_lossy()),
-        slurm::shell_quote(&out.to_string_lossy())
+        slurm::collect_command("dfibsph", &study_file, &out, a.dx)
     );
     ExitCode::SUCCESS
 }
@@ -638,21 +637,9 @@ fn parse_window(text: &str) -> Result<[f64; 4], String> {
     }
 }
 
-/// The command that collects the study in `out`, with the spacing it ran at (`--dx`), so
-/// that its cases are compared with the settings they ran with.
-fn collect_command(study: &Path, out: &Path, dx: Option<f64>) -> String {
-    let dx = dx.map(|d| format!(" --dx {d}")).unwrap_or_default();
-    format!(
-        "dfibsph study {}{dx} --out {} --collect",
-        slurm::shell_quote(&study.to_string_lossy()),
-        slurm::shell_quote(&out.to_string_lossy())
-    )
-}
-
 #[cfg(test)]
 mod tests {
-    use super::{collect_command, parse_window};
-    use std::path::Path;
+    use super::parse_window;
 
     #[test]
     fn windows_are_four_increasing_pairs() {
@@ -672,23 +659,5 @@ mod tests {
                 "{bad}: {e}"
             );
         }
-    }
-
-    /// The collect command a finished `--case` prints carries the spacing the case ran
-    /// at, so that collecting it does not compare the case with the study file's dx.
-    #[test]
-    fn the_collect_command_keeps_the_spacing() {
-        let (study, out) = (
-            Path::new("cases/paper-study.toml"),
-            Path::new("runs/my out"),
-        );
-        assert_eq!(
-            collect_command(study, out, Some(0.2)),
-            "dfibsph study cases/paper-study.toml --dx 0.2 --out 'runs/my out' --collect"
-        );
-        assert_eq!(
-            collect_command(study, out, None),
-            "dfibsph study cases/paper-study.toml --out 'runs/my out' --collect"
-        );
     }
 }
