@@ -907,15 +907,18 @@ fn gauge_rows(run: &Path, harmonic: usize, span: RowWindow) -> ExitCode {
                 z.arg().to_degrees()
             );
         }
-        println!("  d_min  gauges  K_r (k_lin)  residual  K_r (k fitted)  k/k_lin  residual");
+        println!(
+            "  d_min  gauges  K_r (k_lin)  residual  K_r (k fitted)     se  k/k_lin  residual"
+        );
         for f in &fits.free {
             println!(
-                "  {:5.1}  {:6}  {:11.3}  {:8.4}  {:14.3}  {:7.3}  {:8.4}",
+                "  {:5.1}  {:6}  {:11.3}  {:8.4}  {:14.3}  {:5.3}  {:7.3}  {:8.4}",
                 f.d_min,
                 f.gauges,
                 f.kr_linear,
                 f.residual_linear,
                 f.kr_fitted,
+                f.kr_fitted_se,
                 f.k_over_linear,
                 f.residual_fitted
             );

@@ -210,9 +210,10 @@ fn gauges_fits_waves_that_decay_along_the_row() {
     }
 }
 
-/// K_r at the fitted k of each side's fits from d_min 12-18 D, as `gauges --within 60`
-/// prints them for the run in `docs/study/NAME` (over its analysis window).
-fn reflection_12_to_18(name: &str) -> [Vec<f64>; 2] {
+/// K_r at the fitted k and its standard error, of each side's fits from d_min 12-18 D, as
+/// `gauges --within 60` prints them for the run in `docs/study/NAME` (over its analysis
+/// window).
+fn reflection_12_to_18(name: &str) -> [Vec<(f64, f64)>; 2] {
     let dir = format!("{}/../../docs/study/{name}", env!("CARGO_MANIFEST_DIR"));
     let out = dfibsph()
         .args(["gauges", &dir, "--within", "60"])
@@ -221,7 +222,7 @@ fn reflection_12_to_18(name: &str) -> [Vec<f64>; 2] {
     assert_success(&out);
     let text = String::from_utf8(out.stdout).unwrap();
     let (left, right) = text.split_once("\nright:").expect(&text);
-    let fits = |side: &str| -> Vec<f64> {
+    let fits = |side: &str| -> Vec<(f64, f64)> {
         let table = side.split("with a decay in space").next().unwrap();
         table
             .lines()
@@ -231,7 +232,7 @@ fn reflection_12_to_18(name: &str) -> [Vec<f64>; 2] {
                     .map(|w| w.parse::<f64>())
                     .collect::<Result<_, _>>()
                     .ok()?;
-                (v.len() == 7 && (12.0..=18.0).contains(&v[0])).then(|| v[4])
+                (v.len() == 8 && (12.0..=18.0).contains(&v[0])).then(|| (v[4], v[5]))
             })
             .collect()
     };
@@ -239,32 +240,41 @@ fn reflection_12_to_18(name: &str) -> [Vec<f64>; 2] {
 }
 
 /// The shipped KC = 10 run in the 3 L tank with the water settled first reads K_r at f0
-/// within 5 % on both sides over its last five periods (docs/study/README.md, "What sets
-/// the floor at KC = 10": 0.030-0.048 and 0.030-0.043); the same tank unsettled reads
-/// more than 7 % on each side.
+/// below 5 % on both sides over its last five periods (docs/study/README.md, "What sets
+/// the floor at KC = 10": 0.030-0.048 and 0.030-0.043), with standard errors of
+/// 0.013-0.033, so not by two of them: the gauges cannot tell it from 5 %. The same tank
+/// unsettled reads more than 7 % on each side, beyond two errors in six of the eight fits.
 #[test]
-fn the_settled_kc10_tank_reflects_within_5_percent_over_the_last_five_periods() {
+fn the_settled_kc10_tank_reads_below_5_percent_but_within_two_errors_of_it() {
     for (side, k) in ["left", "right"]
         .iter()
         .zip(reflection_12_to_18("tank-check-kc10-settled"))
     {
         assert_eq!(k.len(), 4, "{side}: {k:?}");
-        assert!(
-            k.iter().all(|&r| (0.02..=0.05).contains(&r)),
-            "{side}: {k:?}"
-        );
+        for &(r, se) in &k {
+            assert!((0.02..=0.05).contains(&r), "{side}: {k:?}");
+            assert!(
+                (0.01..=0.035).contains(&se) && r + 2.0 * se > 0.05,
+                "{side}: {k:?}"
+            );
+        }
     }
-    for (side, k) in ["left", "right"].iter().zip(reflection_12_to_18(
-        "tank-check-kc10-double-row-wide-layers",
-    )) {
-        assert!(k.iter().all(|&r| r > 0.07), "unsettled {side}: {k:?}");
+    let unsettled = reflection_12_to_18("tank-check-kc10-double-row-wide-layers");
+    for (side, k) in ["left", "right"].iter().zip(&unsettled) {
+        assert!(k.iter().all(|&(r, _)| r > 0.07), "unsettled {side}: {k:?}");
     }
+    let beyond = unsettled
+        .iter()
+        .flatten()
+        .filter(|(r, se)| r - 2.0 * se > 0.05);
+    assert_eq!(beyond.count(), 6, "{unsettled:?}");
 }
 
 /// The study file's KC = 10 case run in its own tank at dx = 0.2 D reads, from its row
-/// of 12 gauges a side over the last five periods, K_r at f0 of 0.110 on the left (k
-/// 0.953 of linear theory's) and 0.038 on the right (0.939), as docs/study/README.md
-/// quotes ("The study's tank at KC = 7 and 10"): the left side is outside the 5 % target.
+/// of 12 gauges a side over the last five periods, K_r at f0 of 0.110 ± 0.023 on the left
+/// (k 0.953 of linear theory's) and 0.038 ± 0.023 on the right (0.939), as
+/// docs/study/README.md quotes ("The study's tank at KC = 7 and 10"): the left side is
+/// outside the 5 % target by more than two standard errors, the right within two.
 #[test]
 fn the_study_tank_at_kc10_reads_its_row_of_twelve() {
     let run = concat!(
@@ -275,18 +285,23 @@ fn the_study_tank_at_kc10_reads_its_row_of_twelve() {
     assert_success(&out);
     let text = String::from_utf8(out.stdout).unwrap();
     let (left, right) = text.split_once("\nright:").expect(&text);
-    // d_min, gauges, K_r (k_lin), residual, K_r (k fitted), k/k_lin, residual
-    for (side, want) in [(left, [0.110, 0.953]), (right, [0.038, 0.939])] {
+    // d_min, gauges, K_r (k_lin), residual, K_r (k fitted), se, k/k_lin, residual
+    for (side, want) in [
+        (left, [0.110, 0.023, 0.953]),
+        (right, [0.038, 0.023, 0.939]),
+    ] {
         let got = fit_line(side, "12.0", "12");
-        assert_eq!(got.len(), 7, "{got:?}");
-        assert!((got[4] - want[0]).abs() <= 0.0005, "{got:?}");
-        assert!((got[5] - want[1]).abs() <= 0.0005, "{got:?}");
+        assert_eq!(got.len(), 8, "{got:?}");
+        for (g, w) in got[4..7].iter().zip(want) {
+            assert!((g - w).abs() <= 0.0005, "{got:?}");
+        }
     }
 }
 
 /// `gauges` on the shipped row of gauges at KC = 3 (20 a side) gives the fits that
 /// docs/study/README.md quotes: from 2 D on the left, K_r 0.035 at the fitted k 0.906
-/// of linear theory's with 0.23 % of the energy left, 0.070 at linear theory's k; at
+/// of linear theory's with 0.23 % of the energy left (standard error 0.008), 0.070 at
+/// linear theory's k; at
 /// 2 f0 the bound wave's fit. A side without three gauges is refused with one line.
 #[test]
 fn gauges_fits_a_row_and_refuses_a_side_without_three() {
@@ -298,7 +313,10 @@ fn gauges_fits_a_row_and_refuses_a_side_without_three() {
     assert_success(&out);
     let text = String::from_utf8(out.stdout).unwrap();
     let left = fit_line(&text, "2.0", "20");
-    assert_eq!(left.len(), 7, "{left:?}");
+    assert_eq!(left.len(), 8, "{left:?}");
+    // the standard error of K_r at the fitted k
+    assert!((left[5] - 0.008).abs() <= 0.0005, "{left:?}");
+    let left = [&left[..5], &left[6..]].concat();
     let want = [2.0, 20.0, 0.070, 0.0216, 0.035, 0.906, 0.0023];
     for (got, want) in left.iter().zip(want) {
         assert!((got - want).abs() < 1e-9 + 1e-6 * want, "{left:?}");

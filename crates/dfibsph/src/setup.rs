@@ -64,9 +64,23 @@ pub fn start_time(case: &Case) -> f64 {
 /// `fluid_blocks`): the fluid particles sit at (j + 1/2) dx below it, so the liquid is a
 /// whole number of layers deep, `tank.water_depth` itself only where dx divides it.
 pub fn filled_water_depth(case: &Case) -> f64 {
-    let dx = case.numerics.dx;
-    let layers = (case.tank.water_depth / dx - 0.5).ceil().max(0.0);
-    layers * dx
+    layers_below(case.tank.water_depth, case.numerics.dx)
+}
+
+/// The depth of whole layers of `dx` whose particles, at (j + 1/2) dx, lie below `depth`.
+pub fn layers_below(depth: f64, dx: f64) -> f64 {
+    (depth / dx - 0.5).ceil().max(0.0) * dx
+}
+
+/// The depth of the liquid the lattice fills, [`filled_water_depth`], for a case whose
+/// liquid fills the tank to `tank.water_depth`; NaN for one with `fluid_blocks` or no
+/// liquid, whose depth the blocks set.
+pub fn liquid_depth(case: &Case) -> f64 {
+    if case.fluid_blocks.is_empty() && case.tank.water_depth > 0.0 {
+        filled_water_depth(case)
+    } else {
+        f64::NAN
+    }
 }
 
 /// A note when the lattice fills the liquid to a depth other than `tank.water_depth` by
@@ -272,6 +286,17 @@ mod tests {
             assert!((top + 0.5 * dx - filled).abs() < 1e-9, "dx {dx}: top {top}");
             assert_eq!(water_depth_note(&case).is_some(), want != 7.0, "dx {dx}");
         }
+        assert_eq!(liquid_depth(&tank(0.12)), filled_water_depth(&tank(0.12)));
+        let blocks = crate::case::parse(
+            "[flow]\nreynolds = 100\nkeulegan_carpenter = 10\nfroude = 0.35\n\
+             [numerics]\ndx = 0.2\n[tank]\nlength = 12\nheight = 10\n\
+             [[fluid_blocks]]\nmin = [0, 0]\nmax = [12, 9.5]\n\
+             [[bodies]]\nname = \"cyl\"\ndiameter = 1\ncenter = [6, 8]\n",
+            "t",
+        )
+        .unwrap();
+        assert!(!blocks.fluid_blocks.is_empty());
+        assert!(liquid_depth(&blocks).is_nan());
         let note = water_depth_note(&tank(0.12)).unwrap();
         assert!(
             note.contains("58 layers") && note.contains("6.9600"),

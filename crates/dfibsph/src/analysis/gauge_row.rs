@@ -22,8 +22,8 @@
 //! from the body, so the "incident" wave is the one the body radiates.
 
 use super::reflection::{
-    fit_columns, fit_wavenumber, fit_wavenumber_beside, fit_waves, golden_minimum, least_squares,
-    K_FIT_RANGE,
+    fit_columns, fit_wavenumber, fit_wavenumber_beside, fit_waves, golden_minimum,
+    kr_standard_error, least_squares, K_FIT_RANGE,
 };
 use realfft::num_complex::Complex64 as C;
 
@@ -48,6 +48,9 @@ pub struct FreeFit {
     pub kr_fitted: f64,
     pub k_over_linear: f64,
     pub residual_fitted: f64,
+    /// The standard error of `kr_fitted` from the scatter about that fit
+    /// ([`kr_standard_error`]; NaN with three gauges, or where k is not fitted).
+    pub kr_fitted_se: f64,
 }
 
 /// The free pair at the fitted k with the bound harmonic beside it, fitted to the
@@ -122,6 +125,7 @@ pub fn fit_row(mut gauges: Vec<RowGauge>, k_lin: f64, k_bound: Option<f64>) -> R
             let fitted = fit_wavenumber(&x, &z, k_lin).map(|k| (k, least_squares(&x, &z, k)));
             let (k, (fi, fr, fres)) =
                 fitted.unwrap_or((f64::NAN, (C::default(), C::default(), f64::NAN)));
+            let se = kr_standard_error(&x, k, fi, fr, fres, 5);
             FreeFit {
                 d_min: gauges[first].distance,
                 gauges: z.len(),
@@ -130,6 +134,7 @@ pub fn fit_row(mut gauges: Vec<RowGauge>, k_lin: f64, k_bound: Option<f64>) -> R
                 kr_fitted: fr.norm() / fi.norm(),
                 k_over_linear: k / k_lin,
                 residual_fitted: fres / energy,
+                kr_fitted_se: se,
             }
         })
         .collect();

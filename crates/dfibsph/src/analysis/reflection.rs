@@ -96,6 +96,9 @@ pub struct Component {
     /// `reflected` are then its parts at n k_1, and their ratio is not a reflection
     /// coefficient of a free wave.
     pub bound: bool,
+    /// The standard error of K_r from the gauges' scatter about the fit
+    /// ([`kr_standard_error`]); NaN with two gauges, which leave no scatter to measure.
+    pub kr_standard_error: f64,
 }
 
 impl Component {
@@ -204,6 +207,37 @@ pub fn least_squares(x: &[f64], z: &[C], k: f64) -> (C, C, f64) {
         .map(|(am, zm)| (zm - i * am - r * am.conj()).norm_sqr())
         .sum();
     (i, r, residual)
+}
+
+/// The fewest real degrees of freedom left over the fit from which the gauges' scatter
+/// is estimated: with one (three gauges, k fitted) the estimate is too uncertain to
+/// decide anything (its own relative error is about 70 %).
+pub const MIN_SCATTER_DOF: f64 = 3.0;
+
+/// The standard error of K_r = |R| / |I| from [`least_squares`] at wavenumber `k` over
+/// gauges at `x`, with incident and reflected amplitudes `i`, `r` and its `residual`.
+/// The gauges' scatter about the fit is taken as independent noise of one variance at
+/// every gauge, sigma^2 = 2 residual / (2n - p) for a complex amplitude (n gauges, p
+/// real parameters fitted: 4 for I and R, 5 with k fitted too). The noise moves (I, R)
+/// by a vector of covariance sigma^2 N^-1, N = [[n, S], [conj S, n]] the normal matrix
+/// (S = sum_m e^{2ik x_m}), and to first order
+///   Var K_r = sigma^2 / (2 det |I|^2) [n (1 + K_r^2) + 2 K_r Re(conj S e^{-i arg(R/I)})],
+/// det = n^2 - |S|^2. The uncertainty of a fitted k is not in it. NaN where fewer than
+/// [`MIN_SCATTER_DOF`] degrees of freedom are left to measure the scatter (two gauges, or
+/// three with k fitted) or the system is singular.
+pub fn kr_standard_error(x: &[f64], k: f64, i: C, r: C, residual: f64, parameters: usize) -> f64 {
+    let n = x.len() as f64;
+    let dof = 2.0 * n - parameters as f64;
+    let s: C = x.iter().map(|&xm| C::from_polar(1.0, 2.0 * k * xm)).sum();
+    let det = n * n - s.norm_sqr();
+    if dof < MIN_SCATTER_DOF || det <= 0.0 || i.norm() == 0.0 || !k.is_finite() {
+        return f64::NAN;
+    }
+    let sigma2 = 2.0 * residual / dof;
+    let kr = r.norm() / i.norm();
+    let cross = (s.conj() * C::from_polar(1.0, -(r / i).arg())).re;
+    let var = sigma2 / (2.0 * det * i.norm_sqr()) * (n * (1.0 + kr * kr) + 2.0 * kr * cross);
+    var.max(0.0).sqrt()
 }
 
 /// The wavenumber within [`K_FIT_RANGE`] of `k_lin` that gives the least residual of
@@ -420,6 +454,11 @@ fn component(
     let (i, r) = chosen.map_or((C::new(f64::NAN, 0.0), C::new(f64::NAN, 0.0)), |c| {
         (c.1 .0, c.1 .1)
     });
+    // I and R, and k where the free one was fitted
+    let parameters = if x.len() > 2 && !bound { 5 } else { 4 };
+    let se = chosen.map_or(f64::NAN, |(k, (i, r, res))| {
+        kr_standard_error(x, k, i, r, res, parameters)
+    });
     let valid = k.is_some_and(|k| well_conditioned(conditioning(x, k)));
     // the phase lag from the first to the second gauge, on the branch nearest k_lin x_2
     let s = x[1] - x[0];
@@ -435,6 +474,7 @@ fn component(
         apparent_k_over_linear: (lag + TAU * turns) / (k_lin * s),
         k_over_linear: k.map_or(f64::NAN, |k| k / k_lin),
         bound,
+        kr_standard_error: se,
     }
 }
 
@@ -538,6 +578,65 @@ mod tests {
         assert_relative_eq!(f0.coefficient(), want, max_relative = 1e-3);
         assert!((want - 0.079).abs() < 1e-3, "{want}");
         assert_relative_eq!(f0.apparent_k_over_linear, 0.9, max_relative = 1e-4);
+    }
+
+    /// Gaussian complex noise from a fixed seed (splitmix64 and Box-Muller), E|e|^2 = v.
+    fn complex_noise(seed: &mut u64, v: f64) -> C {
+        let mut uniform = || {
+            *seed = seed.wrapping_add(0x9e37_79b9_7f4a_7c15);
+            let mut z = *seed;
+            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (u1, u2) = (uniform().max(1e-300), uniform());
+        C::from_polar((-v * u1.ln()).sqrt(), TAU * u2)
+    }
+
+    /// The standard error of K_r is the spread of K_r over many rows of noisy gauges:
+    /// 12 gauges at uneven spacing over half a wavelength (S != 0), K_r 0.1, per-gauge
+    /// noise 8 % of the incident amplitude, 4000 draws. The mean predicted error and the
+    /// draws' standard deviation agree to the draws' sampling error (about 1-2 %).
+    #[test]
+    fn the_standard_error_of_kr_is_the_spread_of_kr_over_noisy_rows() {
+        let k = TAU / 71.3;
+        let x: Vec<f64> = (0..12)
+            .map(|m| 3.24 * m as f64 + 0.3 * (m % 3) as f64)
+            .collect();
+        let (i0, r0) = (C::from_polar(0.017, 0.4), C::from_polar(0.0017, -2.0));
+        let exact: Vec<C> = x
+            .iter()
+            .map(|&xm| i0 * C::from_polar(1.0, -k * xm) + r0 * C::from_polar(1.0, k * xm))
+            .collect();
+        let v = (0.08f64 * 0.017).powi(2);
+        let mut seed = 7u64;
+        let (mut kr, mut se) = (Vec::new(), Vec::new());
+        for _ in 0..4000 {
+            let z: Vec<C> = exact
+                .iter()
+                .map(|e| e + complex_noise(&mut seed, v))
+                .collect();
+            let (i, r, res) = least_squares(&x, &z, k);
+            kr.push(r.norm() / i.norm());
+            se.push(kr_standard_error(&x, k, i, r, res, 4));
+        }
+        let n = kr.len() as f64;
+        let mean = kr.iter().sum::<f64>() / n;
+        let spread = (kr.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+        let predicted = se.iter().sum::<f64>() / n;
+        assert_relative_eq!(mean, 0.1, max_relative = 0.05);
+        assert_relative_eq!(predicted, spread, max_relative = 0.05);
+        // and the closed form at the exact sigma^2 with S = 0 (gauges a quarter
+        // wavelength apart): Var K_r = sigma^2 (1 + K_r^2) / (2 n |I|^2)
+        let quarter: Vec<f64> = (0..4).map(|m| 71.3 / 4.0 * m as f64).collect();
+        let res = 0.5 * v * (2.0 * 4.0 - 4.0);
+        let want = (v * (1.0 + 0.01) / (2.0 * 4.0 * i0.norm_sqr())).sqrt();
+        let got = kr_standard_error(&quarter, k, i0, r0, res, 4);
+        assert_relative_eq!(got, want, max_relative = 1e-9);
+        // too few degrees of freedom left: two gauges, or three with k fitted
+        assert!(kr_standard_error(&[0.0, 17.8], k, i0, r0, 0.0, 4).is_nan());
+        assert!(kr_standard_error(&quarter[..3], k, i0, r0, 1e-6, 5).is_nan());
+        assert!(kr_standard_error(&quarter, k, i0, r0, 1e-6, 5).is_finite());
     }
 
     #[test]

@@ -49,6 +49,9 @@ pub struct RunGeometry {
     pub body_center: [f64; 2],
     pub diameter: f64,
     pub water_depth: f64,
+    /// The depth of the liquid the lattice fills ([`crate::setup::liquid_depth`]): whole
+    /// layers of dx below `water_depth`; NaN for liquid set by fluid blocks.
+    pub liquid_depth: f64,
     /// Gravity (positive, downwards; 0 without), tank length and damping-layer width.
     pub gravity: f64,
     pub tank_length: f64,
@@ -89,6 +92,7 @@ pub fn read_geometry(run_dir: &Path) -> Result<RunGeometry, PostError> {
         body_center: body.center,
         diameter: body.diameter,
         water_depth: t.water_depth,
+        liquid_depth: crate::setup::liquid_depth(&case),
         gravity: -d.gravity[1],
         tank_length: t.length,
         damping_length: t.damping_length,

@@ -589,6 +589,7 @@ mod tests {
             body_center: [3.0, 3.0],
             diameter: 1.0,
             water_depth: 6.0,
+            liquid_depth: 6.0,
             gravity: 0.0,
             tank_length: 6.0,
             damping_length: 0.0,

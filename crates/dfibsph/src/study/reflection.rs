@@ -27,8 +27,10 @@ pub struct SideReflection {
     pub spacing_over_wavelength: f64,
     /// Height (twice the amplitude) of the incident wave at the forcing frequency.
     pub incident_height: f64,
-    /// K_r at the forcing frequency (NaN where not measured).
+    /// K_r at the forcing frequency (NaN where not measured), and its standard error
+    /// from the gauges' scatter about the fit (NaN with two gauges).
     pub kr_forcing: f64,
+    pub kr_forcing_se: f64,
     /// Height of the incident wave and K_r at twice the forcing frequency, where lift
     /// and elevation peak in some cases (NaN where not measured).
     pub incident_height_second: f64,
@@ -59,6 +61,39 @@ impl SideReflection {
     pub fn resolved(&self) -> bool {
         self.return_time < self.window_end && self.kr_forcing.is_finite()
     }
+
+    /// K_r at f0 against [`TARGET_KR`], with its standard error where there is one.
+    pub fn against_target(&self) -> Target {
+        let (kr, se) = (self.kr_forcing, self.kr_forcing_se);
+        if !self.resolved() {
+            Target::NotResolved
+        } else if !se.is_finite() {
+            if kr <= TARGET_KR {
+                Target::Met
+            } else {
+                Target::Missed
+            }
+        } else if kr + 2.0 * se <= TARGET_KR {
+            Target::Met
+        } else if kr - 2.0 * se > TARGET_KR {
+            Target::Missed
+        } else {
+            Target::WithinError
+        }
+    }
+}
+
+/// Where K_r stands against the target.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Target {
+    /// K_r + 2 se at most the target (K_r itself with two gauges, which give no se).
+    Met,
+    /// K_r - 2 se above the target (K_r itself with two gauges).
+    Missed,
+    /// K_r +- 2 se spans the target: the gauges cannot tell.
+    WithinError,
+    /// The window cannot hold a reflected wave, or K_r was not measured.
+    NotResolved,
 }
 
 /// The reflection on each side of a finished case in `run_dir` (its
@@ -156,6 +191,7 @@ pub fn side_reflection(
         gauges_x,
         incident_height,
         kr_forcing,
+        kr_forcing_se: at.map_or(f64::NAN, |c| c.kr_standard_error),
         incident_height_second,
         kr_second,
         second_bound: second.is_some_and(|c| c.bound),
@@ -287,4 +323,55 @@ pub fn read_gauge_rows(
         k_bound_over_linear: k_bound.map(|k| k / wave.k),
         sides,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn side(kr: f64, se: f64, return_time: f64) -> SideReflection {
+        SideReflection {
+            side: "left".into(),
+            gauges_x: vec![0.0, 1.0],
+            spacing_over_wavelength: 0.25,
+            incident_height: 0.04,
+            kr_forcing: kr,
+            kr_forcing_se: se,
+            incident_height_second: f64::NAN,
+            kr_second: f64::NAN,
+            second_bound: false,
+            k_over_linear: 1.0,
+            kr_band: kr,
+            return_time,
+            window_end: 100.0,
+            window_periods: 5,
+        }
+    }
+
+    /// Met only where K_r + 2 se is within 5 %, missed only where K_r - 2 se is above
+    /// it; without an error (two gauges) K_r alone decides.
+    #[test]
+    fn kr_meets_the_target_only_beyond_twice_its_error() {
+        assert_eq!(side(0.02, 0.01, 14.0).against_target(), Target::Met);
+        assert_eq!(
+            side(0.03, 0.011, 14.0).against_target(),
+            Target::WithinError
+        );
+        assert_eq!(side(0.11, 0.023, 14.0).against_target(), Target::Missed);
+        assert_eq!(
+            side(0.09, 0.021, 14.0).against_target(),
+            Target::WithinError
+        );
+        assert_eq!(side(0.049, f64::NAN, 14.0).against_target(), Target::Met);
+        assert_eq!(side(0.051, f64::NAN, 14.0).against_target(), Target::Missed);
+        // nothing reflected can be back before the window ends
+        assert_eq!(
+            side(0.02, 0.001, 120.0).against_target(),
+            Target::NotResolved
+        );
+        assert_eq!(
+            side(f64::NAN, 0.001, 14.0).against_target(),
+            Target::NotResolved
+        );
+    }
 }

@@ -2,7 +2,7 @@
 //! finished cases' outputs every time (so they never count a case twice).
 
 use super::findings::{evaluate, Finding};
-use super::reflection::TARGET_KR;
+use super::reflection::{Target, TARGET_KR};
 use super::resolution::ResolutionRow;
 use super::run::{read_manifest, Manifest};
 use super::spec::StudyError;
@@ -294,6 +294,7 @@ fn results_table(rows: &[CaseRow]) -> String {
         "KC",
         "H/D",
         "dx",
+        "liquid depth",
         "periods",
         "status",
         "cd_rms",
@@ -314,6 +315,7 @@ fn results_table(rows: &[CaseRow]) -> String {
             r.keulegan_carpenter.to_string(),
             r.submergence.to_string(),
             fmt_num(r.dx),
+            fmt_num(r.liquid_depth),
             fmt_num(r.periods),
             r.status.replace('|', "/"),
         ];
@@ -373,6 +375,11 @@ fn measured_reflection(rows: &[CaseRow]) -> String {
          which has no reflection coefficient); \
          \"band\": energy-weighted, sqrt(sum H_r^2 / sum H_i^2) over the valid \
          components up to {BAND_MAX_F_OVER_F0} f0 that are not bound. **Target: K_r <= {} %** on each side. \
+         With three gauges or more, K_r at f0 carries its standard error (`± se`) from the \
+         gauges' scatter about the fitted waves, taken as independent from gauge to gauge \
+         (the fitted k's own uncertainty is not in it): \"yes\" where K_r + 2 se is within \
+         the target, \"no\" where K_r - 2 se exceeds it, \"within 2 se\" where the gauges \
+         cannot tell; with two gauges, which leave no scatter, K_r alone decides. \
          \"not resolved\": a wave at f0 reflected at the layer's inner edge cannot be back \
          at the gauges (return time at the group speed, from t = 0) before the window \
          ends, or the window holds no whole period. \
@@ -400,20 +407,20 @@ fn measured_reflection(rows: &[CaseRow]) -> String {
     ]);
     for r in with {
         for x in &r.reflection {
-            let verdict = if !x.resolved() {
-                "not resolved".to_string()
-            } else if x.kr_forcing <= TARGET_KR {
-                "yes".to_string()
-            } else {
-                "**no**".to_string()
-            };
+            let verdict = match x.against_target() {
+                Target::NotResolved => "not resolved",
+                Target::Met => "yes",
+                Target::Missed => "**no**",
+                Target::WithinError => "within 2 se",
+            }
+            .to_string();
             s += &table_row(&[
                 r.name.clone(),
                 x.side.clone(),
                 gauges_x(&x.gauges_x),
                 fmt_num(x.spacing_over_wavelength),
                 fmt_num(x.incident_height),
-                fmt_num(x.kr_forcing),
+                with_error(x.kr_forcing, x.kr_forcing_se),
                 fmt_num(x.incident_height_second),
                 if x.second_bound {
                     "bound".to_string()
@@ -589,7 +596,10 @@ pub fn report_text(
           (the standard deviation of the per-period values over the square root of their \
           number); a difference between two runs smaller than about twice the two errors \
           combined cannot be told from that scatter. It takes the periods as independent: \
-          where a value wanders over several periods it understates the uncertainty.\n\n";
+          where a value wanders over several periods it understates the uncertainty. \
+          Liquid depth: the depth the particle lattice fills, whole layers of dx below the \
+          case's still-water depth (equal to it only where dx divides it), so the \
+          cylinder's submergence and the elevation's still level move with it.\n\n";
     s += &results_table(rows);
     s += "\n## The paper's findings (Sec. 3.2, items 1-11)\n\n";
     s += &findings_table(findings);

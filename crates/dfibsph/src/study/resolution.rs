@@ -26,6 +26,10 @@ pub struct ResolutionRow {
     pub case: String,
     #[serde(deserialize_with = "nan_if_null")]
     pub dx: f64,
+    /// The depth of the liquid the lattice fills at that dx (NaN from a table or file
+    /// written before it was recorded).
+    #[serde(default = "not_recorded", deserialize_with = "nan_if_null")]
+    pub liquid_depth: f64,
     #[serde(deserialize_with = "nan_if_null")]
     pub periods: f64,
     #[serde(deserialize_with = "nan_if_null")]
@@ -33,6 +37,10 @@ pub struct ResolutionRow {
     /// (value, standard error) of cd_rms, cl_rms, cl_mean and eta_rms.
     #[serde(deserialize_with = "pairs_nan_if_null")]
     pub quantities: [(f64, f64); 4],
+}
+
+fn not_recorded() -> f64 {
+    f64::NAN
 }
 
 /// serde_json writes a NaN as null; read the pairs' nulls back as NaN.
@@ -58,6 +66,7 @@ impl ResolutionRow {
             study: study.to_string(),
             case: r.name.clone(),
             dx: r.dx,
+            liquid_depth: r.liquid_depth,
             periods: r.periods,
             analysis_periods: r.analysis_periods,
             quantities: std::array::from_fn(|q| (values[q], se[q])),
@@ -122,6 +131,7 @@ fn table_rows(study: &str, text: &str) -> Result<Vec<ResolutionRow>, String> {
             study: study.to_string(),
             case: cells.get(case).ok_or("a row without its case")?.to_string(),
             dx: num("dx"),
+            liquid_depth: num("liquid_depth"),
             periods: num("periods"),
             analysis_periods: num("analysis_periods"),
             quantities: QUANTITIES.map(pair),
@@ -228,14 +238,15 @@ pub fn section(own: &[CaseRow], other: &[ResolutionRow]) -> String {
          written), and this study's own finished rows of those cases. Values of one case are compared \
          only over the same window (run length and analysed periods).\n\n",
     );
-    s += "| case | dx | periods (analysed) | cd_rms | cl_rms | cl_mean | eta_rms | study |\n";
-    s += "| --- | --- | --- | --- | --- | --- | --- | --- |\n";
+    s += "| case | dx | liquid depth | periods (analysed) | cd_rms | cl_rms | cl_mean | eta_rms | study |\n";
+    s += "| --- | --- | --- | --- | --- | --- | --- | --- | --- |\n";
     for r in groups.iter().flatten() {
         let q = r.quantities.map(cell);
         s += &format!(
-            "| {} | {} | {} ({}) | {} | {} | {} | {} | {} |\n",
+            "| {} | {} | {} | {} ({}) | {} | {} | {} | {} | {} |\n",
             r.case,
             fmt_num(r.dx),
+            fmt_num(r.liquid_depth),
             fmt_num(r.periods),
             fmt_num(r.analysis_periods),
             q[0],
@@ -282,6 +293,7 @@ mod tests {
         let mut r = super::super::table::read_row(Path::new("/nonexistent"), name, 10.0, 0.5);
         r.status = "ok".into();
         (r.dx, r.periods, r.analysis_periods) = (dx, periods, periods / 2.0);
+        r.liquid_depth = crate::setup::layers_below(7.0, dx);
         (r.cd_rms, r.standard_errors.cd_rms) = cd;
         (r.cl_rms, r.standard_errors.cl_rms) = (0.5, 0.01);
         (r.cl_mean, r.standard_errors.cl_mean) = (0.1, 0.02);
@@ -364,6 +376,20 @@ mod tests {
         let back: Vec<ResolutionRow> = serde_json::from_str(&json).unwrap();
         assert_eq!((back[0].dx, back[0].quantities[0].0), (0.2, 3.8));
         assert!(back[0].quantities[0].1.is_nan() && back[0].quantities[3].0.is_nan());
+        // the liquid depth: from the table, and NaN from a file written without it
+        assert_eq!(rows[0].liquid_depth, 7.0);
+        let fine = own("kc10-h0.5", 0.12, 6.0, (2.49, 0.01));
+        let back = table_rows("c", &csv_text(&[fine])).unwrap();
+        assert!(
+            (back[0].liquid_depth - 6.96).abs() < 1e-9,
+            "{}",
+            back[0].liquid_depth
+        );
+        assert!(r.liquid_depth.is_nan());
+        let without = json.replace("\"liquid_depth\":null,", "");
+        assert!(!without.contains("liquid_depth"), "{without}");
+        let back: Vec<ResolutionRow> = serde_json::from_str(&without).unwrap();
+        assert!(back[0].liquid_depth.is_nan());
     }
 
     /// The rows of the listed directories are kept in the study directory, and a study

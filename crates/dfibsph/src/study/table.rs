@@ -42,6 +42,8 @@ pub struct CaseRow {
     pub body_center: [f64; 2],
     pub diameter: f64,
     pub water_depth: f64,
+    /// The depth the lattice fills ([`crate::setup::liquid_depth`]).
+    pub liquid_depth: f64,
     /// Kinematic viscosity, for the Stokes layer of the body's oscillation.
     pub nu: f64,
     /// The reflection on each side ([`super::reflection`]; empty without gauge pairs).
@@ -109,6 +111,7 @@ pub fn read_row(out: &Path, name: &str, kc: f64, h: f64) -> CaseRow {
         body_center: [f64::NAN; 2],
         diameter: f64::NAN,
         water_depth: f64::NAN,
+        liquid_depth: f64::NAN,
         nu: f64::NAN,
         reflection: Vec::new(),
         run_dir: dir.clone(),
@@ -119,6 +122,7 @@ pub fn read_row(out: &Path, name: &str, kc: f64, h: f64) -> CaseRow {
         row.periods = g.periods;
         row.analysis_periods = g.analysis_periods;
         row.water_depth = g.water_depth;
+        row.liquid_depth = g.liquid_depth;
         row.body_center = g.body_center;
         row.diameter = g.diameter;
         row.nu = g.nu;
@@ -182,7 +186,7 @@ pub fn read_rows(out: &Path, m: &Manifest) -> Vec<CaseRow> {
 }
 
 /// The header of `study.csv`.
-pub const CSV_HEADER: &str = "case,kc,h_over_d,dx,periods,analysis_periods,status,cd_rms,cl_rms,cl_mean,c_d,c_i,eta_rms,cd_peak_f_over_f0,cl_peak_f_over_f0,eta_peak_f_over_f0,wall_seconds,kr_left_f0,kr_right_f0,kr_left_band,kr_right_band,cd_rms_se,cl_rms_se,cl_mean_se,eta_rms_se";
+pub const CSV_HEADER: &str = "case,kc,h_over_d,dx,periods,analysis_periods,status,cd_rms,cl_rms,cl_mean,c_d,c_i,eta_rms,cd_peak_f_over_f0,cl_peak_f_over_f0,eta_peak_f_over_f0,wall_seconds,kr_left_f0,kr_right_f0,kr_left_band,kr_right_band,cd_rms_se,cl_rms_se,cl_mean_se,eta_rms_se,kr_left_f0_se,kr_right_f0_se,liquid_depth";
 
 /// `study.csv` as text: the header and one row per case.
 pub fn csv_text(rows: &[CaseRow]) -> String {
@@ -219,10 +223,16 @@ pub fn csv_text(rows: &[CaseRow]) -> String {
             side("left").map_or(f64::NAN, |x| x.kr_band),
             side("right").map_or(f64::NAN, |x| x.kr_band),
         ];
+        let kr_se = [
+            side("left").map_or(f64::NAN, |x| x.kr_forcing_se),
+            side("right").map_or(f64::NAN, |x| x.kr_forcing_se),
+        ];
         for v in nums
             .into_iter()
             .chain(kr)
             .chain(r.standard_errors.columns())
+            .chain(kr_se)
+            .chain([r.liquid_depth])
         {
             s.push(',');
             s.push_str(&fmt_num(v));

@@ -512,7 +512,7 @@ fn layout_sizes_the_tank_and_refuses_bad_values() {
 /// is 10 % longer; three gauges and the row also read the 0.1 at 2 f0.
 #[test]
 fn a_sides_reflection_is_read_from_the_layouts_gauges() {
-    use dfibsph::study::reflection::read_case;
+    use dfibsph::study::reflection::{read_case, Target};
     let base = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../../cases/paper-kc10-h0.5.toml"
@@ -583,6 +583,15 @@ fn a_sides_reflection_is_read_from_the_layouts_gauges() {
                 x.kr_forcing
             );
             assert!((x.incident_height - 0.1).abs() < 1e-3);
+            // the waves are exact, so the row's scatter (the sampling's alone) gives a
+            // standard error far below K_r; two gauges, or three with k fitted, leave
+            // too little scatter to measure and K_r alone meets the target
+            if gauges_a_side >= 4 {
+                assert!(x.kr_forcing_se < 2e-3, "{side}: {}", x.kr_forcing_se);
+            } else {
+                assert!(x.kr_forcing_se.is_nan(), "{side}: {}", x.kr_forcing_se);
+            }
+            assert_eq!(x.against_target(), Target::Met);
             // at 2 f0 the inner and outer gauges are a whole wavelength apart: two gauges
             // cannot separate it, three or more can
             if gauges_a_side >= 3 {
