@@ -270,30 +270,35 @@ fn the_settled_kc10_tank_reads_below_5_percent_but_within_two_errors_of_it() {
     assert_eq!(beyond.count(), 6, "{unsettled:?}");
 }
 
-/// The study file's KC = 10 case run in its own tank at dx = 0.2 D reads, from its row
-/// of 12 gauges a side over the last five periods, K_r at f0 of 0.110 ± 0.023 on the left
-/// (k 0.953 of linear theory's) and 0.038 ± 0.023 on the right (0.939), as
-/// docs/study/README.md quotes ("The study's tank at KC = 7 and 10"): the left side is
-/// outside the 5 % target by more than two standard errors, the right within two.
+/// The study file's KC = 7 and 10 cases (H/D = 0.5) run in their own tanks at dx = 0.2 D
+/// read, from their rows of 12 gauges a side over the last five periods, K_r at f0 (k
+/// fitted) as docs/study/README.md quotes ("The study's tank at KC = 7 and 10"): at
+/// KC = 10 0.110 ± 0.023 on the left (k 0.953 of linear theory's), outside the 5 % target
+/// by more than two standard errors, and 0.038 ± 0.023 on the right (0.939), within two;
+/// at KC = 7 0.031 ± 0.015 (0.939) and 0.031 ± 0.014 (0.943), below 5 % but within two
+/// standard errors of it.
 #[test]
-fn the_study_tank_at_kc10_reads_its_row_of_twelve() {
-    let run = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../docs/study/paper-study-layout-dx0.2/runs/kc10-h0.5"
-    );
-    let out = dfibsph().args(["gauges", run]).output().unwrap();
-    assert_success(&out);
-    let text = String::from_utf8(out.stdout).unwrap();
-    let (left, right) = text.split_once("\nright:").expect(&text);
-    // d_min, gauges, K_r (k_lin), residual, K_r (k fitted), se, k/k_lin, residual
-    for (side, want) in [
-        (left, [0.110, 0.023, 0.953]),
-        (right, [0.038, 0.023, 0.939]),
-    ] {
-        let got = fit_line(side, "12.0", "12");
-        assert_eq!(got.len(), 8, "{got:?}");
-        for (g, w) in got[4..7].iter().zip(want) {
-            assert!((g - w).abs() <= 0.0005, "{got:?}");
+fn the_study_tanks_at_kc7_and_10_read_their_rows_of_twelve() {
+    let cases = [
+        ("kc10-h0.5", [[0.110, 0.023, 0.953], [0.038, 0.023, 0.939]]),
+        ("kc7-h0.5", [[0.031, 0.015, 0.939], [0.031, 0.014, 0.943]]),
+    ];
+    for (case, wants) in cases {
+        let run = format!(
+            "{}/../../docs/study/paper-study-layout-dx0.2/runs/{case}",
+            env!("CARGO_MANIFEST_DIR")
+        );
+        let out = dfibsph().args(["gauges", &run]).output().unwrap();
+        assert_success(&out);
+        let text = String::from_utf8(out.stdout).unwrap();
+        let (left, right) = text.split_once("\nright:").expect(&text);
+        // d_min, gauges, K_r (k_lin), residual, K_r (k fitted), se, k/k_lin, residual
+        for (side, want) in [left, right].into_iter().zip(wants) {
+            let got = fit_line(side, "12.0", "12");
+            assert_eq!(got.len(), 8, "{case}: {got:?}");
+            for (g, w) in got[4..7].iter().zip(want) {
+                assert!((g - w).abs() <= 0.0005, "{case}: {got:?}");
+            }
         }
     }
 }
