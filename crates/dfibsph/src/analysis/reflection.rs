@@ -97,7 +97,8 @@ pub struct Component {
     /// coefficient of a free wave.
     pub bound: bool,
     /// The standard error of K_r from the gauges' scatter about the fit
-    /// ([`kr_standard_error`]); NaN with two gauges, which leave no scatter to measure.
+    /// ([`kr_standard_error`]); NaN with two or three gauges, which leave too little
+    /// scatter to measure.
     pub kr_standard_error: f64,
 }
 
@@ -210,8 +211,8 @@ pub fn least_squares(x: &[f64], z: &[C], k: f64) -> (C, C, f64) {
 }
 
 /// The fewest real degrees of freedom left over the fit from which the gauges' scatter
-/// is estimated: with one (three gauges, k fitted) the estimate is too uncertain to
-/// decide anything (its own relative error is about 70 %).
+/// is estimated: with one (three gauges, k fitted) the estimated error is itself
+/// uncertain by about 70 %, too much to decide anything.
 pub const MIN_SCATTER_DOF: f64 = 3.0;
 
 /// The standard error of K_r = |R| / |I| from [`least_squares`] at wavenumber `k` over

@@ -28,7 +28,7 @@ pub struct SideReflection {
     /// Height (twice the amplitude) of the incident wave at the forcing frequency.
     pub incident_height: f64,
     /// K_r at the forcing frequency (NaN where not measured), and its standard error
-    /// from the gauges' scatter about the fit (NaN with two gauges).
+    /// from the gauges' scatter about the fit (NaN with two or three gauges).
     pub kr_forcing: f64,
     pub kr_forcing_se: f64,
     /// Height of the incident wave and K_r at twice the forcing frequency, where lift
@@ -86,9 +86,10 @@ impl SideReflection {
 /// Where K_r stands against the target.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Target {
-    /// K_r + 2 se at most the target (K_r itself with two gauges, which give no se).
+    /// K_r + 2 se at most the target (K_r itself with two or three gauges, which give no
+    /// se).
     Met,
-    /// K_r - 2 se above the target (K_r itself with two gauges).
+    /// K_r - 2 se above the target (K_r itself with two or three gauges).
     Missed,
     /// K_r +- 2 se spans the target: the gauges cannot tell.
     WithinError,
@@ -349,7 +350,7 @@ mod tests {
     }
 
     /// Met only where K_r + 2 se is within 5 %, missed only where K_r - 2 se is above
-    /// it; without an error (two gauges) K_r alone decides.
+    /// it; without an error (two or three gauges) K_r alone decides.
     #[test]
     fn kr_meets_the_target_only_beyond_twice_its_error() {
         assert_eq!(side(0.02, 0.01, 14.0).against_target(), Target::Met);

@@ -379,7 +379,7 @@ fn measured_reflection(rows: &[CaseRow]) -> String {
          gauges' scatter about the fitted waves, taken as independent from gauge to gauge \
          (the fitted k's own uncertainty is not in it): \"yes\" where K_r + 2 se is within \
          the target, \"no\" where K_r - 2 se exceeds it, \"within 2 se\" where the gauges \
-         cannot tell; with two gauges, which leave no scatter, K_r alone decides. \
+         cannot tell; with two or three gauges, which leave too little scatter to measure, K_r alone decides. \
          \"not resolved\": a wave at f0 reflected at the layer's inner edge cannot be back \
          at the gauges (return time at the group speed, from t = 0) before the window \
          ends, or the window holds no whole period. \
