@@ -87,11 +87,8 @@ pub fn liquid_depth(case: &Case) -> f64 {
 /// more than a millionth of dx (a case with `fluid_blocks` or no liquid has none).
 pub fn water_depth_note(case: &Case) -> Option<String> {
     let (dx, depth) = (case.numerics.dx, case.tank.water_depth);
-    if !case.fluid_blocks.is_empty() || depth <= 0.0 {
-        return None;
-    }
-    let filled = filled_water_depth(case);
-    ((filled - depth).abs() > 1e-6 * dx).then(|| {
+    let filled = liquid_depth(case);
+    (filled.is_finite() && (filled - depth).abs() > 1e-6 * dx).then(|| {
         format!(
             "the liquid is {:.0} layers of dx = {dx}, {filled:.4} deep, not tank.water_depth = {depth}: the lattice fills whole layers, and a dx that divides the depth fills it exactly",
             filled / dx

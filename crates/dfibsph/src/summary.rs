@@ -137,8 +137,8 @@ pub struct GaugeSummary {
     pub peak_f_over_f0: Option<f64>,
 }
 
-/// A field that a summary of an earlier version does not have.
-fn nan() -> f64 {
+/// A field that a file of an earlier version does not have.
+pub(crate) fn nan() -> f64 {
     f64::NAN
 }
 

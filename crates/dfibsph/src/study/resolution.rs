@@ -11,7 +11,7 @@ use super::report::with_error;
 use super::spec::StudyError;
 use super::table::{fmt_num, CaseRow};
 use crate::output::atomic::write_bytes_atomic;
-use crate::summary::nan_if_null;
+use crate::summary::{nan, nan_if_null};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
 
@@ -28,7 +28,7 @@ pub struct ResolutionRow {
     pub dx: f64,
     /// The depth of the liquid the lattice fills at that dx (NaN from a table or file
     /// written before it was recorded).
-    #[serde(default = "not_recorded", deserialize_with = "nan_if_null")]
+    #[serde(default = "nan", deserialize_with = "nan_if_null")]
     pub liquid_depth: f64,
     #[serde(deserialize_with = "nan_if_null")]
     pub periods: f64,
@@ -37,10 +37,6 @@ pub struct ResolutionRow {
     /// (value, standard error) of cd_rms, cl_rms, cl_mean and eta_rms.
     #[serde(deserialize_with = "pairs_nan_if_null")]
     pub quantities: [(f64, f64); 4],
-}
-
-fn not_recorded() -> f64 {
-    f64::NAN
 }
 
 /// serde_json writes a NaN as null; read the pairs' nulls back as NaN.
