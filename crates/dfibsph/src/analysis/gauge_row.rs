@@ -22,8 +22,8 @@
 //! from the body, so the "incident" wave is the one the body radiates.
 
 use super::reflection::{
-    fit_columns, fit_wavenumber, fit_wavenumber_beside, fit_waves, golden_minimum,
-    kr_standard_error, least_squares, K_FIT_RANGE,
+    damped_kr_standard_error, damped_least_squares, fit_damped_wave, fit_wavenumber,
+    fit_wavenumber_beside, fit_waves, kr_standard_error, least_squares,
 };
 use realfft::num_complex::Complex64 as C;
 
@@ -82,14 +82,13 @@ pub struct DampedFit {
     /// K_r = |R/I| e^{2 alpha x} at the nearest and at the farthest gauge used.
     pub kr_nearest: f64,
     pub kr_farthest: f64,
+    /// The standard error of `kr_nearest` from the scatter about the fit
+    /// ([`damped_kr_standard_error`]; NaN with four gauges, which leave too little).
+    pub kr_nearest_se: f64,
     /// |I| at the nearest gauge, and the residual over sum |Z|^2.
     pub incident: f64,
     pub residual: f64,
 }
-
-/// The largest decay rate the damped fit searches, over linear theory's wavenumber
-/// (an e-folding length of 0.64 wavelengths).
-pub const DECAY_FIT_MAX_OVER_K: f64 = 0.25;
 
 /// A row's fits for each nearest distance.
 #[derive(Debug, Clone, PartialEq)]
@@ -154,47 +153,6 @@ pub fn fit_row(mut gauges: Vec<RowGauge>, k_lin: f64, k_bound: Option<f64>) -> R
     }
 }
 
-/// The incident and reflected amplitudes (I, R) of waves of wavenumber `k` decaying at
-/// `alpha` along their directions of travel, fitted to `z` at `x`, and the residual.
-pub fn damped_least_squares(x: &[f64], z: &[C], k: f64, alpha: f64) -> Option<(C, C, f64)> {
-    let incident = x
-        .iter()
-        .map(|&xm| C::from_polar((-alpha * xm).exp(), -k * xm));
-    let reflected = x
-        .iter()
-        .map(|&xm| C::from_polar((alpha * xm).exp(), k * xm));
-    let (c, residual) = fit_columns(&[incident.collect(), reflected.collect()], z)?;
-    Some((c[0], c[1], residual))
-}
-
-/// The (k, alpha) of least residual of [`damped_least_squares`], k within
-/// [`K_FIT_RANGE`] of `k_lin` and alpha within [0, `DECAY_FIT_MAX_OVER_K` k_lin]: a scan
-/// on a grid, then golden-section searches along each in turn around the best point.
-fn fit_damped_wave(x: &[f64], z: &[C], k_lin: f64) -> Option<(f64, f64)> {
-    const K_STEPS: usize = 180;
-    const ALPHA_STEPS: usize = 50;
-    let cost = |k: f64, a: f64| damped_least_squares(x, z, k, a).map_or(f64::INFINITY, |f| f.2);
-    let (k_lo, k_hi) = (K_FIT_RANGE.0 * k_lin, K_FIT_RANGE.1 * k_lin);
-    let a_hi = DECAY_FIT_MAX_OVER_K * k_lin;
-    let (dk, da) = ((k_hi - k_lo) / K_STEPS as f64, a_hi / ALPHA_STEPS as f64);
-    let grid = (0..=K_STEPS).flat_map(|i| (0..=ALPHA_STEPS).map(move |j| (i, j)));
-    let best = grid
-        .map(|(i, j)| (k_lo + i as f64 * dk, j as f64 * da))
-        .map(|(k, a)| (k, a, cost(k, a)))
-        .filter(|p| p.2.is_finite())
-        .min_by(|p, q| p.2.total_cmp(&q.2))?;
-    let (mut k, mut a) = (best.0, best.1);
-    for _ in 0..4 {
-        k = golden_minimum(|v| cost(v, a), (k - dk).max(k_lo), (k + dk).min(k_hi));
-        a = golden_minimum(|v| cost(k, v), (a - da).max(0.0), (a + da).min(a_hi));
-    }
-    Some(if cost(k, a) <= best.2 {
-        (k, a)
-    } else {
-        (best.0, best.1)
-    })
-}
-
 /// The damped fit over the gauges from index `first` on.
 fn damped_fit(gauges: &[RowGauge], first: usize, k_lin: f64) -> DampedFit {
     let (x, z, energy) = beyond(gauges, first);
@@ -211,6 +169,7 @@ fn damped_fit(gauges: &[RowGauge], first: usize, k_lin: f64) -> DampedFit {
         decay: a,
         kr_nearest,
         kr_farthest: kr_nearest * (2.0 * a * far).exp(),
+        kr_nearest_se: damped_kr_standard_error(&x, k, a, i, r, res),
         incident: i.norm(),
         residual: res / energy,
     }

@@ -100,6 +100,17 @@ pub struct Component {
     /// ([`kr_standard_error`]); NaN with two or three gauges, which leave too little
     /// scatter to measure.
     pub kr_standard_error: f64,
+    /// With four gauges or more, a free component: the decay rate alpha in space and
+    /// K_r at the first gauge of the two waves decaying along their directions of
+    /// travel, I e^{-(alpha + ik) x} + R e^{(alpha + ik) x} with k and alpha fitted
+    /// ([`fit_damped_wave`]), and that K_r's standard error
+    /// ([`damped_kr_standard_error`]; NaN with four gauges). A wave that loses energy as
+    /// it travels, with nothing reflected, reads K_r = 0 here, where the waves of
+    /// constant amplitude read a reflection (the fit bends a standing pattern to the
+    /// fall of the amplitude). NaN otherwise.
+    pub decay: f64,
+    pub kr_decaying: f64,
+    pub kr_decaying_se: f64,
 }
 
 impl Component {
@@ -216,29 +227,63 @@ pub fn least_squares(x: &[f64], z: &[C], k: f64) -> (C, C, f64) {
 pub const MIN_SCATTER_DOF: f64 = 3.0;
 
 /// The standard error of K_r = |R| / |I| from [`least_squares`] at wavenumber `k` over
-/// gauges at `x`, with incident and reflected amplitudes `i`, `r` and its `residual`.
-/// The gauges' scatter about the fit is taken as independent noise of one variance at
-/// every gauge, sigma^2 = 2 residual / (2n - p) for a complex amplitude (n gauges, p
-/// real parameters fitted: 4 for I and R, 5 with k fitted too). The noise moves (I, R)
-/// by a vector of covariance sigma^2 N^-1, N = [[n, S], [conj S, n]] the normal matrix
-/// (S = sum_m e^{2ik x_m}), and to first order
+/// gauges at `x`, with incident and reflected amplitudes `i`, `r` and its `residual`:
+/// [`kr_standard_error_of_waves`] for the waves e^{-ikx} and e^{ikx}, where it reads
 ///   Var K_r = sigma^2 / (2 det |I|^2) [n (1 + K_r^2) + 2 K_r Re(conj S e^{-i arg(R/I)})],
-/// det = n^2 - |S|^2. The uncertainty of a fitted k is not in it. NaN where fewer than
-/// [`MIN_SCATTER_DOF`] degrees of freedom are left to measure the scatter (two gauges, or
-/// three with k fitted) or the system is singular.
+/// S = sum_m e^{2ik x_m}, det = n^2 - |S|^2. The uncertainty of a fitted k is not in it.
 pub fn kr_standard_error(x: &[f64], k: f64, i: C, r: C, residual: f64, parameters: usize) -> f64 {
-    let n = x.len() as f64;
-    let dof = 2.0 * n - parameters as f64;
-    let s: C = x.iter().map(|&xm| C::from_polar(1.0, 2.0 * k * xm)).sum();
-    let det = n * n - s.norm_sqr();
-    if dof < MIN_SCATTER_DOF || det <= 0.0 || i.norm() == 0.0 || !k.is_finite() {
+    if !k.is_finite() {
+        return f64::NAN;
+    }
+    let incident: Vec<C> = x.iter().map(|&xm| C::from_polar(1.0, -k * xm)).collect();
+    let reflected: Vec<C> = incident.iter().map(|a| a.conj()).collect();
+    kr_standard_error_of_waves(&incident, &reflected, i, r, residual, parameters)
+}
+
+/// The standard error of K_r = |R| / |I| for a fit Z_m = I a_m + R b_m of the waves'
+/// values `incident` (a_m) and `reflected` (b_m) at the gauges, with the fitted `i`, `r`
+/// and `residual`. The gauges' scatter about the fit is taken as independent noise of
+/// one variance at every gauge, sigma^2 = 2 residual / (2n - p) for a complex amplitude
+/// (n gauges, p real parameters fitted: 4 for I and R, one more for each of k and a
+/// decay rate fitted). The noise moves (I, R) by a vector of covariance sigma^2 N^-1,
+/// N the normal matrix [[sum |a|^2, sum conj(a) b], [sum conj(b) a, sum |b|^2]], and K_r
+/// to first order by Re(u^H (dI, dR)), u = (-K_r e^{i arg I}, e^{i arg R}) / |I|, so
+///   Var K_r = sigma^2 / 2 u^H N^-1 u.
+/// NaN where fewer than [`MIN_SCATTER_DOF`] degrees of freedom are left to measure the
+/// scatter (two gauges, or three with k fitted) or the system is singular.
+pub fn kr_standard_error_of_waves(
+    incident: &[C],
+    reflected: &[C],
+    i: C,
+    r: C,
+    residual: f64,
+    parameters: usize,
+) -> f64 {
+    let dof = 2.0 * incident.len() as f64 - parameters as f64;
+    let n11: f64 = incident.iter().map(|a| a.norm_sqr()).sum();
+    let n22: f64 = reflected.iter().map(|b| b.norm_sqr()).sum();
+    let n12: C = incident
+        .iter()
+        .zip(reflected)
+        .map(|(a, b)| a.conj() * b)
+        .sum();
+    let det = n11 * n22 - n12.norm_sqr();
+    if dof < MIN_SCATTER_DOF || det <= 1e-12 * n11 * n22 || i.norm() == 0.0 || !i.is_finite() {
         return f64::NAN;
     }
     let sigma2 = 2.0 * residual / dof;
     let kr = r.norm() / i.norm();
-    let cross = (s.conj() * C::from_polar(1.0, -(r / i).arg())).re;
-    let var = sigma2 / (2.0 * det * i.norm_sqr()) * (n * (1.0 + kr * kr) + 2.0 * kr * cross);
-    var.max(0.0).sqrt()
+    let unit = |v: C| {
+        if v.norm() > 0.0 {
+            v / v.norm()
+        } else {
+            C::new(1.0, 0.0)
+        }
+    };
+    let (u1, u2) = (-kr * unit(i) / i.norm(), unit(r) / i.norm());
+    let quadratic =
+        (n22 * u1.norm_sqr() + n11 * u2.norm_sqr() - 2.0 * (u1.conj() * n12 * u2).re) / det;
+    (0.5 * sigma2 * quadratic).max(0.0).sqrt()
 }
 
 /// The wavenumber within [`K_FIT_RANGE`] of `k_lin` that gives the least residual of
@@ -321,6 +366,71 @@ pub fn fit_columns(columns: &[Vec<C>], z: &[C]) -> Option<(Vec<C>, f64)> {
         })
         .sum();
     Some((c, residual))
+}
+
+/// The largest decay rate the damped fit searches, over linear theory's wavenumber
+/// (an e-folding length of 0.64 wavelengths).
+pub const DECAY_FIT_MAX_OVER_K: f64 = 0.25;
+
+/// The values at the gauges `x` of waves of wavenumber `k` decaying at `alpha` along
+/// their directions of travel: e^{-(alpha + ik) x} (incident) and e^{(alpha + ik) x}
+/// (reflected).
+pub fn decaying_columns(x: &[f64], k: f64, alpha: f64) -> (Vec<C>, Vec<C>) {
+    let wave = |sign: f64| {
+        x.iter()
+            .map(|&xm| C::from_polar((sign * alpha * xm).exp(), sign * k * xm))
+            .collect()
+    };
+    (wave(-1.0), wave(1.0))
+}
+
+/// The incident and reflected amplitudes (I, R) of waves of wavenumber `k` decaying at
+/// `alpha` along their directions of travel ([`decaying_columns`]), fitted to `z` at
+/// `x`, and the residual.
+pub fn damped_least_squares(x: &[f64], z: &[C], k: f64, alpha: f64) -> Option<(C, C, f64)> {
+    let (incident, reflected) = decaying_columns(x, k, alpha);
+    let (c, residual) = fit_columns(&[incident, reflected], z)?;
+    Some((c[0], c[1], residual))
+}
+
+/// The (k, alpha) of least residual of [`damped_least_squares`], k within
+/// [`K_FIT_RANGE`] of `k_lin` and alpha within [0, `DECAY_FIT_MAX_OVER_K` k_lin]: a scan
+/// on a grid, then golden-section searches along each in turn around the best point.
+pub fn fit_damped_wave(x: &[f64], z: &[C], k_lin: f64) -> Option<(f64, f64)> {
+    const K_STEPS: usize = 180;
+    const ALPHA_STEPS: usize = 50;
+    let cost = |k: f64, a: f64| damped_least_squares(x, z, k, a).map_or(f64::INFINITY, |f| f.2);
+    let (k_lo, k_hi) = (K_FIT_RANGE.0 * k_lin, K_FIT_RANGE.1 * k_lin);
+    let a_hi = DECAY_FIT_MAX_OVER_K * k_lin;
+    let (dk, da) = ((k_hi - k_lo) / K_STEPS as f64, a_hi / ALPHA_STEPS as f64);
+    let grid = (0..=K_STEPS).flat_map(|i| (0..=ALPHA_STEPS).map(move |j| (i, j)));
+    let best = grid
+        .map(|(i, j)| (k_lo + i as f64 * dk, j as f64 * da))
+        .map(|(k, a)| (k, a, cost(k, a)))
+        .filter(|p| p.2.is_finite())
+        .min_by(|p, q| p.2.total_cmp(&q.2))?;
+    let (mut k, mut a) = (best.0, best.1);
+    for _ in 0..4 {
+        k = golden_minimum(|v| cost(v, a), (k - dk).max(k_lo), (k + dk).min(k_hi));
+        a = golden_minimum(|v| cost(k, v), (a - da).max(0.0), (a + da).min(a_hi));
+    }
+    Some(if cost(k, a) <= best.2 {
+        (k, a)
+    } else {
+        (best.0, best.1)
+    })
+}
+
+/// The standard error of K_r = |R / I| at x = 0 of [`damped_least_squares`]'s fit at
+/// (`k`, `alpha`) over gauges at `x` ([`kr_standard_error_of_waves`], with k and the
+/// decay rate fitted: six parameters). The uncertainty of the fitted k and alpha is not
+/// in it.
+pub fn damped_kr_standard_error(x: &[f64], k: f64, alpha: f64, i: C, r: C, residual: f64) -> f64 {
+    if !(k.is_finite() && alpha.is_finite()) {
+        return f64::NAN;
+    }
+    let (incident, reflected) = decaying_columns(x, k, alpha);
+    kr_standard_error_of_waves(&incident, &reflected, i, r, residual, 6)
 }
 
 /// x with a x = b, by Gaussian elimination with partial pivoting; None where a pivot
@@ -461,6 +571,10 @@ fn component(
         kr_standard_error(x, k, i, r, res, parameters)
     });
     let valid = k.is_some_and(|k| well_conditioned(conditioning(x, k)));
+    let decaying = (x.len() >= 4 && !bound && valid)
+        .then(|| decaying_waves(x, z, k_lin))
+        .flatten();
+    let (decay, kr_decaying, kr_decaying_se) = decaying.unwrap_or((f64::NAN, f64::NAN, f64::NAN));
     // the phase lag from the first to the second gauge, on the branch nearest k_lin x_2
     let s = x[1] - x[0];
     let lag = -(z[1] / z[0]).arg();
@@ -476,7 +590,19 @@ fn component(
         k_over_linear: k.map_or(f64::NAN, |k| k / k_lin),
         bound,
         kr_standard_error: se,
+        decay,
+        kr_decaying,
+        kr_decaying_se,
     }
+}
+
+/// The decay rate, K_r at the first gauge and its standard error of the decaying waves
+/// fitted to `z` at `x` ([`fit_damped_wave`]).
+fn decaying_waves(x: &[f64], z: &[C], k_lin: f64) -> Option<(f64, f64, f64)> {
+    let (k, alpha) = fit_damped_wave(x, z, k_lin)?;
+    let (i, r, residual) = damped_least_squares(x, z, k, alpha)?;
+    let se = damped_kr_standard_error(x, k, alpha, i, r, residual);
+    Some((alpha, r.norm() / i.norm(), se))
 }
 
 #[cfg(test)]
@@ -594,6 +720,32 @@ mod tests {
         C::from_polar((-v * u1.ln()).sqrt(), TAU * u2)
     }
 
+    /// K_r and its standard error from `fit` over 4000 draws of `exact` with complex
+    /// noise of variance `v` at each gauge: the draws' mean K_r, their standard
+    /// deviation, and the mean predicted error.
+    fn noisy_rows(
+        exact: &[C],
+        v: f64,
+        seed: u64,
+        fit: impl Fn(&[C]) -> (f64, f64),
+    ) -> (f64, f64, f64) {
+        let mut seed = seed;
+        let (mut kr, mut se) = (Vec::new(), Vec::new());
+        for _ in 0..4000 {
+            let z: Vec<C> = exact
+                .iter()
+                .map(|e| e + complex_noise(&mut seed, v))
+                .collect();
+            let (k, e) = fit(&z);
+            kr.push(k);
+            se.push(e);
+        }
+        let n = kr.len() as f64;
+        let mean = kr.iter().sum::<f64>() / n;
+        let spread = (kr.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+        (mean, spread, se.iter().sum::<f64>() / n)
+    }
+
     /// The standard error of K_r is the spread of K_r over many rows of noisy gauges:
     /// 12 gauges at uneven spacing over half a wavelength (S != 0), K_r 0.1, per-gauge
     /// noise 8 % of the incident amplitude, 4000 draws. The mean predicted error and the
@@ -610,21 +762,10 @@ mod tests {
             .map(|&xm| i0 * C::from_polar(1.0, -k * xm) + r0 * C::from_polar(1.0, k * xm))
             .collect();
         let v = (0.08f64 * 0.017).powi(2);
-        let mut seed = 7u64;
-        let (mut kr, mut se) = (Vec::new(), Vec::new());
-        for _ in 0..4000 {
-            let z: Vec<C> = exact
-                .iter()
-                .map(|e| e + complex_noise(&mut seed, v))
-                .collect();
-            let (i, r, res) = least_squares(&x, &z, k);
-            kr.push(r.norm() / i.norm());
-            se.push(kr_standard_error(&x, k, i, r, res, 4));
-        }
-        let n = kr.len() as f64;
-        let mean = kr.iter().sum::<f64>() / n;
-        let spread = (kr.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
-        let predicted = se.iter().sum::<f64>() / n;
+        let (mean, spread, predicted) = noisy_rows(&exact, v, 7, |z| {
+            let (i, r, res) = least_squares(&x, z, k);
+            (r.norm() / i.norm(), kr_standard_error(&x, k, i, r, res, 4))
+        });
         assert_relative_eq!(mean, 0.1, max_relative = 0.05);
         assert_relative_eq!(predicted, spread, max_relative = 0.05);
         // and the closed form at the exact sigma^2 with S = 0 (gauges a quarter
@@ -638,6 +779,87 @@ mod tests {
         assert!(kr_standard_error(&[0.0, 17.8], k, i0, r0, 0.0, 4).is_nan());
         assert!(kr_standard_error(&quarter[..3], k, i0, r0, 1e-6, 5).is_nan());
         assert!(kr_standard_error(&quarter, k, i0, r0, 1e-6, 5).is_finite());
+    }
+
+    /// The general form of the error, for the constant-amplitude waves, is the closed
+    /// form of [`kr_standard_error`]'s comment at uneven gauges (S != 0).
+    #[test]
+    fn the_standard_error_of_the_two_waves_is_its_closed_form() {
+        let k = TAU / 71.3;
+        let x: Vec<f64> = (0..9)
+            .map(|m| 4.1 * m as f64 + 0.7 * (m % 2) as f64)
+            .collect();
+        let (i, r, res) = (C::from_polar(0.02, 0.3), C::from_polar(0.003, 1.9), 2e-6);
+        let n = x.len() as f64;
+        let s: C = x.iter().map(|&xm| C::from_polar(1.0, 2.0 * k * xm)).sum();
+        let det = n * n - s.norm_sqr();
+        let (kr, sigma2) = (r.norm() / i.norm(), 2.0 * res / (2.0 * n - 5.0));
+        let cross = (s.conj() * C::from_polar(1.0, -(r / i).arg())).re;
+        let want =
+            (sigma2 / (2.0 * det * i.norm_sqr()) * (n * (1.0 + kr * kr) + 2.0 * kr * cross)).sqrt();
+        assert_relative_eq!(
+            kr_standard_error(&x, k, i, r, res, 5),
+            want,
+            max_relative = 1e-12
+        );
+    }
+
+    /// The same for waves that decay along their directions of travel: 12 gauges over
+    /// half a wavelength, K_r 0.1 at the first gauge, decay 0.008 per unit length, noise
+    /// 8 % of the incident amplitude, 4000 draws fitted at the true k and decay.
+    #[test]
+    fn the_standard_error_of_the_decaying_waves_is_the_spread_over_noisy_rows() {
+        let (k, alpha) = (TAU / 71.3, 0.008);
+        let x: Vec<f64> = (0..12).map(|m| 35.6 / 11.0 * m as f64).collect();
+        let (incident, reflected) = decaying_columns(&x, k, alpha);
+        let (i0, r0) = (C::from_polar(0.02, -0.6), C::from_polar(0.002, 2.4));
+        let exact: Vec<C> = incident
+            .iter()
+            .zip(&reflected)
+            .map(|(a, b)| i0 * a + r0 * b)
+            .collect();
+        let v = (0.08f64 * 0.02).powi(2);
+        let (mean, spread, predicted) = noisy_rows(&exact, v, 11, |z| {
+            let (i, r, res) = damped_least_squares(&x, z, k, alpha).unwrap();
+            let se = kr_standard_error_of_waves(&incident, &reflected, i, r, res, 4);
+            (r.norm() / i.norm(), se)
+        });
+        assert_relative_eq!(mean, 0.1, max_relative = 0.05);
+        assert_relative_eq!(predicted, spread, max_relative = 0.05);
+        // k and the decay fitted: two more parameters, a larger error
+        let (i, r, res) = damped_least_squares(&x, &exact, k, alpha).unwrap();
+        assert!(damped_kr_standard_error(&x, k, alpha, i, r, res + 1e-8) > 0.0);
+        assert!(damped_kr_standard_error(&x[..3], k, alpha, i, r, 1e-8).is_nan());
+    }
+
+    /// An incident wave that loses amplitude as it travels (e^{-0.008 x}, a wavelength
+    /// of 71.3, 12 gauges over 35.6), with nothing reflected: the constant-amplitude
+    /// waves read it as K_r = 0.041, the decaying waves as 0 with the decay recovered.
+    #[test]
+    fn a_wave_that_decays_as_it_travels_reads_as_reflection_unless_its_decay_is_fitted() {
+        let (g, depth, period, alpha) = (1.0 / 0.35f64.powi(2), 7.0, 10.0, 0.008);
+        let wave = LinearWave::of_period(period, g, depth).unwrap();
+        assert_relative_eq!(wave.wavelength, 71.3, max_relative = 1e-3);
+        let x: Vec<f64> = (0..12).map(|m| 35.6 / 11.0 * m as f64).collect();
+        let t: Vec<f64> = (0..=2000).map(|j| 50.0 + 0.025 * j as f64).collect();
+        let e: Vec<Vec<f64>> = x
+            .iter()
+            .map(|&xm| {
+                let a = 0.02 * (-alpha * xm).exp();
+                t.iter()
+                    .map(|&ti| a * (wave.k * xm - wave.omega * ti).cos())
+                    .collect()
+            })
+            .collect();
+        let records: Vec<&[f64]> = e.iter().map(|r| r.as_slice()).collect();
+        let sep = separate(&t, &records, &x, period, g, depth).unwrap();
+        let f0 = sep.at_forcing().unwrap();
+        assert!((f0.coefficient() - 0.041).abs() < 0.0005, "{f0:?}");
+        assert!(f0.kr_decaying < 1e-5, "{f0:?}");
+        assert_relative_eq!(f0.decay, alpha, max_relative = 1e-4);
+        // with three gauges the decaying waves are not fitted
+        let sep = separate(&t, &records[..3], &x[..3], period, g, depth).unwrap();
+        assert!(sep.at_forcing().unwrap().kr_decaying.is_nan());
     }
 
     #[test]

@@ -31,6 +31,12 @@ pub struct SideReflection {
     /// from the gauges' scatter about the fit (NaN with two or three gauges).
     pub kr_forcing: f64,
     pub kr_forcing_se: f64,
+    /// With four gauges or more: the decay rate in space of the waves at f0 and K_r at
+    /// the inner gauge of waves decaying along their directions of travel, with its
+    /// standard error ([`Component::kr_decaying`]; NaN otherwise).
+    pub decay: f64,
+    pub kr_decaying: f64,
+    pub kr_decaying_se: f64,
     /// Height of the incident wave and K_r at twice the forcing frequency, where lift
     /// and elevation peak in some cases (NaN where not measured).
     pub incident_height_second: f64,
@@ -62,9 +68,21 @@ impl SideReflection {
         self.return_time < self.window_end && self.kr_forcing.is_finite()
     }
 
-    /// K_r at f0 against [`TARGET_KR`], with its standard error where there is one.
+    /// K_r at f0 and its standard error as judged against the target: the decaying
+    /// waves' where there are four gauges or more, since waves of constant amplitude
+    /// read a wave that decays with distance as a reflection; else the two waves'.
+    pub fn judged_kr(&self) -> (f64, f64) {
+        if self.kr_decaying.is_finite() {
+            (self.kr_decaying, self.kr_decaying_se)
+        } else {
+            (self.kr_forcing, self.kr_forcing_se)
+        }
+    }
+
+    /// [`Self::judged_kr`] against [`TARGET_KR`], with its standard error where there is
+    /// one.
     pub fn against_target(&self) -> Target {
-        let (kr, se) = (self.kr_forcing, self.kr_forcing_se);
+        let (kr, se) = self.judged_kr();
         if !self.resolved() {
             Target::NotResolved
         } else if !se.is_finite() {
@@ -193,6 +211,9 @@ pub fn side_reflection(
         incident_height,
         kr_forcing,
         kr_forcing_se: at.map_or(f64::NAN, |c| c.kr_standard_error),
+        decay: at.map_or(f64::NAN, |c| c.decay),
+        kr_decaying: at.map_or(f64::NAN, |c| c.kr_decaying),
+        kr_decaying_se: at.map_or(f64::NAN, |c| c.kr_decaying_se),
         incident_height_second,
         kr_second,
         second_bound: second.is_some_and(|c| c.bound),
@@ -338,6 +359,9 @@ mod tests {
             incident_height: 0.04,
             kr_forcing: kr,
             kr_forcing_se: se,
+            decay: f64::NAN,
+            kr_decaying: f64::NAN,
+            kr_decaying_se: f64::NAN,
             incident_height_second: f64::NAN,
             kr_second: f64::NAN,
             second_bound: false,
@@ -374,5 +398,20 @@ mod tests {
             side(f64::NAN, 0.001, 14.0).against_target(),
             Target::NotResolved
         );
+    }
+
+    /// With the decaying waves fitted (four gauges or more) their K_r is judged, not the
+    /// constant-amplitude waves'.
+    #[test]
+    fn the_decaying_waves_kr_is_judged_where_it_was_fitted() {
+        let mut x = side(0.047, 0.018, 14.0);
+        assert_eq!(x.against_target(), Target::WithinError);
+        x.decay = 0.008;
+        x.kr_decaying = 0.004;
+        x.kr_decaying_se = 0.009;
+        assert_eq!(x.judged_kr(), (0.004, 0.009));
+        assert_eq!(x.against_target(), Target::Met);
+        x.kr_decaying = 0.11;
+        assert_eq!(x.against_target(), Target::Missed);
     }
 }

@@ -377,7 +377,14 @@ fn measured_reflection(rows: &[CaseRow]) -> String {
          components up to {BAND_MAX_F_OVER_F0} f0 that are not bound. **Target: K_r <= {} %** on each side. \
          With three gauges or more, K_r at f0 carries its standard error (`± se`) from the \
          gauges' scatter about the fitted waves, taken as independent from gauge to gauge \
-         (the fitted k's own uncertainty is not in it): \"yes\" where K_r + 2 se is within \
+         (the fitted k's own uncertainty is not in it). \
+         With four gauges or more, \"decaying\" fits the two waves at f0 with a decay rate \
+         in space as well, I e^-(a+ik)x + R e^(a+ik)x (x from the inner gauge; \"decay a\" per \
+         unit length), and gives K_r at the inner gauge with its standard error: a wave \
+         that loses energy as it travels, with nothing reflected, reads K_r = 0 there and \
+         a reflection from waves of constant amplitude (0.041 for a = 0.008 over 12 \
+         gauges spanning 35.6 at a wavelength of 71.3). The verdict judges that K_r where \
+         it was fitted, else the constant-amplitude one: \"yes\" where K_r + 2 se is within \
          the target, \"no\" where K_r - 2 se exceeds it, \"within 2 se\" where the gauges \
          cannot tell; with two or three gauges, which leave too little scatter to measure, K_r alone decides. \
          \"not resolved\": a wave at f0 reflected at the layer's inner edge cannot be back \
@@ -397,6 +404,8 @@ fn measured_reflection(rows: &[CaseRow]) -> String {
         "s / L at f0",
         "H_i at f0",
         "K_r at f0",
+        "decay a at f0",
+        "K_r at f0, decaying",
         "H_i at 2 f0",
         "K_r at 2 f0",
         "K_r band",
@@ -421,6 +430,8 @@ fn measured_reflection(rows: &[CaseRow]) -> String {
                 fmt_num(x.spacing_over_wavelength),
                 fmt_num(x.incident_height),
                 with_error(x.kr_forcing, x.kr_forcing_se),
+                fmt_num(x.decay),
+                with_error(x.kr_decaying, x.kr_decaying_se),
                 fmt_num(x.incident_height_second),
                 if x.second_bound {
                     "bound".to_string()

@@ -186,7 +186,7 @@ pub fn read_rows(out: &Path, m: &Manifest) -> Vec<CaseRow> {
 }
 
 /// The header of `study.csv`.
-pub const CSV_HEADER: &str = "case,kc,h_over_d,dx,periods,analysis_periods,status,cd_rms,cl_rms,cl_mean,c_d,c_i,eta_rms,cd_peak_f_over_f0,cl_peak_f_over_f0,eta_peak_f_over_f0,wall_seconds,kr_left_f0,kr_right_f0,kr_left_band,kr_right_band,cd_rms_se,cl_rms_se,cl_mean_se,eta_rms_se,kr_left_f0_se,kr_right_f0_se,liquid_depth";
+pub const CSV_HEADER: &str = "case,kc,h_over_d,dx,periods,analysis_periods,status,cd_rms,cl_rms,cl_mean,c_d,c_i,eta_rms,cd_peak_f_over_f0,cl_peak_f_over_f0,eta_peak_f_over_f0,wall_seconds,kr_left_f0,kr_right_f0,kr_left_band,kr_right_band,cd_rms_se,cl_rms_se,cl_mean_se,eta_rms_se,kr_left_f0_se,kr_right_f0_se,liquid_depth,decay_left_f0,decay_right_f0,kr_left_f0_decaying,kr_right_f0_decaying,kr_left_f0_decaying_se,kr_right_f0_decaying_se";
 
 /// `study.csv` as text: the header and one row per case.
 pub fn csv_text(rows: &[CaseRow]) -> String {
@@ -223,9 +223,14 @@ pub fn csv_text(rows: &[CaseRow]) -> String {
             side("left").map_or(f64::NAN, |x| x.kr_band),
             side("right").map_or(f64::NAN, |x| x.kr_band),
         ];
-        let kr_se = [
-            side("left").map_or(f64::NAN, |x| x.kr_forcing_se),
-            side("right").map_or(f64::NAN, |x| x.kr_forcing_se),
+        let both = |f: fn(&SideReflection) -> f64| {
+            ["left", "right"].map(|name| side(name).map_or(f64::NAN, f))
+        };
+        let kr_se = both(|x| x.kr_forcing_se);
+        let decaying = [
+            both(|x| x.decay),
+            both(|x| x.kr_decaying),
+            both(|x| x.kr_decaying_se),
         ];
         for v in nums
             .into_iter()
@@ -233,6 +238,7 @@ pub fn csv_text(rows: &[CaseRow]) -> String {
             .chain(r.standard_errors.columns())
             .chain(kr_se)
             .chain([r.liquid_depth])
+            .chain(decaying.into_iter().flatten())
         {
             s.push(',');
             s.push_str(&fmt_num(v));
