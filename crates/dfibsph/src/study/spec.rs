@@ -58,10 +58,10 @@ pub struct Layout {
     /// `grid.keulegan_carpenter` value, in its order.
     pub damping_wavelengths: PerKc,
     /// The layers' relaxation rate at the wall, in units of the forcing's angular
-    /// frequency (`tank.damping_rate = damping_rate x 2 pi / T`); None: the paper's
-    /// factor per step.
+    /// frequency (`tank.damping_rate = damping_rate x 2 pi / T`; one for every KC, or
+    /// one per KC); None: the paper's factor per step.
     #[serde(default)]
-    pub damping_rate: Option<f64>,
+    pub damping_rate: Option<PerKc>,
     /// From the body's mean x to the inner gauge of each side, in D (one for every KC,
     /// or one per KC).
     pub gauge_offset: PerKc,
@@ -186,6 +186,7 @@ impl Layout {
                 Some(&self.gauge_spacing_wavelengths),
             ),
             ("layout.settle_periods", self.settle_periods.as_ref()),
+            ("layout.damping_rate", self.damping_rate.as_ref()),
         ]
         .into_iter()
         .filter_map(|(key, v)| v.map(|v| (key, v)))
@@ -207,7 +208,6 @@ impl Layout {
                 }
             }
         }
-        let given_rate = self.damping_rate.map(|r| ("layout.damping_rate", r));
         let given_middle = self
             .middle_gauge_wavelengths
             .map(|m| ("layout.middle_gauge_wavelengths", m));
@@ -215,7 +215,7 @@ impl Layout {
             .per_kc()
             .filter(|(key, _)| *key != "layout.settle_periods")
             .flat_map(|(key, v)| v.values().iter().map(move |&v| (key, v)));
-        for (key, v) in positive.chain(given_rate).chain(given_middle) {
+        for (key, v) in positive.chain(given_middle) {
             if !(v.is_finite() && v > 0.0) {
                 return Err(StudyError::invalid(
                     key,
@@ -708,7 +708,7 @@ fn apply_layout(t: &mut Table, layout: &Layout, case: &Case, p: &Point) -> Resul
     let tank = section(t, "tank")?;
     tank.insert("length".into(), Value::Float(plan.length));
     tank.insert("damping_length".into(), Value::Float(plan.damping_length));
-    if let Some(r) = layout.damping_rate {
+    if let Some(r) = layout.damping_rate.as_ref().map(|r| r.at(p.kc_index)) {
         let omega = std::f64::consts::TAU / case.derived.period;
         tank.insert("damping_rate".into(), Value::Float(r * omega));
     }

@@ -245,6 +245,16 @@ fn layout_sizes_the_tank_and_refuses_bad_values() {
         let want = 4.0 * std::f64::consts::TAU / kc;
         assert!((c.case.tank.damping_rate.unwrap() - want).abs() < 1e-12);
     }
+    // or one rate per KC
+    let per_kc = load(&study_text(
+        "damping_wavelengths = 1\ngauge_offset = 5\ndamping_rate = [4, 2]",
+        "",
+    ))
+    .unwrap();
+    for (c, (kc, r)) in per_kc.cases.iter().zip([(3.0, 4.0), (10.0, 2.0)]) {
+        let want = r * std::f64::consts::TAU / kc;
+        assert!((c.case.tank.damping_rate.unwrap() - want).abs() < 1e-12);
+    }
     // a middle gauge a tenth of L beyond the inner one on each side, in x order
     let three = load(&study_text(
         "damping_wavelengths = 1\ngauge_offset = 5\nmiddle_gauge_wavelengths = 0.1",
@@ -425,6 +435,16 @@ fn layout_sizes_the_tank_and_refuses_bad_values() {
         ),
         (
             "damping_wavelengths = 1\ngauge_offset = 5\ndamping_rate = 0",
+            "",
+            "layout.damping_rate",
+        ),
+        (
+            "damping_wavelengths = 1\ngauge_offset = 5\ndamping_rate = [4, -2]",
+            "",
+            "layout.damping_rate",
+        ),
+        (
+            "damping_wavelengths = 1\ngauge_offset = 5\ndamping_rate = [4, 2, 2]",
             "",
             "layout.damping_rate",
         ),
