@@ -22,8 +22,8 @@
 //! from the body, so the "incident" wave is the one the body radiates.
 
 use super::reflection::{
-    damped_kr_standard_error, damped_least_squares, fit_damped_wave, fit_wavenumber,
-    fit_wavenumber_beside, fit_waves, kr_standard_error, least_squares,
+    fit_decaying_waves, fit_wavenumber, fit_wavenumber_beside, fit_waves, kr_standard_error,
+    least_squares, DecayingFit,
 };
 use realfft::num_complex::Complex64 as C;
 
@@ -83,7 +83,7 @@ pub struct DampedFit {
     pub kr_nearest: f64,
     pub kr_farthest: f64,
     /// The standard error of `kr_nearest` from the scatter about the fit
-    /// ([`damped_kr_standard_error`]; NaN with four gauges, which leave too little).
+    /// ([`super::reflection::damped_kr_standard_error`]; NaN with four gauges, which leave too little).
     pub kr_nearest_se: f64,
     /// |I| at the nearest gauge, and the residual over sum |Z|^2.
     pub incident: f64,
@@ -156,22 +156,27 @@ pub fn fit_row(mut gauges: Vec<RowGauge>, k_lin: f64, k_bound: Option<f64>) -> R
 /// The damped fit over the gauges from index `first` on.
 fn damped_fit(gauges: &[RowGauge], first: usize, k_lin: f64) -> DampedFit {
     let (x, z, energy) = beyond(gauges, first);
-    let fit = fit_damped_wave(&x, &z, k_lin)
-        .and_then(|(k, a)| Some((k, a, damped_least_squares(&x, &z, k, a)?)));
     let nan = f64::NAN;
-    let (k, a, (i, r, res)) = fit.unwrap_or((nan, nan, (C::new(nan, 0.0), C::default(), nan)));
+    let fit = fit_decaying_waves(&x, &z, k_lin).unwrap_or(DecayingFit {
+        k: nan,
+        alpha: nan,
+        incident: C::new(nan, 0.0),
+        reflected: C::default(),
+        residual: nan,
+        kr_se: nan,
+    });
     let far = x.last().copied().unwrap_or(0.0);
-    let kr_nearest = r.norm() / i.norm();
+    let kr_nearest = fit.reflected.norm() / fit.incident.norm();
     DampedFit {
         d_min: gauges[first].distance,
         gauges: z.len(),
-        k_over_linear: k / k_lin,
-        decay: a,
+        k_over_linear: fit.k / k_lin,
+        decay: fit.alpha,
         kr_nearest,
-        kr_farthest: kr_nearest * (2.0 * a * far).exp(),
-        kr_nearest_se: damped_kr_standard_error(&x, k, a, i, r, res),
-        incident: i.norm(),
-        residual: res / energy,
+        kr_farthest: kr_nearest * (2.0 * fit.alpha * far).exp(),
+        kr_nearest_se: fit.kr_se,
+        incident: fit.incident.norm(),
+        residual: fit.residual / energy,
     }
 }
 

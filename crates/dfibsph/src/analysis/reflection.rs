@@ -572,9 +572,12 @@ fn component(
     });
     let valid = k.is_some_and(|k| well_conditioned(conditioning(x, k)));
     let decaying = (x.len() >= 4 && !bound && valid)
-        .then(|| decaying_waves(x, z, k_lin))
+        .then(|| fit_decaying_waves(x, z, k_lin))
         .flatten();
-    let (decay, kr_decaying, kr_decaying_se) = decaying.unwrap_or((f64::NAN, f64::NAN, f64::NAN));
+    let (decay, kr_decaying, kr_decaying_se) = decaying
+        .map_or((f64::NAN, f64::NAN, f64::NAN), |f| {
+            (f.alpha, f.reflected.norm() / f.incident.norm(), f.kr_se)
+        });
     // the phase lag from the first to the second gauge, on the branch nearest k_lin x_2
     let s = x[1] - x[0];
     let lag = -(z[1] / z[0]).arg();
@@ -596,13 +599,31 @@ fn component(
     }
 }
 
-/// The decay rate, K_r at the first gauge and its standard error of the decaying waves
-/// fitted to `z` at `x` ([`fit_damped_wave`]).
-fn decaying_waves(x: &[f64], z: &[C], k_lin: f64) -> Option<(f64, f64, f64)> {
+/// The decaying waves of least residual fitted to `z` at `x` ([`fit_damped_wave`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DecayingFit {
+    pub k: f64,
+    pub alpha: f64,
+    pub incident: C,
+    pub reflected: C,
+    pub residual: f64,
+    /// The standard error of |R / I| at x = 0 ([`damped_kr_standard_error`]).
+    pub kr_se: f64,
+}
+
+/// [`fit_damped_wave`], then its amplitudes, residual and the standard error of K_r.
+pub fn fit_decaying_waves(x: &[f64], z: &[C], k_lin: f64) -> Option<DecayingFit> {
     let (k, alpha) = fit_damped_wave(x, z, k_lin)?;
-    let (i, r, residual) = damped_least_squares(x, z, k, alpha)?;
-    let se = damped_kr_standard_error(x, k, alpha, i, r, residual);
-    Some((alpha, r.norm() / i.norm(), se))
+    let (incident, reflected, residual) = damped_least_squares(x, z, k, alpha)?;
+    let kr_se = damped_kr_standard_error(x, k, alpha, incident, reflected, residual);
+    Some(DecayingFit {
+        k,
+        alpha,
+        incident,
+        reflected,
+        residual,
+        kr_se,
+    })
 }
 
 #[cfg(test)]

@@ -217,15 +217,10 @@ pub fn csv_text(rows: &[CaseRow]) -> String {
             status
         ));
         let side = |name: &str| r.reflection.iter().find(|x| x.side == name);
-        let kr = [
-            side("left").map_or(f64::NAN, |x| x.kr_forcing),
-            side("right").map_or(f64::NAN, |x| x.kr_forcing),
-            side("left").map_or(f64::NAN, |x| x.kr_band),
-            side("right").map_or(f64::NAN, |x| x.kr_band),
-        ];
         let both = |f: fn(&SideReflection) -> f64| {
             ["left", "right"].map(|name| side(name).map_or(f64::NAN, f))
         };
+        let kr = [both(|x| x.kr_forcing), both(|x| x.kr_band)];
         let kr_se = both(|x| x.kr_forcing_se);
         let decaying = [
             both(|x| x.decay),
@@ -234,7 +229,7 @@ pub fn csv_text(rows: &[CaseRow]) -> String {
         ];
         for v in nums
             .into_iter()
-            .chain(kr)
+            .chain(kr.into_iter().flatten())
             .chain(r.standard_errors.columns())
             .chain(kr_se)
             .chain([r.liquid_depth])
