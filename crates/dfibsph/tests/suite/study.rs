@@ -154,6 +154,15 @@ fn paper_study_expands_to_the_paper_grid() {
             (3.0, 12.0, 0.5, 2.0 * t)
         };
         assert_eq!(case.run.settle_time, settle, "{}", c.name);
+        // the layers relax at 4 omega at KC = 3 and 7 and at 2 omega at KC = 10
+        let rate = if c.keulegan_carpenter == 10.0 {
+            2.0
+        } else {
+            4.0
+        };
+        let omega = 2.0 * std::f64::consts::PI / t;
+        let got = case.tank.damping_rate.expect("a rate layer");
+        assert!((got - rate * omega).abs() < 1e-12, "{}: {got}", c.name);
         let outer = inner + spacing * l;
         let half = outer + 2.0 + width * l;
         assert!((case.tank.length - 2.0 * half).abs() < 1e-9, "{}", c.name);
