@@ -284,7 +284,7 @@ mod tests {
         model("paper, 1.5 L, 23935 steps per period (dx = 0.04 D)", fine);
         assert!(coarse > 0.2 && coarse < 0.35, "{coarse}");
         assert!(fine > coarse);
-        for width in [1.0, 1.5] {
+        for width in [1.0, 1.5, 3.0] {
             for r in [1.0, 2.0, 4.0, 8.0] {
                 let k = long_wave_reflection(|s| r * ramp(s), width);
                 model(&format!("rate {r} omega, {width} L"), k);
