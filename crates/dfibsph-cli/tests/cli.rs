@@ -274,14 +274,15 @@ fn the_settled_kc10_tank_reads_below_5_percent_but_within_two_errors_of_it() {
     assert_eq!(beyond.count(), 6, "{unsettled:?}");
 }
 
-/// The study file's KC = 7 and 10 cases (H/D = 0.5) run in their own tanks at dx = 0.2 D
-/// read, from their rows of 12 gauges a side over the last five periods, K_r at f0 (k
+/// The study file's KC = 7 and 10 cases (H/D = 0.5, and 0.75 at KC = 7) run in their own
+/// tanks at dx = 0.2 D read, from their rows of 12 gauges a side over the last five periods, K_r at f0 (k
 /// fitted) as docs/study/README.md quotes ("The study's tank at KC = 7 and 10"): at
 /// KC = 10 with the layers at 2 omega 0.057 ± 0.020 on the left (k 0.983 of linear
 /// theory's) and 0.033 ± 0.021 on the right (0.932), both within two standard errors of
 /// the 5 % target; with the layers at 4 omega 0.110 ± 0.023 on the left (0.953), outside
 /// it by more than two, and 0.038 ± 0.023 on the right (0.939); at KC = 7 0.031 ± 0.015
-/// (0.939) and 0.031 ± 0.014 (0.943), below 5 % but within two standard errors of it.
+/// (0.939) and 0.031 ± 0.014 (0.943), and at H/D = 0.75 0.026 ± 0.012 (0.991) and 0.022 ±
+/// 0.016 (0.923), below 5 % but within two standard errors of it.
 #[test]
 fn the_study_tanks_at_kc7_and_10_read_their_rows_of_twelve() {
     let runs = [
@@ -296,6 +297,10 @@ fn the_study_tanks_at_kc7_and_10_read_their_rows_of_twelve() {
         (
             "paper-study-layout-dx0.2/runs/kc7-h0.5",
             [[0.031, 0.015, 0.939], [0.031, 0.014, 0.943]],
+        ),
+        (
+            "paper-study-layout-dx0.2/runs/kc7-h0.75",
+            [[0.026, 0.012, 0.991], [0.022, 0.016, 0.923]],
         ),
     ];
     for (case, wants) in runs {
