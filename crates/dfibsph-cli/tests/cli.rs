@@ -275,8 +275,8 @@ fn the_settled_kc10_tank_reads_below_5_percent_but_within_two_errors_of_it() {
 }
 
 /// The study file's KC = 7 and 10 cases (H/D = 0.5, and 0.75 at KC = 7) run in their own
-/// tanks at dx = 0.2 D read, from their rows of 12 gauges a side over the last five periods, K_r at f0 (k
-/// fitted) as docs/study/README.md quotes ("The study's tank at KC = 7 and 10"): at
+/// tanks at dx = 0.2 D read, from their rows of 12 gauges a side over the last five
+/// periods, K_r at f0 (k fitted) as docs/study/README.md quotes ("The study's tank at KC = 7 and 10"): at
 /// KC = 10 with the layers at 2 omega 0.057 ± 0.020 on the left (k 0.983 of linear
 /// theory's) and 0.033 ± 0.021 on the right (0.932), both within two standard errors of
 /// the 5 % target; with the layers at 4 omega 0.110 ± 0.023 on the left (0.953), outside

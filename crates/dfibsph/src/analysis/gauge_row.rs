@@ -83,7 +83,8 @@ pub struct DampedFit {
     pub kr_nearest: f64,
     pub kr_farthest: f64,
     /// The standard error of `kr_nearest` from the scatter about the fit
-    /// ([`super::reflection::damped_kr_standard_error`]; NaN with four gauges, which leave too little).
+    /// ([`super::reflection::damped_kr_standard_error`]; NaN with four gauges, which leave
+    /// too little).
     pub kr_nearest_se: f64,
     /// |I| at the nearest gauge, and the residual over sum |Z|^2.
     pub incident: f64,
@@ -156,17 +157,9 @@ pub fn fit_row(mut gauges: Vec<RowGauge>, k_lin: f64, k_bound: Option<f64>) -> R
 /// The damped fit over the gauges from index `first` on.
 fn damped_fit(gauges: &[RowGauge], first: usize, k_lin: f64) -> DampedFit {
     let (x, z, energy) = beyond(gauges, first);
-    let nan = f64::NAN;
-    let fit = fit_decaying_waves(&x, &z, k_lin).unwrap_or(DecayingFit {
-        k: nan,
-        alpha: nan,
-        incident: C::new(nan, 0.0),
-        reflected: C::default(),
-        residual: nan,
-        kr_se: nan,
-    });
+    let fit = fit_decaying_waves(&x, &z, k_lin).unwrap_or(DecayingFit::UNFITTED);
     let far = x.last().copied().unwrap_or(0.0);
-    let kr_nearest = fit.reflected.norm() / fit.incident.norm();
+    let kr_nearest = fit.kr();
     DampedFit {
         d_min: gauges[first].distance,
         gauges: z.len(),

@@ -574,10 +574,8 @@ fn component(
     let decaying = (x.len() >= 4 && !bound && valid)
         .then(|| fit_decaying_waves(x, z, k_lin))
         .flatten();
-    let (decay, kr_decaying, kr_decaying_se) = decaying
-        .map_or((f64::NAN, f64::NAN, f64::NAN), |f| {
-            (f.alpha, f.reflected.norm() / f.incident.norm(), f.kr_se)
-        });
+    let fit = decaying.unwrap_or(DecayingFit::UNFITTED);
+    let (decay, kr_decaying, kr_decaying_se) = (fit.alpha, fit.kr(), fit.kr_se);
     // the phase lag from the first to the second gauge, on the branch nearest k_lin x_2
     let s = x[1] - x[0];
     let lag = -(z[1] / z[0]).arg();
@@ -609,6 +607,23 @@ pub struct DecayingFit {
     pub residual: f64,
     /// The standard error of |R / I| at x = 0 ([`damped_kr_standard_error`]).
     pub kr_se: f64,
+}
+
+impl DecayingFit {
+    /// What a row that cannot be fitted gives: every number NaN.
+    pub const UNFITTED: Self = Self {
+        k: f64::NAN,
+        alpha: f64::NAN,
+        incident: C::new(f64::NAN, 0.0),
+        reflected: C::new(0.0, 0.0),
+        residual: f64::NAN,
+        kr_se: f64::NAN,
+    };
+
+    /// K_r at x = 0, |R / I|.
+    pub fn kr(&self) -> f64 {
+        self.reflected.norm() / self.incident.norm()
+    }
 }
 
 /// [`fit_damped_wave`], then its amplitudes, residual and the standard error of K_r.

@@ -160,9 +160,9 @@ fn paper_study_expands_to_the_paper_grid() {
         } else {
             4.0
         };
-        let omega = 2.0 * std::f64::consts::PI / t;
         let got = case.tank.damping_rate.expect("a rate layer");
-        assert!((got - rate * omega).abs() < 1e-12, "{}: {got}", c.name);
+        let want = rate * case.derived.omega;
+        assert!((got - want).abs() < 1e-12, "{}: {got}", c.name);
         let outer = inner + spacing * l;
         let half = outer + 2.0 + width * l;
         assert!((case.tank.length - 2.0 * half).abs() < 1e-9, "{}", c.name);
