@@ -281,8 +281,9 @@ fn the_settled_kc10_tank_reads_below_5_percent_but_within_two_errors_of_it() {
 /// theory's) and 0.033 ± 0.021 on the right (0.932), both within two standard errors of
 /// the 5 % target; with the layers at 4 omega 0.110 ± 0.023 on the left (0.953), outside
 /// it by more than two, and 0.038 ± 0.023 on the right (0.939); at KC = 7 0.031 ± 0.015
-/// (0.939) and 0.031 ± 0.014 (0.943), and at H/D = 0.75 0.026 ± 0.012 (0.991) and 0.022 ±
-/// 0.016 (0.923), below 5 % but within two standard errors of it.
+/// (0.939) and 0.031 ± 0.014 (0.943), at H/D = 0.75 0.026 ± 0.012 (0.991) and 0.022 ±
+/// 0.016 (0.923), below 5 % but within two standard errors of it, and at H/D = 1 0.010 ±
+/// 0.016 (0.947) and 0.032 ± 0.011 (0.924).
 #[test]
 fn the_study_tanks_at_kc7_and_10_read_their_rows_of_twelve() {
     let runs = [
@@ -301,6 +302,10 @@ fn the_study_tanks_at_kc7_and_10_read_their_rows_of_twelve() {
         (
             "paper-study-layout-dx0.2/runs/kc7-h0.75",
             [[0.026, 0.012, 0.991], [0.022, 0.016, 0.923]],
+        ),
+        (
+            "paper-study-layout-dx0.2/runs/kc7-h1",
+            [[0.010, 0.016, 0.947], [0.032, 0.011, 0.924]],
         ),
     ];
     for (case, wants) in runs {
