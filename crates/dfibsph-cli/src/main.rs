@@ -908,11 +908,11 @@ fn gauge_rows(run: &Path, harmonic: usize, span: RowWindow) -> ExitCode {
             );
         }
         println!(
-            "  d_min  gauges  K_r (k_lin)  residual  K_r (k fitted)     se  k/k_lin  residual"
+            "  d_min  gauges  K_r (k_lin)  residual  K_r (k fitted)     se  k/k_lin  residual  se corr.    rho"
         );
         for f in &fits.free {
             println!(
-                "  {:5.1}  {:6}  {:11.3}  {:8.4}  {:14.3}  {:5.3}  {:7.3}  {:8.4}",
+                "  {:5.1}  {:6}  {:11.3}  {:8.4}  {:14.3}  {:5.3}  {:7.3}  {:8.4}  {:8.3}  {:5.2}",
                 f.d_min,
                 f.gauges,
                 f.kr_linear,
@@ -920,13 +920,15 @@ fn gauge_rows(run: &Path, harmonic: usize, span: RowWindow) -> ExitCode {
                 f.kr_fitted,
                 f.kr_fitted_se,
                 f.k_over_linear,
-                f.residual_fitted
+                f.residual_fitted,
+                f.kr_fitted_correlated.se,
+                f.kr_fitted_correlated.correlation
             );
         }
-        println!("  with a decay in space (I e^-(a+ik)x + R e^(a+ik)x, x from the nearest gauge used):\n  d_min  gauges  k/k_lin  a (1/D)   |I|      K_r nearest     se  K_r farthest  residual");
+        println!("  with a decay in space (I e^-(a+ik)x + R e^(a+ik)x, x from the nearest gauge used):\n  d_min  gauges  k/k_lin  a (1/D)   |I|      K_r nearest     se  K_r farthest  residual  se corr.    rho");
         for f in &fits.damped {
             println!(
-                "  {:5.1}  {:6}  {:7.3}  {:8.5}  {:.5}  {:11.3}  {:5.3}  {:12.3}  {:8.4}",
+                "  {:5.1}  {:6}  {:7.3}  {:8.5}  {:.5}  {:11.3}  {:5.3}  {:12.3}  {:8.4}  {:8.3}  {:5.2}",
                 f.d_min,
                 f.gauges,
                 f.k_over_linear,
@@ -935,7 +937,9 @@ fn gauge_rows(run: &Path, harmonic: usize, span: RowWindow) -> ExitCode {
                 f.kr_nearest,
                 f.kr_nearest_se,
                 f.kr_farthest,
-                f.residual
+                f.residual,
+                f.kr_nearest_correlated.se,
+                f.kr_nearest_correlated.correlation
             );
         }
         let Some(kb) = rows.k_bound_over_linear else {

@@ -207,7 +207,7 @@ fn gauges_fits_waves_that_decay_along_the_row() {
     ];
     for (side, want) in sides.iter().zip(wants) {
         let got = fit_line(side, "15.0", "30");
-        assert_eq!(got.len(), 9, "{got:?}");
+        assert_eq!(got.len(), 11, "{got:?}");
         for (g, w) in got.iter().zip(want) {
             assert!((g - w).abs() <= 0.0005 * w.abs().max(1.0), "{got:?}");
         }
@@ -236,7 +236,7 @@ fn reflection_12_to_18(name: &str) -> [Vec<(f64, f64)>; 2] {
                     .map(|w| w.parse::<f64>())
                     .collect::<Result<_, _>>()
                     .ok()?;
-                (v.len() == 8 && (12.0..=18.0).contains(&v[0])).then(|| (v[4], v[5]))
+                (v.len() == 10 && (12.0..=18.0).contains(&v[0])).then(|| (v[4], v[5]))
             })
             .collect()
     };
@@ -283,29 +283,46 @@ fn the_settled_kc10_tank_reads_below_5_percent_but_within_two_errors_of_it() {
 /// it by more than two, and 0.038 ± 0.023 on the right (0.939); at KC = 7 0.031 ± 0.015
 /// (0.939) and 0.031 ± 0.014 (0.943), at H/D = 0.75 0.026 ± 0.012 (0.991) and 0.022 ±
 /// 0.016 (0.923), below 5 % but within two standard errors of it, and at H/D = 1 0.010 ±
-/// 0.016 (0.947) and 0.032 ± 0.011 (0.924).
+/// 0.016 (0.947) and 0.032 ± 0.011 (0.924). With the scatter's correlation along the row
+/// read from the fit (rho 0-0.64), the errors widen to 0.011-0.049 (docs/study/README.md,
+/// "Scatter that neighbouring gauges share").
 #[test]
 fn the_study_tanks_at_kc7_and_10_read_their_rows_of_twelve() {
     let runs = [
         (
             "paper-study-layout-dx0.2/runs/kc10-h0.5",
-            [[0.057, 0.020, 0.983], [0.033, 0.021, 0.932]],
+            [
+                [0.057, 0.020, 0.983, 0.021, 0.03],
+                [0.033, 0.021, 0.932, 0.049, 0.64],
+            ],
         ),
         (
             "tank-check-kc10-layers-4omega",
-            [[0.110, 0.023, 0.953], [0.038, 0.023, 0.939]],
+            [
+                [0.110, 0.023, 0.953, 0.043, 0.52],
+                [0.038, 0.023, 0.939, 0.040, 0.46],
+            ],
         ),
         (
             "paper-study-layout-dx0.2/runs/kc7-h0.5",
-            [[0.031, 0.015, 0.939], [0.031, 0.014, 0.943]],
+            [
+                [0.031, 0.015, 0.939, 0.016, 0.09],
+                [0.031, 0.014, 0.943, 0.020, 0.33],
+            ],
         ),
         (
             "paper-study-layout-dx0.2/runs/kc7-h0.75",
-            [[0.026, 0.012, 0.991], [0.022, 0.016, 0.923]],
+            [
+                [0.026, 0.012, 0.991, 0.012, 0.06],
+                [0.022, 0.016, 0.923, 0.025, 0.39],
+            ],
         ),
         (
             "paper-study-layout-dx0.2/runs/kc7-h1",
-            [[0.010, 0.016, 0.947], [0.032, 0.011, 0.924]],
+            [
+                [0.010, 0.016, 0.947, 0.022, 0.28],
+                [0.032, 0.011, 0.924, 0.011, 0.00],
+            ],
         ),
     ];
     for (case, wants) in runs {
@@ -314,12 +331,19 @@ fn the_study_tanks_at_kc7_and_10_read_their_rows_of_twelve() {
         assert_success(&out);
         let text = String::from_utf8(out.stdout).unwrap();
         let (left, right) = text.split_once("\nright:").expect(&text);
-        // d_min, gauges, K_r (k_lin), residual, K_r (k fitted), se, k/k_lin, residual
+        // d_min, gauges, K_r (k_lin), residual, K_r (k fitted), se, k/k_lin, residual,
+        // se corr., rho
         for (side, want) in [left, right].into_iter().zip(wants) {
             let got = fit_line(side, "12.0", "12");
-            assert_eq!(got.len(), 8, "{case}: {got:?}");
-            for (g, w) in got[4..7].iter().zip(want) {
-                assert!((g - w).abs() <= 0.0005, "{case}: {got:?}");
+            assert_eq!(got.len(), 10, "{case}: {got:?}");
+            let picked = [got[4], got[5], got[6], got[8], got[9]];
+            for (g, w, tol) in picked
+                .iter()
+                .zip(want)
+                .zip([5e-4, 5e-4, 5e-4, 5e-4, 5e-3])
+                .map(|((g, w), t)| (g, w, t))
+            {
+                assert!((g - w).abs() <= tol, "{case}: {got:?}");
             }
         }
     }
@@ -340,7 +364,7 @@ fn gauges_fits_a_row_and_refuses_a_side_without_three() {
     assert_success(&out);
     let text = String::from_utf8(out.stdout).unwrap();
     let left = fit_line(&text, "2.0", "20");
-    assert_eq!(left.len(), 8, "{left:?}");
+    assert_eq!(left.len(), 10, "{left:?}");
     // the standard error of K_r at the fitted k
     assert!((left[5] - 0.008).abs() <= 0.0005, "{left:?}");
     let left = [&left[..5], &left[6..]].concat();

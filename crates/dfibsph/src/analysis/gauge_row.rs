@@ -22,9 +22,10 @@
 //! from the body, so the "incident" wave is the one the body radiates.
 
 use super::reflection::{
-    fit_decaying_waves, fit_wavenumber, fit_wavenumber_beside, fit_waves, kr_standard_error,
-    least_squares, DecayingFit,
+    decaying_columns, fit_decaying_waves, fit_wavenumber, fit_wavenumber_beside, fit_waves,
+    kr_standard_error, least_squares, DecayingFit,
 };
+use super::scatter::{correlated_kr_error, CorrelatedError};
 use realfft::num_complex::Complex64 as C;
 
 /// One gauge of a row: its distance from the body and its complex amplitude a - i b at
@@ -51,6 +52,9 @@ pub struct FreeFit {
     /// The standard error of `kr_fitted` from the scatter about that fit
     /// ([`kr_standard_error`]; NaN with three gauges, or where k is not fitted).
     pub kr_fitted_se: f64,
+    /// That error with the scatter's correlation along the row taken in
+    /// ([`super::scatter`]), and the correlation read.
+    pub kr_fitted_correlated: CorrelatedError,
 }
 
 /// The free pair at the fitted k with the bound harmonic beside it, fitted to the
@@ -86,6 +90,8 @@ pub struct DampedFit {
     /// ([`super::reflection::damped_kr_standard_error`]; NaN with four gauges, which leave
     /// too little).
     pub kr_nearest_se: f64,
+    /// That error with the scatter's correlation along the row taken in.
+    pub kr_nearest_correlated: CorrelatedError,
     /// |I| at the nearest gauge, and the residual over sum |Z|^2.
     pub incident: f64,
     pub residual: f64,
@@ -126,6 +132,8 @@ pub fn fit_row(mut gauges: Vec<RowGauge>, k_lin: f64, k_bound: Option<f64>) -> R
             let (k, (fi, fr, fres)) =
                 fitted.unwrap_or((f64::NAN, (C::default(), C::default(), f64::NAN)));
             let se = kr_standard_error(&x, k, fi, fr, fres, 5);
+            let (incident, reflected) = decaying_columns(&x, k, 0.0);
+            let correlated = correlated_kr_error(&incident, &reflected, fi, fr, &z, se);
             FreeFit {
                 d_min: gauges[first].distance,
                 gauges: z.len(),
@@ -135,6 +143,7 @@ pub fn fit_row(mut gauges: Vec<RowGauge>, k_lin: f64, k_bound: Option<f64>) -> R
                 k_over_linear: k / k_lin,
                 residual_fitted: fres / energy,
                 kr_fitted_se: se,
+                kr_fitted_correlated: correlated,
             }
         })
         .collect();
@@ -168,6 +177,7 @@ fn damped_fit(gauges: &[RowGauge], first: usize, k_lin: f64) -> DampedFit {
         kr_nearest,
         kr_farthest: kr_nearest * (2.0 * fit.alpha * far).exp(),
         kr_nearest_se: fit.kr_se,
+        kr_nearest_correlated: fit.correlated,
         incident: fit.incident.norm(),
         residual: fit.residual / energy,
     }

@@ -15,6 +15,7 @@
 
 pub mod gauge_row;
 pub mod reflection;
+pub mod scatter;
 pub mod waves;
 
 use std::f64::consts::PI;
@@ -580,6 +581,20 @@ pub fn peak_f_over_f0(s: &Spectrum, band: [f64; 2]) -> Option<f64> {
     };
     let df = s.f_over_f0[k + 1] - f;
     Some(f + p * df)
+}
+
+#[cfg(test)]
+/// Gaussian complex noise from a fixed seed (splitmix64 and Box-Muller), E|e|^2 = v.
+pub(crate) fn complex_noise(seed: &mut u64, v: f64) -> realfft::num_complex::Complex64 {
+    let mut uniform = || {
+        *seed = seed.wrapping_add(0x9e37_79b9_7f4a_7c15);
+        let mut z = *seed;
+        z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let (u1, u2) = (uniform().max(1e-300), uniform());
+    realfft::num_complex::Complex64::from_polar((-v * u1.ln()).sqrt(), std::f64::consts::TAU * u2)
 }
 
 #[cfg(test)]

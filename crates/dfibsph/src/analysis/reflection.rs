@@ -51,6 +51,7 @@
 //! record that is exactly a sum of such waves are recovered exactly.
 
 use super::first_harmonic;
+use super::scatter::{correlated_kr_error, CorrelatedError};
 use super::waves::LinearWave;
 use realfft::num_complex::Complex64 as C;
 use std::f64::consts::TAU;
@@ -100,6 +101,9 @@ pub struct Component {
     /// ([`kr_standard_error`]); NaN with two or three gauges, which leave too little
     /// scatter to measure.
     pub kr_standard_error: f64,
+    /// That error with the scatter's correlation from gauge to gauge taken in
+    /// ([`super::scatter`]), and the correlation read.
+    pub kr_correlated: CorrelatedError,
     /// With four gauges or more, a free component: the decay rate alpha in space and
     /// K_r at the first gauge of the two waves decaying along their directions of
     /// travel, I e^{-(alpha + ik) x} + R e^{(alpha + ik) x} with k and alpha fitted
@@ -111,6 +115,8 @@ pub struct Component {
     pub decay: f64,
     pub kr_decaying: f64,
     pub kr_decaying_se: f64,
+    /// The decaying waves' error with the scatter's correlation taken in.
+    pub kr_decaying_correlated: CorrelatedError,
 }
 
 impl Component {
@@ -570,12 +576,17 @@ fn component(
     let se = chosen.map_or(f64::NAN, |(k, (i, r, res))| {
         kr_standard_error(x, k, i, r, res, parameters)
     });
+    let kr_correlated = chosen.map_or(CorrelatedError::UNREAD, |(k, (i, r, _))| {
+        let (incident, reflected) = decaying_columns(x, k, 0.0);
+        correlated_kr_error(&incident, &reflected, i, r, z, se)
+    });
     let valid = k.is_some_and(|k| well_conditioned(conditioning(x, k)));
     let decaying = (x.len() >= 4 && !bound && valid)
         .then(|| fit_decaying_waves(x, z, k_lin))
         .flatten();
     let fit = decaying.unwrap_or(DecayingFit::UNFITTED);
     let (decay, kr_decaying, kr_decaying_se) = (fit.alpha, fit.kr(), fit.kr_se);
+    let kr_decaying_correlated = fit.correlated;
     // the phase lag from the first to the second gauge, on the branch nearest k_lin x_2
     let s = x[1] - x[0];
     let lag = -(z[1] / z[0]).arg();
@@ -591,9 +602,11 @@ fn component(
         k_over_linear: k.map_or(f64::NAN, |k| k / k_lin),
         bound,
         kr_standard_error: se,
+        kr_correlated,
         decay,
         kr_decaying,
         kr_decaying_se,
+        kr_decaying_correlated,
     }
 }
 
@@ -607,6 +620,8 @@ pub struct DecayingFit {
     pub residual: f64,
     /// The standard error of |R / I| at x = 0 ([`damped_kr_standard_error`]).
     pub kr_se: f64,
+    /// That error with the scatter's correlation from gauge to gauge taken in.
+    pub correlated: CorrelatedError,
 }
 
 impl DecayingFit {
@@ -618,6 +633,7 @@ impl DecayingFit {
         reflected: C::new(0.0, 0.0),
         residual: f64::NAN,
         kr_se: f64::NAN,
+        correlated: CorrelatedError::UNREAD,
     };
 
     /// K_r at x = 0, |R / I|.
@@ -626,11 +642,14 @@ impl DecayingFit {
     }
 }
 
-/// [`fit_damped_wave`], then its amplitudes, residual and the standard error of K_r.
+/// [`fit_damped_wave`], then its amplitudes, residual and the standard errors of K_r
+/// (independent and correlated scatter).
 pub fn fit_decaying_waves(x: &[f64], z: &[C], k_lin: f64) -> Option<DecayingFit> {
     let (k, alpha) = fit_damped_wave(x, z, k_lin)?;
     let (incident, reflected, residual) = damped_least_squares(x, z, k, alpha)?;
     let kr_se = damped_kr_standard_error(x, k, alpha, incident, reflected, residual);
+    let (a, b) = decaying_columns(x, k, alpha);
+    let correlated = correlated_kr_error(&a, &b, incident, reflected, z, kr_se);
     Some(DecayingFit {
         k,
         alpha,
@@ -638,6 +657,7 @@ pub fn fit_decaying_waves(x: &[f64], z: &[C], k_lin: f64) -> Option<DecayingFit>
         reflected,
         residual,
         kr_se,
+        correlated,
     })
 }
 
@@ -743,19 +763,6 @@ mod tests {
         assert_relative_eq!(f0.apparent_k_over_linear, 0.9, max_relative = 1e-4);
     }
 
-    /// Gaussian complex noise from a fixed seed (splitmix64 and Box-Muller), E|e|^2 = v.
-    fn complex_noise(seed: &mut u64, v: f64) -> C {
-        let mut uniform = || {
-            *seed = seed.wrapping_add(0x9e37_79b9_7f4a_7c15);
-            let mut z = *seed;
-            z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-            z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-            ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-        };
-        let (u1, u2) = (uniform().max(1e-300), uniform());
-        C::from_polar((-v * u1.ln()).sqrt(), TAU * u2)
-    }
-
     /// K_r and its standard error from `fit` over 4000 draws of `exact` with complex
     /// noise of variance `v` at each gauge: the draws' mean K_r, their standard
     /// deviation, and the mean predicted error.
@@ -770,7 +777,7 @@ mod tests {
         for _ in 0..4000 {
             let z: Vec<C> = exact
                 .iter()
-                .map(|e| e + complex_noise(&mut seed, v))
+                .map(|e| e + crate::analysis::complex_noise(&mut seed, v))
                 .collect();
             let (k, e) = fit(&z);
             kr.push(k);

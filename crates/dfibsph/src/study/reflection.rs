@@ -6,6 +6,7 @@
 use super::spec::{row_gauge_name, REFLECTION_GAUGES};
 use crate::analysis::gauge_row::{fit_row, RowFits, RowGauge};
 use crate::analysis::reflection::{complex_amplitude, separate, Component};
+use crate::analysis::scatter::CorrelatedError;
 use crate::analysis::waves::LinearWave;
 use crate::analysis::window;
 use crate::case::Case;
@@ -31,12 +32,17 @@ pub struct SideReflection {
     /// from the gauges' scatter about the fit (NaN with two or three gauges).
     pub kr_forcing: f64,
     pub kr_forcing_se: f64,
+    /// That error with the scatter's correlation from gauge to gauge along a row taken
+    /// in, and the correlation read ([`crate::analysis::scatter`]; the independent error
+    /// and NaN for fewer than six gauges).
+    pub kr_forcing_correlated: CorrelatedError,
     /// With four gauges or more: the decay rate in space of the waves at f0 and K_r at
     /// the inner gauge of waves decaying along their directions of travel, with its
     /// standard error ([`Component::kr_decaying`]; NaN otherwise).
     pub decay: f64,
     pub kr_decaying: f64,
     pub kr_decaying_se: f64,
+    pub kr_decaying_correlated: CorrelatedError,
     /// Height of the incident wave and K_r at twice the forcing frequency, where lift
     /// and elevation peak in some cases (NaN where not measured).
     pub incident_height_second: f64,
@@ -70,12 +76,23 @@ impl SideReflection {
 
     /// K_r at f0 and its standard error as judged against the target: the decaying
     /// waves' where there are four gauges or more, since waves of constant amplitude
-    /// read a wave that decays with distance as a reflection; else the two waves'.
+    /// read a wave that decays with distance as a reflection; else the two waves'. The
+    /// error is the one with the scatter's correlation along the row taken in, which
+    /// is the independent one where a row is too short to read it.
     pub fn judged_kr(&self) -> (f64, f64) {
+        self.judged()
+            .map_or((self.kr_forcing, f64::NAN), |(kr, e)| (kr, e.se))
+    }
+
+    /// The judged K_r ([`Self::judged_kr`]) with its correlated error and the
+    /// correlation read; None where neither fit was made.
+    pub fn judged(&self) -> Option<(f64, CorrelatedError)> {
         if self.kr_decaying.is_finite() {
-            (self.kr_decaying, self.kr_decaying_se)
+            Some((self.kr_decaying, self.kr_decaying_correlated))
         } else {
-            (self.kr_forcing, self.kr_forcing_se)
+            self.kr_forcing
+                .is_finite()
+                .then_some((self.kr_forcing, self.kr_forcing_correlated))
         }
     }
 
@@ -211,9 +228,11 @@ pub fn side_reflection(
         incident_height,
         kr_forcing,
         kr_forcing_se: at.map_or(f64::NAN, |c| c.kr_standard_error),
+        kr_forcing_correlated: at.map_or(CorrelatedError::UNREAD, |c| c.kr_correlated),
         decay: at.map_or(f64::NAN, |c| c.decay),
         kr_decaying: at.map_or(f64::NAN, |c| c.kr_decaying),
         kr_decaying_se: at.map_or(f64::NAN, |c| c.kr_decaying_se),
+        kr_decaying_correlated: at.map_or(CorrelatedError::UNREAD, |c| c.kr_decaying_correlated),
         incident_height_second,
         kr_second,
         second_bound: second.is_some_and(|c| c.bound),
@@ -359,9 +378,14 @@ mod tests {
             incident_height: 0.04,
             kr_forcing: kr,
             kr_forcing_se: se,
+            kr_forcing_correlated: CorrelatedError {
+                correlation: f64::NAN,
+                se,
+            },
             decay: f64::NAN,
             kr_decaying: f64::NAN,
             kr_decaying_se: f64::NAN,
+            kr_decaying_correlated: CorrelatedError::UNREAD,
             incident_height_second: f64::NAN,
             kr_second: f64::NAN,
             second_bound: false,
@@ -409,9 +433,34 @@ mod tests {
         x.decay = 0.008;
         x.kr_decaying = 0.004;
         x.kr_decaying_se = 0.009;
+        x.kr_decaying_correlated = CorrelatedError {
+            correlation: 0.0,
+            se: 0.009,
+        };
         assert_eq!(x.judged_kr(), (0.004, 0.009));
         assert_eq!(x.against_target(), Target::Met);
         x.kr_decaying = 0.11;
         assert_eq!(x.against_target(), Target::Missed);
+    }
+
+    /// The error judged is the one with the scatter's correlation along the row taken
+    /// in: a K_r below the target by two independent errors but not by two correlated
+    /// ones is within the error.
+    #[test]
+    fn the_correlated_error_is_judged() {
+        let mut x = side(0.03, 0.009, 14.0);
+        x.kr_decaying = 0.03;
+        x.kr_decaying_se = 0.009;
+        x.kr_decaying_correlated = CorrelatedError {
+            correlation: 0.0,
+            se: 0.009,
+        };
+        assert_eq!(x.against_target(), Target::Met);
+        x.kr_decaying_correlated = CorrelatedError {
+            correlation: 0.5,
+            se: 0.015,
+        };
+        assert_eq!(x.judged_kr(), (0.03, 0.015));
+        assert_eq!(x.against_target(), Target::WithinError);
     }
 }

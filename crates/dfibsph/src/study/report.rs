@@ -8,6 +8,7 @@ use super::run::{read_manifest, Manifest};
 use super::spec::StudyError;
 use super::table::{fmt_num, fmt_seconds, read_rows, write_tables, CaseRow};
 use crate::analysis::reflection::{BAND_MAX_F_OVER_F0, MIN_SPACING_FRACTION};
+use crate::analysis::scatter::CorrelatedError;
 use crate::analysis::waves::LinearWave;
 use crate::figures::vorticity::{plot_vorticity, VorticityOptions};
 use crate::figures::{
@@ -383,8 +384,13 @@ fn measured_reflection(rows: &[CaseRow]) -> String {
          unit length), and gives K_r at the inner gauge with its standard error: a wave \
          that loses energy as it travels, with nothing reflected, reads K_r = 0 there and \
          a reflection from waves of constant amplitude (0.041 for a = 0.008 over 12 \
-         gauges spanning 35.6 at a wavelength of 71.3). The verdict judges that K_r where \
-         it was fitted, else the constant-amplitude one: \"yes\" where K_r + 2 se is within \
+         gauges spanning 35.6 at a wavelength of 71.3). Along a row of six gauges or more \
+         the scatter is also read as correlated from gauge to gauge (an AR(1) sequence, \
+         correlation rho between neighbours, read from the fit's residuals and no lower \
+         than 0), which widens the error: \"judged K_r's se, scatter correlated (rho)\" \
+         gives that error of the K_r the verdict judges, with rho. The verdict judges the \
+         decaying K_r where it was fitted, else the constant-amplitude one, with that \
+         error: \"yes\" where K_r + 2 se is within \
          the target, \"no\" where K_r - 2 se exceeds it, \"within 2 se\" where the gauges \
          cannot tell; with two or three gauges, which leave too little scatter to measure, K_r alone decides. \
          \"not resolved\": a wave at f0 reflected at the layer's inner edge cannot be back \
@@ -406,6 +412,7 @@ fn measured_reflection(rows: &[CaseRow]) -> String {
         "K_r at f0",
         "decay a at f0",
         "K_r at f0, decaying",
+        "judged K_r's se, scatter correlated (rho)",
         "H_i at 2 f0",
         "K_r at 2 f0",
         "K_r band",
@@ -432,6 +439,8 @@ fn measured_reflection(rows: &[CaseRow]) -> String {
                 with_error(x.kr_forcing, x.kr_forcing_se),
                 fmt_num(x.decay),
                 with_error(x.kr_decaying, x.kr_decaying_se),
+                x.judged()
+                    .map_or(String::new(), |(_, e)| correlated_error(e)),
                 fmt_num(x.incident_height_second),
                 if x.second_bound {
                     "bound".to_string()
@@ -451,6 +460,16 @@ fn measured_reflection(rows: &[CaseRow]) -> String {
         }
     }
     s + "\n"
+}
+
+/// A correlated error and the correlation read, "0.022 (0.28)"; the error alone where
+/// the correlation was not read, empty where there is no error.
+fn correlated_error(e: CorrelatedError) -> String {
+    match (e.se.is_finite(), e.correlation.is_finite()) {
+        (false, _) => String::new(),
+        (true, false) => format!("{:.3}", e.se),
+        (true, true) => format!("{:.3} ({:.2})", e.se, e.correlation),
+    }
 }
 
 /// The x of a side's gauges, from the one nearest the body: each of up to three, a

@@ -186,7 +186,7 @@ pub fn read_rows(out: &Path, m: &Manifest) -> Vec<CaseRow> {
 }
 
 /// The header of `study.csv`.
-pub const CSV_HEADER: &str = "case,kc,h_over_d,dx,periods,analysis_periods,status,cd_rms,cl_rms,cl_mean,c_d,c_i,eta_rms,cd_peak_f_over_f0,cl_peak_f_over_f0,eta_peak_f_over_f0,wall_seconds,kr_left_f0,kr_right_f0,kr_left_band,kr_right_band,cd_rms_se,cl_rms_se,cl_mean_se,eta_rms_se,kr_left_f0_se,kr_right_f0_se,liquid_depth,decay_left_f0,decay_right_f0,kr_left_f0_decaying,kr_right_f0_decaying,kr_left_f0_decaying_se,kr_right_f0_decaying_se";
+pub const CSV_HEADER: &str = "case,kc,h_over_d,dx,periods,analysis_periods,status,cd_rms,cl_rms,cl_mean,c_d,c_i,eta_rms,cd_peak_f_over_f0,cl_peak_f_over_f0,eta_peak_f_over_f0,wall_seconds,kr_left_f0,kr_right_f0,kr_left_band,kr_right_band,cd_rms_se,cl_rms_se,cl_mean_se,eta_rms_se,kr_left_f0_se,kr_right_f0_se,liquid_depth,decay_left_f0,decay_right_f0,kr_left_f0_decaying,kr_right_f0_decaying,kr_left_f0_decaying_se,kr_right_f0_decaying_se,kr_left_f0_se_correlated,kr_right_f0_se_correlated,kr_left_f0_decaying_se_correlated,kr_right_f0_decaying_se_correlated,correlation_left_f0,correlation_right_f0,correlation_left_f0_decaying,correlation_right_f0_decaying";
 
 /// `study.csv` as text: the header and one row per case.
 pub fn csv_text(rows: &[CaseRow]) -> String {
@@ -227,6 +227,12 @@ pub fn csv_text(rows: &[CaseRow]) -> String {
             both(|x| x.kr_decaying),
             both(|x| x.kr_decaying_se),
         ];
+        let correlated = [
+            both(|x| x.kr_forcing_correlated.se),
+            both(|x| x.kr_decaying_correlated.se),
+            both(|x| x.kr_forcing_correlated.correlation),
+            both(|x| x.kr_decaying_correlated.correlation),
+        ];
         for v in nums
             .into_iter()
             .chain(kr.into_iter().flatten())
@@ -234,6 +240,7 @@ pub fn csv_text(rows: &[CaseRow]) -> String {
             .chain(kr_se)
             .chain([r.liquid_depth])
             .chain(decaying.into_iter().flatten())
+            .chain(correlated.into_iter().flatten())
         {
             s.push(',');
             s.push_str(&fmt_num(v));

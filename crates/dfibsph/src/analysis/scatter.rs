@@ -1,0 +1,316 @@
+//! The gauges' scatter about the fitted waves, correlated from gauge to gauge along a row.
+//!
+//! The standard errors of [`super::reflection`] take the scatter of the gauge amplitudes
+//! about the fitted waves as independent from gauge to gauge. Along a row whose gauges
+//! stand a small part of a wavelength apart, what the two free waves leave (the body's
+//! near field, short waves of the liquid's own, a bound harmonic) varies smoothly from
+//! one gauge to the next, so neighbouring gauges scatter alike and the independent error
+//! is too small. Here the scatter is modelled as an AR(1) sequence along the row: the
+//! scatter eps of gauges m and l correlates as rho^|m - l|, E[eps eps^H] = sigma^2 S(rho).
+//!
+//! - **The correlation** ([`scatter_correlation`]): the residuals e = P eps of a least
+//!   squares fit, P = 1 - A (A^H A)^-1 A^H the projection off the fitted waves' columns
+//!   A, correlate less than the scatter does (the fit takes up its smooth part): by
+//!   about 0.2 for 12 gauges over half a wavelength. So rho is the value at which the
+//!   residuals' expected neighbour ratio E[sum_m Re(e_m conj e_{m+1})] / E[sum_m |e_m|^2]
+//!   = Re sum_m (P S P)_{m,m+1} / tr(P S) equals their own.
+//! - **The widened error** ([`correlated_error_factor`]): the amplitudes then scatter
+//!   with covariance sigma^2 N^-1 A^H S A N^-1 (N = A^H A), sigma^2 estimated from
+//!   E sum |e|^2 = sigma^2 tr(P S); K_r's variance u^H Cov u / 2 (u its gradient, as in
+//!   [`super::reflection::kr_standard_error_of_waves`]) is widened over the independent
+//!   one by f^2 = [u^H N^-1 A^H S A N^-1 u / tr(P S)] / [u^H N^-1 u / tr P], which is 1
+//!   at rho = 0.
+//!
+//! The correlation is read no lower than 0, so the widened error is never below the
+//! independent one, and no higher than [`MAX_CORRELATION`]; a row of fewer than
+//! [`MIN_GAUGES`] gauges cannot tell it and keeps the independent error.
+
+use realfft::num_complex::Complex64 as C;
+
+/// The fewest gauges from which the correlation is read.
+pub const MIN_GAUGES: usize = 6;
+
+/// The largest correlation read: towards 1 the factor grows without bound while the
+/// residuals hardly tell one rho from another.
+pub const MAX_CORRELATION: f64 = 0.95;
+
+/// The error of K_r with the scatter's correlation along the row taken in.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct CorrelatedError {
+    /// The fitted AR(1) correlation of neighbouring gauges' scatter (NaN where a row is
+    /// too short to read it).
+    pub correlation: f64,
+    /// The independent error widened by [`correlated_error_factor`] (the independent
+    /// error itself where the correlation is not read).
+    pub se: f64,
+}
+
+impl CorrelatedError {
+    /// What a fit that was not made gives: both NaN.
+    pub const UNREAD: Self = Self {
+        correlation: f64::NAN,
+        se: f64::NAN,
+    };
+}
+
+/// The two fitted waves' normal matrix A^H A and its inverse, for the columns `a`, `b`.
+struct Normal {
+    /// sum |a|^2, sum conj(a) b, sum |b|^2
+    n11: f64,
+    n12: C,
+    n22: f64,
+    det: f64,
+}
+
+impl Normal {
+    fn of(a: &[C], b: &[C]) -> Option<Self> {
+        let n11: f64 = a.iter().map(|v| v.norm_sqr()).sum();
+        let n22: f64 = b.iter().map(|v| v.norm_sqr()).sum();
+        let n12: C = a.iter().zip(b).map(|(p, q)| p.conj() * q).sum();
+        let det = n11 * n22 - n12.norm_sqr();
+        (det > 1e-12 * n11 * n22).then_some(Self { n11, n12, n22, det })
+    }
+
+    /// N^-1 v.
+    fn solve(&self, v: [C; 2]) -> [C; 2] {
+        [
+            (self.n22 * v[0] - self.n12 * v[1]) / self.det,
+            (self.n11 * v[1] - self.n12.conj() * v[0]) / self.det,
+        ]
+    }
+}
+
+/// The projection P = 1 - A N^-1 A^H off the columns `a` and `b` (row-major n x n).
+fn projection(a: &[C], b: &[C], normal: &Normal) -> Vec<Vec<C>> {
+    let n = a.len();
+    (0..n)
+        .map(|m| {
+            let [p, q] = normal.solve([a[m].conj(), b[m].conj()]);
+            (0..n)
+                .map(|l| {
+                    let hat = a[l] * p + b[l] * q;
+                    C::new(if m == l { 1.0 } else { 0.0 }, 0.0) - hat.conj()
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// The real parts of `entry(j, k)` summed over each lag d = |j - k|: with them
+/// sum_{jk} S_jk Re entry(j, k) = sum_d c_d rho^d for S = rho^|j - k|.
+fn by_lag(n: usize, entry: impl Fn(usize, usize) -> C) -> Vec<f64> {
+    let mut c = vec![0.0; n];
+    for j in 0..n {
+        for k in 0..n {
+            c[j.abs_diff(k)] += entry(j, k).re;
+        }
+    }
+    c
+}
+
+/// sum_d c_d rho^d.
+fn at_correlation(c: &[f64], rho: f64) -> f64 {
+    c.iter().rev().fold(0.0, |acc, v| acc * rho + v)
+}
+
+/// The projection's sums by lag for tr(P S) and for sum_m (P S P)_{m,m+1}, the
+/// denominator and numerator of the residuals' expected neighbour ratio.
+fn ratio_terms(p: &[Vec<C>]) -> (Vec<f64>, Vec<f64>) {
+    let n = p.len();
+    let trace = by_lag(n, |j, k| p[k][j]);
+    // sum_m (P S P)_{m,m+1} = sum_{jk} S_jk G_kj, G_kj = sum_m P_{k,m+1} P_{m,j}
+    let neighbours = by_lag(n, |j, k| (0..n - 1).map(|m| p[k][m + 1] * p[m][j]).sum());
+    (trace, neighbours)
+}
+
+/// The AR(1) correlation of the scatter along a row of gauges, in their order along it,
+/// from the `residuals` of a fit of the waves `a` and `b` (module comment); NaN with
+/// fewer than [`MIN_GAUGES`] gauges or a singular fit.
+pub fn scatter_correlation(a: &[C], b: &[C], residuals: &[C]) -> f64 {
+    let n = residuals.len();
+    let Some(normal) = (n >= MIN_GAUGES).then(|| Normal::of(a, b)).flatten() else {
+        return f64::NAN;
+    };
+    let energy: f64 = residuals.iter().map(|e| e.norm_sqr()).sum();
+    if energy <= 0.0 {
+        return 0.0;
+    }
+    let seen = residuals
+        .windows(2)
+        .map(|w| (w[0] * w[1].conj()).re)
+        .sum::<f64>()
+        / energy;
+    let (trace, neighbours) = ratio_terms(&projection(a, b, &normal));
+    let expected = |rho: f64| at_correlation(&neighbours, rho) / at_correlation(&trace, rho);
+    let (mut lo, mut hi) = (0.0, MAX_CORRELATION);
+    if seen <= expected(lo) {
+        return lo;
+    }
+    if seen >= expected(hi) {
+        return hi;
+    }
+    for _ in 0..50 {
+        let mid = 0.5 * (lo + hi);
+        if expected(mid) < seen {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
+/// The factor f by which scatter correlated as `rho`^|m - l| widens the standard error
+/// of K_r = |r / i| over the independent one, for the fitted amplitudes `i`, `r` of the
+/// waves `a`, `b` (module comment); NaN for a singular fit.
+pub fn correlated_error_factor(a: &[C], b: &[C], i: C, r: C, rho: f64) -> f64 {
+    let Some(normal) = Normal::of(a, b) else {
+        return f64::NAN;
+    };
+    let n = a.len();
+    let s = |m: usize, l: usize| rho.powi(m.abs_diff(l) as i32);
+    // A^H S A
+    let quad = |p: &[C], q: &[C]| -> C {
+        (0..n)
+            .flat_map(|m| (0..n).map(move |l| (m, l)))
+            .map(|(m, l)| p[m].conj() * s(m, l) * q[l])
+            .sum()
+    };
+    let (w11, w12, w22) = (quad(a, a).re, quad(a, b), quad(b, b).re);
+    let unit = |v: C| {
+        if v.norm() > 0.0 {
+            v / v.norm()
+        } else {
+            C::new(1.0, 0.0)
+        }
+    };
+    let kr = r.norm() / i.norm();
+    let u = [-kr * unit(i) / i.norm(), unit(r) / i.norm()];
+    let v = normal.solve(u);
+    let correlated =
+        w11 * v[0].norm_sqr() + w22 * v[1].norm_sqr() + 2.0 * (v[0].conj() * w12 * v[1]).re;
+    let independent = (u[0].conj() * v[0] + u[1].conj() * v[1]).re;
+    let p = projection(a, b, &normal);
+    let trace = by_lag(n, |j, k| p[k][j]);
+    let ratio = (correlated / at_correlation(&trace, rho)) / (independent / trace[0]);
+    ratio.max(0.0).sqrt()
+}
+
+/// The error of K_r from the fit Z = `i` a + `r` b to the amplitudes `z` of a row's
+/// gauges in their order along it, with the scatter's correlation read from the fit's
+/// residuals: `independent` (the independent error) widened by
+/// [`correlated_error_factor`] at [`scatter_correlation`]'s rho.
+pub fn correlated_kr_error(
+    a: &[C],
+    b: &[C],
+    i: C,
+    r: C,
+    z: &[C],
+    independent: f64,
+) -> CorrelatedError {
+    let residuals: Vec<C> = (0..z.len()).map(|m| z[m] - i * a[m] - r * b[m]).collect();
+    let correlation = scatter_correlation(a, b, &residuals);
+    let se = if correlation.is_finite() && independent.is_finite() {
+        independent * correlated_error_factor(a, b, i, r, correlation)
+    } else {
+        independent
+    };
+    CorrelatedError { correlation, se }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::analysis::complex_noise;
+    use crate::analysis::reflection::{kr_standard_error, least_squares};
+    use approx::assert_relative_eq;
+    use std::f64::consts::TAU;
+
+    /// Over 2000 rows of `n` gauges `dx` apart (a wavelength of 71.3, K_r 0.1) with
+    /// scatter correlated as `rho`^|m - l| (8 % of the incident amplitude), fitted at the
+    /// true k: the spread of K_r, the mean independent and correlated errors, and the
+    /// mean correlation read.
+    fn rows_of_correlated_scatter(n: usize, dx: f64, rho: f64) -> [f64; 4] {
+        let k = TAU / 71.3;
+        let x: Vec<f64> = (0..n).map(|m| dx * m as f64).collect();
+        let a: Vec<C> = x.iter().map(|&xm| C::from_polar(1.0, -k * xm)).collect();
+        let b: Vec<C> = a.iter().map(|v| v.conj()).collect();
+        let (i0, r0) = (C::from_polar(0.017, 0.4), C::from_polar(0.0017, -2.0));
+        let v = (0.08f64 * 0.017).powi(2);
+        let mut seed = 3 + n as u64;
+        let (mut kr, mut sums) = (Vec::new(), [0.0; 3]);
+        for _ in 0..2000 {
+            let mut eps = complex_noise(&mut seed, v);
+            let z: Vec<C> = (0..n)
+                .map(|m| {
+                    if m > 0 {
+                        eps = rho * eps + (1.0 - rho * rho).sqrt() * complex_noise(&mut seed, v);
+                    }
+                    i0 * a[m] + r0 * b[m] + eps
+                })
+                .collect();
+            let (i, r, res) = least_squares(&x, &z, k);
+            let independent = kr_standard_error(&x, k, i, r, res, 4);
+            let widened = correlated_kr_error(&a, &b, i, r, &z, independent);
+            kr.push(r.norm() / i.norm());
+            for (s, e) in sums
+                .iter_mut()
+                .zip([independent, widened.se, widened.correlation])
+            {
+                *s += e;
+            }
+        }
+        let draws = kr.len() as f64;
+        let mean = kr.iter().sum::<f64>() / draws;
+        let spread = (kr.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (draws - 1.0)).sqrt();
+        [spread, sums[0] / draws, sums[1] / draws, sums[2] / draws]
+    }
+
+    /// Scatter correlated at 0.5 from gauge to gauge along a dense row (49 gauges 0.75
+    /// apart): the independent error is 0.6 of K_r's spread, the correlated one the
+    /// spread to 6 %, with the correlation read to 0.05. Along a row of 12 over half a
+    /// wavelength it is the spread to 15 % (above it: the correlation is read no lower
+    /// than 0, where 12 residuals scatter widely).
+    #[test]
+    fn the_correlated_error_is_the_spread_of_kr_over_rows_of_correlated_scatter() {
+        let [spread, independent, widened, rho] = rows_of_correlated_scatter(49, 0.75, 0.5);
+        assert!(independent < 0.65 * spread, "{independent} {spread}");
+        assert_relative_eq!(widened, spread, max_relative = 0.06);
+        assert!((rho - 0.5).abs() < 0.05, "{rho}");
+        let [spread, independent, widened, _] = rows_of_correlated_scatter(12, 3.24, 0.5);
+        assert!(independent < 0.65 * spread, "{independent} {spread}");
+        assert_relative_eq!(widened, spread, max_relative = 0.15);
+    }
+
+    /// Independent scatter along the dense row: the correlated error stays the spread to
+    /// 6 %, read above 0 only by the residuals' own chance correlation.
+    #[test]
+    fn the_correlated_error_of_independent_scatter_is_the_independent_one() {
+        let [spread, independent, widened, rho] = rows_of_correlated_scatter(49, 0.75, 0.0);
+        assert_relative_eq!(independent, spread, max_relative = 0.05);
+        assert_relative_eq!(widened, spread, max_relative = 0.06);
+        assert!(rho < 0.08, "{rho}");
+    }
+
+    /// The factor is 1 exactly without correlation; a row of fewer than six gauges keeps
+    /// the independent error and reads no correlation.
+    #[test]
+    fn no_correlation_leaves_the_error_as_it_is() {
+        let k = TAU / 47.0;
+        let a: Vec<C> = (0..9)
+            .map(|m| C::from_polar(1.0, -k * 2.1 * m as f64))
+            .collect();
+        let b: Vec<C> = a.iter().map(|v| v.conj()).collect();
+        let (i, r) = (C::from_polar(0.02, 0.1), C::from_polar(0.001, 1.3));
+        assert_relative_eq!(
+            correlated_error_factor(&a, &b, i, r, 0.0),
+            1.0,
+            epsilon = 1e-12
+        );
+        assert!(correlated_error_factor(&a, &b, i, r, 0.6) > 1.2);
+        let z: Vec<C> = a.iter().map(|v| i * v + C::new(1e-4, 0.0)).collect();
+        let short = correlated_kr_error(&a[..5], &b[..5], i, r, &z[..5], 0.01);
+        assert!(short.correlation.is_nan());
+        assert_eq!(short.se, 0.01);
+    }
+}
