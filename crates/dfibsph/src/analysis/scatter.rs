@@ -125,13 +125,16 @@ fn ratio_terms(p: &[Vec<C>]) -> (Vec<f64>, Vec<f64>) {
 
 /// The AR(1) correlation of the scatter along a row of gauges, in their order along it,
 /// from the `residuals` of a fit of the waves `a` and `b` (module comment); NaN with
-/// fewer than [`MIN_GAUGES`] gauges or a singular fit.
+/// fewer than [`MIN_GAUGES`] gauges, a singular fit or residuals that are not finite.
 pub fn scatter_correlation(a: &[C], b: &[C], residuals: &[C]) -> f64 {
     let n = residuals.len();
     let Some(normal) = (n >= MIN_GAUGES).then(|| Normal::of(a, b)).flatten() else {
         return f64::NAN;
     };
     let energy: f64 = residuals.iter().map(|e| e.norm_sqr()).sum();
+    if !energy.is_finite() {
+        return f64::NAN;
+    }
     if energy <= 0.0 {
         return 0.0;
     }
@@ -312,5 +315,10 @@ mod tests {
         let short = correlated_kr_error(&a[..5], &b[..5], i, r, &z[..5], 0.01);
         assert!(short.correlation.is_nan());
         assert_eq!(short.se, 0.01);
+        // a fit that was not made reads no correlation
+        let nan = C::new(f64::NAN, 0.0);
+        assert!(correlated_kr_error(&a, &b, nan, nan, &z, f64::NAN)
+            .correlation
+            .is_nan());
     }
 }
