@@ -282,11 +282,12 @@ fn the_settled_kc10_tank_reads_below_5_percent_but_within_two_errors_of_it() {
 /// the 5 % target; with the layers at 4 omega 0.110 ± 0.023 on the left (0.953), outside
 /// it by more than two, and 0.038 ± 0.023 on the right (0.939); at KC = 7 0.031 ± 0.015
 /// (0.939) and 0.031 ± 0.014 (0.943), at H/D = 0.75 0.026 ± 0.012 (0.991) and 0.022 ±
-/// 0.016 (0.923), below 5 % but within two standard errors of it, and at H/D = 1 0.010 ±
-/// 0.016 (0.947) and 0.032 ± 0.011 (0.924), and at H/D = 1.5 0.043 ± 0.011 (0.932) and
-/// 0.054 ± 0.012 (0.900). With the scatter's correlation along the row read from the fit
-/// (rho 0-0.64), the errors widen to 0.011-0.049 (docs/study/README.md,
-/// "Scatter that neighbouring gauges share").
+/// 0.016 (0.923), at H/D = 1 0.010 ± 0.016 (0.947) and 0.032 ± 0.011 (0.924), at H/D =
+/// 1.5 0.043 ± 0.011 (0.932) and 0.054 ± 0.012 (0.900), and at H/D = 2 0.019 ± 0.014
+/// (0.929) and 0.088 ± 0.007 (0.909), the target missed on the right by more than two.
+/// With the scatter's correlation along the row read from the fit (rho 0-0.64), the
+/// errors widen to 0.008-0.049 (docs/study/README.md, "Scatter that neighbouring gauges
+/// share").
 #[test]
 fn the_study_tanks_at_kc7_and_10_read_their_rows_of_twelve() {
     let runs = [
@@ -330,6 +331,13 @@ fn the_study_tanks_at_kc7_and_10_read_their_rows_of_twelve() {
             [
                 [0.043, 0.011, 0.932, 0.013, 0.17],
                 [0.054, 0.012, 0.900, 0.019, 0.41],
+            ],
+        ),
+        (
+            "paper-study-layout-dx0.2/runs/kc7-h2",
+            [
+                [0.019, 0.014, 0.929, 0.022, 0.42],
+                [0.088, 0.007, 0.909, 0.008, 0.11],
             ],
         ),
     ];
