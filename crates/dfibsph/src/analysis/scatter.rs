@@ -10,8 +10,8 @@
 //!
 //! - **The correlation** ([`scatter_correlation`]): the residuals e = P eps of a least
 //!   squares fit, P = 1 - A (A^H A)^-1 A^H the projection off the fitted waves' columns
-//!   A, correlate less than the scatter does (the fit takes up its smooth part): by
-//!   about 0.2 for 12 gauges over half a wavelength. So rho is the value at which the
+//!   A, correlate less than the scatter does (the fit takes up its smooth part). So
+//!   rho is the value at which the
 //!   residuals' expected neighbour ratio E[sum_m Re(e_m conj e_{m+1})] / E[sum_m |e_m|^2]
 //!   = Re sum_m (P S P)_{m,m+1} / tr(P S) equals their own.
 //! - **The widened error** ([`correlated_error_factor`]): the amplitudes then scatter
