@@ -353,12 +353,7 @@ fn the_study_tanks_at_kc7_and_10_read_their_rows_of_twelve() {
             let got = fit_line(side, "12.0", "12");
             assert_eq!(got.len(), 10, "{case}: {got:?}");
             let picked = [got[4], got[5], got[6], got[8], got[9]];
-            for (g, w, tol) in picked
-                .iter()
-                .zip(want)
-                .zip([5e-4, 5e-4, 5e-4, 5e-4, 5e-3])
-                .map(|((g, w), t)| (g, w, t))
-            {
+            for ((g, w), tol) in picked.iter().zip(want).zip([5e-4, 5e-4, 5e-4, 5e-4, 5e-3]) {
                 assert!((g - w).abs() <= tol, "{case}: {got:?}");
             }
         }

@@ -113,90 +113,111 @@ fn at_correlation(c: &[f64], rho: f64) -> f64 {
     c.iter().rev().fold(0.0, |acc, v| acc * rho + v)
 }
 
-/// The projection's sums by lag for tr(P S) and for sum_m (P S P)_{m,m+1}, the
-/// denominator and numerator of the residuals' expected neighbour ratio.
-fn ratio_terms(p: &[Vec<C>]) -> (Vec<f64>, Vec<f64>) {
-    let n = p.len();
-    let trace = by_lag(n, |j, k| p[k][j]);
-    // sum_m (P S P)_{m,m+1} = sum_{jk} S_jk G_kj, G_kj = sum_m P_{k,m+1} P_{m,j}
-    let neighbours = by_lag(n, |j, k| (0..n - 1).map(|m| p[k][m + 1] * p[m][j]).sum());
-    (trace, neighbours)
+/// A fit's two waves at a row's gauges, with what both the correlation and the factor
+/// need: the normal matrix, the projection P and tr(P S) by lag.
+struct Row<'a> {
+    a: &'a [C],
+    b: &'a [C],
+    normal: Normal,
+    projection: Vec<Vec<C>>,
+    trace: Vec<f64>,
+}
+
+impl<'a> Row<'a> {
+    fn of(a: &'a [C], b: &'a [C]) -> Option<Self> {
+        let normal = Normal::of(a, b)?;
+        let projection = projection(a, b, &normal);
+        let trace = by_lag(a.len(), |j, k| projection[k][j]);
+        Some(Self {
+            a,
+            b,
+            normal,
+            projection,
+            trace,
+        })
+    }
+
+    /// [`scatter_correlation`] from the fit's `residuals`.
+    fn correlation(&self, residuals: &[C]) -> f64 {
+        let n = residuals.len();
+        let energy: f64 = residuals.iter().map(|e| e.norm_sqr()).sum();
+        if n < MIN_GAUGES || !energy.is_finite() {
+            return f64::NAN;
+        }
+        if energy <= 0.0 {
+            return 0.0;
+        }
+        let seen = residuals
+            .windows(2)
+            .map(|w| (w[0] * w[1].conj()).re)
+            .sum::<f64>()
+            / energy;
+        // sum_m (P S P)_{m,m+1} = sum_{jk} S_jk G_kj, G_kj = sum_m P_{k,m+1} P_{m,j}
+        let p = &self.projection;
+        let neighbours = by_lag(n, |j, k| (0..n - 1).map(|m| p[k][m + 1] * p[m][j]).sum());
+        let expected =
+            |rho: f64| at_correlation(&neighbours, rho) / at_correlation(&self.trace, rho);
+        let (mut lo, mut hi) = (0.0, MAX_CORRELATION);
+        if seen <= expected(lo) {
+            return lo;
+        }
+        if seen >= expected(hi) {
+            return hi;
+        }
+        for _ in 0..50 {
+            let mid = 0.5 * (lo + hi);
+            if expected(mid) < seen {
+                lo = mid;
+            } else {
+                hi = mid;
+            }
+        }
+        0.5 * (lo + hi)
+    }
+
+    /// [`correlated_error_factor`] for the fitted amplitudes `i`, `r` at `rho`.
+    fn factor(&self, i: C, r: C, rho: f64) -> f64 {
+        let (a, b, n) = (self.a, self.b, self.a.len());
+        let s = |m: usize, l: usize| rho.powi(m.abs_diff(l) as i32);
+        // A^H S A
+        let quad = |p: &[C], q: &[C]| -> C {
+            (0..n)
+                .flat_map(|m| (0..n).map(move |l| (m, l)))
+                .map(|(m, l)| p[m].conj() * s(m, l) * q[l])
+                .sum()
+        };
+        let (w11, w12, w22) = (quad(a, a).re, quad(a, b), quad(b, b).re);
+        let unit = |v: C| {
+            if v.norm() > 0.0 {
+                v / v.norm()
+            } else {
+                C::new(1.0, 0.0)
+            }
+        };
+        let kr = r.norm() / i.norm();
+        let u = [-kr * unit(i) / i.norm(), unit(r) / i.norm()];
+        let v = self.normal.solve(u);
+        let correlated =
+            w11 * v[0].norm_sqr() + w22 * v[1].norm_sqr() + 2.0 * (v[0].conj() * w12 * v[1]).re;
+        let independent = (u[0].conj() * v[0] + u[1].conj() * v[1]).re;
+        let trace = &self.trace;
+        let ratio = (correlated / at_correlation(trace, rho)) / (independent / trace[0]);
+        ratio.max(0.0).sqrt()
+    }
 }
 
 /// The AR(1) correlation of the scatter along a row of gauges, in their order along it,
 /// from the `residuals` of a fit of the waves `a` and `b` (module comment); NaN with
 /// fewer than [`MIN_GAUGES`] gauges, a singular fit or residuals that are not finite.
 pub fn scatter_correlation(a: &[C], b: &[C], residuals: &[C]) -> f64 {
-    let n = residuals.len();
-    let Some(normal) = (n >= MIN_GAUGES).then(|| Normal::of(a, b)).flatten() else {
-        return f64::NAN;
-    };
-    let energy: f64 = residuals.iter().map(|e| e.norm_sqr()).sum();
-    if !energy.is_finite() {
-        return f64::NAN;
-    }
-    if energy <= 0.0 {
-        return 0.0;
-    }
-    let seen = residuals
-        .windows(2)
-        .map(|w| (w[0] * w[1].conj()).re)
-        .sum::<f64>()
-        / energy;
-    let (trace, neighbours) = ratio_terms(&projection(a, b, &normal));
-    let expected = |rho: f64| at_correlation(&neighbours, rho) / at_correlation(&trace, rho);
-    let (mut lo, mut hi) = (0.0, MAX_CORRELATION);
-    if seen <= expected(lo) {
-        return lo;
-    }
-    if seen >= expected(hi) {
-        return hi;
-    }
-    for _ in 0..50 {
-        let mid = 0.5 * (lo + hi);
-        if expected(mid) < seen {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    0.5 * (lo + hi)
+    Row::of(a, b).map_or(f64::NAN, |row| row.correlation(residuals))
 }
 
 /// The factor f by which scatter correlated as `rho`^|m - l| widens the standard error
 /// of K_r = |r / i| over the independent one, for the fitted amplitudes `i`, `r` of the
 /// waves `a`, `b` (module comment); NaN for a singular fit.
 pub fn correlated_error_factor(a: &[C], b: &[C], i: C, r: C, rho: f64) -> f64 {
-    let Some(normal) = Normal::of(a, b) else {
-        return f64::NAN;
-    };
-    let n = a.len();
-    let s = |m: usize, l: usize| rho.powi(m.abs_diff(l) as i32);
-    // A^H S A
-    let quad = |p: &[C], q: &[C]| -> C {
-        (0..n)
-            .flat_map(|m| (0..n).map(move |l| (m, l)))
-            .map(|(m, l)| p[m].conj() * s(m, l) * q[l])
-            .sum()
-    };
-    let (w11, w12, w22) = (quad(a, a).re, quad(a, b), quad(b, b).re);
-    let unit = |v: C| {
-        if v.norm() > 0.0 {
-            v / v.norm()
-        } else {
-            C::new(1.0, 0.0)
-        }
-    };
-    let kr = r.norm() / i.norm();
-    let u = [-kr * unit(i) / i.norm(), unit(r) / i.norm()];
-    let v = normal.solve(u);
-    let correlated =
-        w11 * v[0].norm_sqr() + w22 * v[1].norm_sqr() + 2.0 * (v[0].conj() * w12 * v[1]).re;
-    let independent = (u[0].conj() * v[0] + u[1].conj() * v[1]).re;
-    let p = projection(a, b, &normal);
-    let trace = by_lag(n, |j, k| p[k][j]);
-    let ratio = (correlated / at_correlation(&trace, rho)) / (independent / trace[0]);
-    ratio.max(0.0).sqrt()
+    Row::of(a, b).map_or(f64::NAN, |row| row.factor(i, r, rho))
 }
 
 /// The error of K_r from the fit Z = `i` a + `r` b to the amplitudes `z` of a row's
@@ -212,9 +233,15 @@ pub fn correlated_kr_error(
     independent: f64,
 ) -> CorrelatedError {
     let residuals: Vec<C> = (0..z.len()).map(|m| z[m] - i * a[m] - r * b[m]).collect();
-    let correlation = scatter_correlation(a, b, &residuals);
+    let Some(row) = Row::of(a, b) else {
+        return CorrelatedError {
+            correlation: f64::NAN,
+            se: independent,
+        };
+    };
+    let correlation = row.correlation(&residuals);
     let se = if correlation.is_finite() && independent.is_finite() {
-        independent * correlated_error_factor(a, b, i, r, correlation)
+        independent * row.factor(i, r, correlation)
     } else {
         independent
     };
