@@ -241,8 +241,7 @@ pub fn kr_standard_error(x: &[f64], k: f64, i: C, r: C, residual: f64, parameter
     if !k.is_finite() {
         return f64::NAN;
     }
-    let incident: Vec<C> = x.iter().map(|&xm| C::from_polar(1.0, -k * xm)).collect();
-    let reflected: Vec<C> = incident.iter().map(|a| a.conj()).collect();
+    let (incident, reflected) = decaying_columns(x, k, 0.0);
     kr_standard_error_of_waves(&incident, &reflected, i, r, residual, parameters)
 }
 
@@ -266,19 +265,58 @@ pub fn kr_standard_error_of_waves(
     parameters: usize,
 ) -> f64 {
     let dof = 2.0 * incident.len() as f64 - parameters as f64;
-    let n11: f64 = incident.iter().map(|a| a.norm_sqr()).sum();
-    let n22: f64 = reflected.iter().map(|b| b.norm_sqr()).sum();
-    let n12: C = incident
-        .iter()
-        .zip(reflected)
-        .map(|(a, b)| a.conj() * b)
-        .sum();
-    let det = n11 * n22 - n12.norm_sqr();
-    if dof < MIN_SCATTER_DOF || det <= 1e-12 * n11 * n22 || i.norm() == 0.0 || !i.is_finite() {
+    let normal = NormalMatrix::of(incident, reflected);
+    if dof < MIN_SCATTER_DOF || normal.is_singular() || i.norm() == 0.0 || !i.is_finite() {
         return f64::NAN;
     }
     let sigma2 = 2.0 * residual / dof;
-    let kr = r.norm() / i.norm();
+    (0.5 * sigma2 * normal.inverse_quadratic(kr_gradient(i, r)))
+        .max(0.0)
+        .sqrt()
+}
+
+/// The normal matrix N = [[sum |a|^2, sum conj(a) b], [sum conj(b) a, sum |b|^2]] of a
+/// fit of two waves whose values at the gauges are the columns a and b.
+pub(crate) struct NormalMatrix {
+    n11: f64,
+    n12: C,
+    n22: f64,
+    det: f64,
+}
+
+impl NormalMatrix {
+    pub(crate) fn of(a: &[C], b: &[C]) -> Self {
+        let n11: f64 = a.iter().map(|v| v.norm_sqr()).sum();
+        let n22: f64 = b.iter().map(|v| v.norm_sqr()).sum();
+        let n12: C = a.iter().zip(b).map(|(p, q)| p.conj() * q).sum();
+        let det = n11 * n22 - n12.norm_sqr();
+        Self { n11, n12, n22, det }
+    }
+
+    /// Whether the two columns are too near parallel to be told apart.
+    pub(crate) fn is_singular(&self) -> bool {
+        self.det <= 1e-12 * self.n11 * self.n22
+    }
+
+    /// N^-1 v.
+    pub(crate) fn solve(&self, v: [C; 2]) -> [C; 2] {
+        [
+            (self.n22 * v[0] - self.n12 * v[1]) / self.det,
+            (self.n11 * v[1] - self.n12.conj() * v[0]) / self.det,
+        ]
+    }
+
+    /// u^H N^-1 u (real: N is Hermitian).
+    pub(crate) fn inverse_quadratic(&self, u: [C; 2]) -> f64 {
+        (self.n22 * u[0].norm_sqr() + self.n11 * u[1].norm_sqr()
+            - 2.0 * (u[0].conj() * self.n12 * u[1]).re)
+            / self.det
+    }
+}
+
+/// The gradient u = (-K_r e^{i arg I}, e^{i arg R}) / |I| of K_r = |R| / |I| over (I, R):
+/// K_r moves by Re(u^H (dI, dR)) to first order (a vanishing R's direction taken as 1).
+pub(crate) fn kr_gradient(i: C, r: C) -> [C; 2] {
     let unit = |v: C| {
         if v.norm() > 0.0 {
             v / v.norm()
@@ -286,10 +324,8 @@ pub fn kr_standard_error_of_waves(
             C::new(1.0, 0.0)
         }
     };
-    let (u1, u2) = (-kr * unit(i) / i.norm(), unit(r) / i.norm());
-    let quadratic =
-        (n22 * u1.norm_sqr() + n11 * u2.norm_sqr() - 2.0 * (u1.conj() * n12 * u2).re) / det;
-    (0.5 * sigma2 * quadratic).max(0.0).sqrt()
+    let kr = r.norm() / i.norm();
+    [-kr * unit(i) / i.norm(), unit(r) / i.norm()]
 }
 
 /// The wavenumber within [`K_FIT_RANGE`] of `k_lin` that gives the least residual of

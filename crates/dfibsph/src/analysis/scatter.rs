@@ -25,6 +25,7 @@
 //! independent one, and no higher than [`MAX_CORRELATION`]; a row of fewer than
 //! [`MIN_GAUGES`] gauges cannot tell it and keeps the independent error.
 
+use super::reflection::{kr_gradient, NormalMatrix};
 use realfft::num_complex::Complex64 as C;
 
 /// The fewest gauges from which the correlation is read.
@@ -53,35 +54,8 @@ impl CorrelatedError {
     };
 }
 
-/// The two fitted waves' normal matrix A^H A and its inverse, for the columns `a`, `b`.
-struct Normal {
-    /// sum |a|^2, sum conj(a) b, sum |b|^2
-    n11: f64,
-    n12: C,
-    n22: f64,
-    det: f64,
-}
-
-impl Normal {
-    fn of(a: &[C], b: &[C]) -> Option<Self> {
-        let n11: f64 = a.iter().map(|v| v.norm_sqr()).sum();
-        let n22: f64 = b.iter().map(|v| v.norm_sqr()).sum();
-        let n12: C = a.iter().zip(b).map(|(p, q)| p.conj() * q).sum();
-        let det = n11 * n22 - n12.norm_sqr();
-        (det > 1e-12 * n11 * n22).then_some(Self { n11, n12, n22, det })
-    }
-
-    /// N^-1 v.
-    fn solve(&self, v: [C; 2]) -> [C; 2] {
-        [
-            (self.n22 * v[0] - self.n12 * v[1]) / self.det,
-            (self.n11 * v[1] - self.n12.conj() * v[0]) / self.det,
-        ]
-    }
-}
-
 /// The projection P = 1 - A N^-1 A^H off the columns `a` and `b` (row-major n x n).
-fn projection(a: &[C], b: &[C], normal: &Normal) -> Vec<Vec<C>> {
+fn projection(a: &[C], b: &[C], normal: &NormalMatrix) -> Vec<Vec<C>> {
     let n = a.len();
     (0..n)
         .map(|m| {
@@ -118,14 +92,17 @@ fn at_correlation(c: &[f64], rho: f64) -> f64 {
 struct Row<'a> {
     a: &'a [C],
     b: &'a [C],
-    normal: Normal,
+    normal: NormalMatrix,
     projection: Vec<Vec<C>>,
     trace: Vec<f64>,
 }
 
 impl<'a> Row<'a> {
     fn of(a: &'a [C], b: &'a [C]) -> Option<Self> {
-        let normal = Normal::of(a, b)?;
+        let normal = NormalMatrix::of(a, b);
+        if normal.is_singular() {
+            return None;
+        }
         let projection = projection(a, b, &normal);
         let trace = by_lag(a.len(), |j, k| projection[k][j]);
         Some(Self {
@@ -187,19 +164,11 @@ impl<'a> Row<'a> {
                 .sum()
         };
         let (w11, w12, w22) = (quad(a, a).re, quad(a, b), quad(b, b).re);
-        let unit = |v: C| {
-            if v.norm() > 0.0 {
-                v / v.norm()
-            } else {
-                C::new(1.0, 0.0)
-            }
-        };
-        let kr = r.norm() / i.norm();
-        let u = [-kr * unit(i) / i.norm(), unit(r) / i.norm()];
+        let u = kr_gradient(i, r);
         let v = self.normal.solve(u);
         let correlated =
             w11 * v[0].norm_sqr() + w22 * v[1].norm_sqr() + 2.0 * (v[0].conj() * w12 * v[1]).re;
-        let independent = (u[0].conj() * v[0] + u[1].conj() * v[1]).re;
+        let independent = self.normal.inverse_quadratic(u);
         let trace = &self.trace;
         let ratio = (correlated / at_correlation(trace, rho)) / (independent / trace[0]);
         ratio.max(0.0).sqrt()
