@@ -274,21 +274,13 @@ fn the_settled_kc10_tank_reads_below_5_percent_but_within_two_errors_of_it() {
     assert_eq!(beyond.count(), 6, "{unsettled:?}");
 }
 
-/// The study file's KC = 7 and 10 cases (every H/D at KC = 7, 0.5 and 0.75 at KC = 10)
-/// run in their own tanks at dx = 0.2 D read, from their rows of 12 gauges a side over
-/// the last five periods, K_r at f0 (k fitted) as docs/study/README.md quotes ("The
-/// study's tank at KC = 7 and 10"): at
-/// KC = 10 with the layers at 2 omega 0.057 ± 0.020 on the left (k 0.983 of linear
-/// theory's) and 0.033 ± 0.021 on the right (0.932), both within two standard errors of
-/// the 5 % target; with the layers at 4 omega 0.110 ± 0.023 on the left (0.953), outside
-/// it by more than two, and 0.038 ± 0.023 on the right (0.939); at KC = 7 0.031 ± 0.015
-/// (0.939) and 0.031 ± 0.014 (0.943), at H/D = 0.75 0.026 ± 0.012 (0.991) and 0.022 ±
-/// 0.016 (0.923), at H/D = 1 0.010 ± 0.016 (0.947) and 0.032 ± 0.011 (0.924), at H/D =
-/// 1.5 0.043 ± 0.011 (0.932) and 0.054 ± 0.012 (0.900), and at H/D = 2 0.019 ± 0.014
-/// (0.929) and 0.088 ± 0.007 (0.909), the target missed on the right by more than two;
-/// at KC = 10, H/D = 0.75, 0.027 ± 0.028 (0.971) and 0.085 ± 0.029 (0.925). With the
-/// scatter's correlation along the row read from the fit (rho 0-0.90), the errors widen
-/// to 0.008-0.124 (docs/study/README.md, "Scatter that neighbouring gauges share").
+/// The study file's KC = 7 and 10 cases run in their own tanks at dx = 0.2 D (every H/D
+/// at KC = 7; H/D = 0.5 and 0.75 at KC = 10, and H/D = 0.5 with the layers at 4 omega)
+/// read, from their rows of 12 gauges a side over the last five periods, what
+/// docs/study/README.md quotes ("The study's tank at KC = 7 and 10", "Scatter that
+/// neighbouring gauges share"): per side K_r at f0 with k fitted, its standard error,
+/// k over linear theory's, the error widened for scatter correlated along the row, and
+/// that correlation, as `dfibsph gauges` prints them.
 #[test]
 fn the_study_tanks_at_kc7_and_10_read_their_rows_of_twelve() {
     let runs = [
