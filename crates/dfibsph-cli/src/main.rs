@@ -896,6 +896,13 @@ fn gauge_rows(run: &Path, harmonic: usize, span: RowWindow) -> ExitCode {
         rows.periods,
         rows.wavelength
     );
+    let laminar = rows.laminar_decay;
+    println!(
+        "laminar decay of that wave (linear theory, no-slip bed): a = {:.5} per D ({:.5} in the bed's Stokes layer, {:.5} in the interior)",
+        laminar.total(),
+        laminar.bed,
+        laminar.interior
+    );
     for (side, fits) in &rows.sides {
         println!("\n{side}: distance from the body (D), |Z|, phase (deg)");
         for g in &fits.gauges {

@@ -185,7 +185,9 @@ fn fit_line(text: &str, d_min: &str, gauges: &str) -> Vec<f64> {
 /// 3 to 150 D) gives the damped fits that docs/study/README.md quotes: from 15 D on, k
 /// 0.932 and 0.918 of linear theory's, decay rates 0.0059 and 0.0097 per D, K_r 0.058
 /// and 0.010 at the nearest gauge (standard errors 0.010 and 0.007) and 0.285 and 0.136
-/// at the farthest, with 2.1 and 3.1 % of the energy left.
+/// at the farthest, with 2.1 and 3.1 % of the energy left. Linear theory's laminar decay
+/// in the case's viscosity, 0.00052 per D, is printed beside them: the fitted rates are
+/// 11 and 19 times what viscosity alone takes out.
 #[test]
 fn gauges_fits_waves_that_decay_along_the_row() {
     let row = concat!(
@@ -195,6 +197,10 @@ fn gauges_fits_waves_that_decay_along_the_row() {
     let out = dfibsph().args(["gauges", row]).output().unwrap();
     assert_success(&out);
     let text = String::from_utf8(out.stdout).unwrap();
+    assert!(
+        text.contains("no-slip bed): a = 0.00052 per D (0.00049 in the bed's Stokes layer, 0.00002 in the interior)"),
+        "{text}"
+    );
     let sides: Vec<&str> = text.split("with a decay in space").skip(1).collect();
     assert_eq!(sides.len(), 2, "{text}");
     let wants = [

@@ -7,7 +7,7 @@ use super::spec::{row_gauge_name, REFLECTION_GAUGES};
 use crate::analysis::gauge_row::{fit_row, RowFits, RowGauge};
 use crate::analysis::reflection::{complex_amplitude, separate, Component};
 use crate::analysis::scatter::CorrelatedError;
-use crate::analysis::waves::LinearWave;
+use crate::analysis::waves::{LaminarDecay, LinearWave};
 use crate::analysis::window;
 use crate::case::Case;
 use crate::records::{read_gauges, GAUGES_FILE};
@@ -255,6 +255,9 @@ pub struct GaugeRows {
     pub periods: f64,
     /// Linear theory's wavelength at n f0.
     pub wavelength: f64,
+    /// Linear theory's laminar decay of that wave along its way, in the case's viscosity
+    /// over a no-slip bed: what viscosity alone would take out of it.
+    pub laminar_decay: LaminarDecay,
     /// At n >= 2, the bound harmonic's wavenumber n k_1 over linear theory's at n f0.
     pub k_bound_over_linear: Option<f64>,
     /// `left` and `right`, each with the fits of its gauges.
@@ -361,6 +364,7 @@ pub fn read_gauge_rows(
         window: (t[0], t[t.len() - 1]),
         periods,
         wavelength: wave.wavelength,
+        laminar_decay: wave.laminar_decay(d.nu),
         k_bound_over_linear: k_bound.map(|k| k / wave.k),
         sides,
     })
