@@ -1031,3 +1031,53 @@ fn no_gpu_adapter_is_one_line_and_auto_falls_back() {
     );
     assert!(String::from_utf8_lossy(&out.stdout).contains("backend fast"));
 }
+
+/// `from` and everything under it copied to `to`.
+fn copy_tree(from: &std::path::Path, to: &std::path::Path) {
+    std::fs::create_dir_all(to).unwrap();
+    for entry in std::fs::read_dir(from).unwrap() {
+        let entry = entry.unwrap();
+        let target = to.join(entry.file_name());
+        if entry.file_type().unwrap().is_dir() {
+            copy_tree(&entry.path(), &target);
+        } else {
+            std::fs::copy(entry.path(), &target).unwrap();
+        }
+    }
+}
+
+/// Collecting a copy of the shipped `docs/study/paper-study-layout-dx0.2` gives its
+/// report.md byte for byte, the reflection pooled per KC included (docs/study/README.md,
+/// "One tank's K_r from all its sides"): the archive is what the present version writes
+/// from its cases' records.
+#[test]
+fn the_shipped_layout_study_collects_to_its_own_report() {
+    let root = concat!(env!("CARGO_MANIFEST_DIR"), "/../..");
+    let shipped = std::path::PathBuf::from(format!("{root}/docs/study/paper-study-layout-dx0.2"));
+    let out = temp("layout-collect").join("study");
+    copy_tree(&shipped, &out);
+    let o = dfibsph()
+        .args([
+            "study",
+            &format!("{root}/cases/paper-study.toml"),
+            "--dx",
+            "0.2",
+            "--out",
+        ])
+        .arg(&out)
+        .arg("--collect")
+        .output()
+        .unwrap();
+    // 3: written, with a warning naming the cases not finished yet
+    let err = String::from_utf8_lossy(&o.stderr);
+    let partial =
+        o.status.code() == Some(3) && err.lines().all(|l| l.contains("have not finished"));
+    assert!(o.status.success() || partial, "{err}");
+    let report = std::fs::read_to_string(out.join("report.md")).unwrap();
+    assert!(report.contains("Pooled per KC"), "{report}");
+    assert_eq!(
+        report,
+        std::fs::read_to_string(shipped.join("report.md")).unwrap()
+    );
+    let _ = std::fs::remove_dir_all(out);
+}

@@ -99,22 +99,101 @@ impl SideReflection {
     /// [`Self::judged_kr`] against [`TARGET_KR`], with its standard error where there is
     /// one.
     pub fn against_target(&self) -> Target {
-        let (kr, se) = self.judged_kr();
         if !self.resolved() {
-            Target::NotResolved
-        } else if !se.is_finite() {
-            if kr <= TARGET_KR {
-                Target::Met
-            } else {
-                Target::Missed
-            }
-        } else if kr + 2.0 * se <= TARGET_KR {
-            Target::Met
-        } else if kr - 2.0 * se > TARGET_KR {
-            Target::Missed
-        } else {
-            Target::WithinError
+            return Target::NotResolved;
         }
+        let (kr, se) = self.judged_kr();
+        judge(kr, se)
+    }
+}
+
+/// `kr` against [`TARGET_KR`] by twice its standard error `se`; by `kr` alone where
+/// there is no error.
+fn judge(kr: f64, se: f64) -> Target {
+    if !se.is_finite() {
+        if kr <= TARGET_KR {
+            Target::Met
+        } else {
+            Target::Missed
+        }
+    } else if kr + 2.0 * se <= TARGET_KR {
+        Target::Met
+    } else if kr - 2.0 * se > TARGET_KR {
+        Target::Missed
+    } else {
+        Target::WithinError
+    }
+}
+
+/// One tank's K_r at f0 read from many sides at once: every resolved side, with its
+/// error, of the finished cases of one KC.
+///
+/// A damping layer's reflection is a property of the layer and of the wave's frequency,
+/// not of the body's submergence, and a tank's two layers are mirror images: every side
+/// of every case at one KC measures the same K_r, each within its own error. Their
+/// inverse-variance weighted mean is its best estimate, with the error 1 / sqrt(sum of
+/// the weights). chi^2 of the sides about the mean over its n - 1 degrees of freedom
+/// says whether they agree within their errors; where it exceeds 1 the error is scaled
+/// by its square root (the Birge ratio), so that a scatter between the sides beyond
+/// their errors widens the pooled one instead of being averaged away.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PooledReflection {
+    /// How many sides were pooled.
+    pub sides: usize,
+    /// The weighted mean K_r.
+    pub kr: f64,
+    /// Its standard error from the sides' errors alone.
+    pub se: f64,
+    /// chi^2 about the mean over n - 1 (NaN for a single side).
+    pub chi2_per_dof: f64,
+    /// `se` times sqrt(`chi2_per_dof`) where that exceeds 1, else `se`: the error the
+    /// verdict judges with.
+    pub se_scaled: f64,
+}
+
+impl PooledReflection {
+    /// The pooled K_r of `sides`, each a K_r and its standard error; sides without a
+    /// finite positive error are left out. None where none is left.
+    pub fn of(sides: &[(f64, f64)]) -> Option<PooledReflection> {
+        let kept: Vec<(f64, f64)> = sides
+            .iter()
+            .filter(|(kr, se)| kr.is_finite() && se.is_finite() && *se > 0.0)
+            .map(|&(kr, se)| (kr, 1.0 / (se * se)))
+            .collect();
+        if kept.is_empty() {
+            return None;
+        }
+        let weight: f64 = kept.iter().map(|(_, w)| w).sum();
+        let kr = kept.iter().map(|(k, w)| k * w).sum::<f64>() / weight;
+        let se = weight.sqrt().recip();
+        let chi2_per_dof = if kept.len() > 1 {
+            let chi2: f64 = kept.iter().map(|(k, w)| w * (k - kr) * (k - kr)).sum();
+            chi2 / (kept.len() - 1) as f64
+        } else {
+            f64::NAN
+        };
+        Some(PooledReflection {
+            sides: kept.len(),
+            kr,
+            se,
+            chi2_per_dof,
+            se_scaled: se * chi2_per_dof.max(1.0).sqrt(),
+        })
+    }
+
+    /// The pooled K_r of the resolved sides of `sides` ([`SideReflection::judged_kr`]).
+    pub fn of_sides<'a>(sides: impl IntoIterator<Item = &'a SideReflection>) -> Option<Self> {
+        let judged: Vec<(f64, f64)> = sides
+            .into_iter()
+            .filter(|x| x.resolved())
+            .map(SideReflection::judged_kr)
+            .collect();
+        PooledReflection::of(&judged)
+    }
+
+    /// The pooled K_r against [`TARGET_KR`] by twice its scaled error.
+    pub fn against_target(&self) -> Target {
+        judge(self.kr, self.se_scaled)
     }
 }
 
@@ -399,6 +478,46 @@ mod tests {
             window_end: 100.0,
             window_periods: 5,
         }
+    }
+
+    /// Three sides of K_r 0.02, 0.05 and 0.08 with errors 0.01, 0.02 and 0.02 (weights
+    /// 10000, 2500, 2500): the mean is (200 + 125 + 200) / 15000 = 0.035, its error
+    /// 1 / sqrt(15000), and chi^2 = 10000 * 0.015^2 + 2500 * 0.015^2 + 2500 * 0.045^2 =
+    /// 7.875 over 2. Sides that agree better than their errors keep the plain error.
+    #[test]
+    fn pooled_kr_is_the_weighted_mean_with_its_error_scaled_by_the_scatter() {
+        let p = PooledReflection::of(&[(0.02, 0.01), (0.05, 0.02), (0.08, 0.02)]).unwrap();
+        assert_eq!(p.sides, 3);
+        assert!((p.kr - 0.035).abs() < 1e-15, "{p:?}");
+        assert!((p.se - 15000f64.sqrt().recip()).abs() < 1e-15);
+        assert!((p.chi2_per_dof - 7.875 / 2.0).abs() < 1e-12);
+        assert!((p.se_scaled - p.se * (7.875f64 / 2.0).sqrt()).abs() < 1e-15);
+        // 0.035 + 2 * 0.0161 > 0.05 > 0.035 - 2 * 0.0161
+        assert_eq!(p.against_target(), Target::WithinError);
+        let close = PooledReflection::of(&[(0.02, 0.01), (0.021, 0.01), (f64::NAN, 0.01)]).unwrap();
+        assert_eq!(close.sides, 2);
+        assert!(close.chi2_per_dof < 1.0 && close.se_scaled == close.se);
+        assert!((close.se - 0.5f64.sqrt() * 0.01).abs() < 1e-15);
+        assert_eq!(close.against_target(), Target::Met);
+        let one = PooledReflection::of(&[(0.2, 0.01), (0.3, f64::NAN)]).unwrap();
+        assert!(one.chi2_per_dof.is_nan() && one.se_scaled == 0.01);
+        assert_eq!(one.against_target(), Target::Missed);
+        assert!(PooledReflection::of(&[(0.03, f64::NAN)]).is_none());
+    }
+
+    /// Only resolved sides are pooled, each by the K_r and error its verdict judges.
+    #[test]
+    fn pooled_sides_are_the_resolved_ones_as_judged() {
+        let mut decaying = side(0.09, 0.02, 14.0);
+        decaying.kr_decaying = 0.04;
+        decaying.kr_decaying_correlated = CorrelatedError {
+            correlation: 0.3,
+            se: 0.01,
+        };
+        let sides = [decaying, side(0.04, 0.01, 14.0), side(0.5, 0.01, 200.0)];
+        let p = PooledReflection::of_sides(&sides).unwrap();
+        assert_eq!(p.sides, 2);
+        assert!((p.kr - 0.04).abs() < 1e-15 && p.chi2_per_dof == 0.0);
     }
 
     /// Met only where K_r + 2 se is within 5 %, missed only where K_r - 2 se is above

@@ -2,7 +2,7 @@
 //! finished cases' outputs every time (so they never count a case twice).
 
 use super::findings::{evaluate, Finding};
-use super::reflection::{Target, TARGET_KR};
+use super::reflection::{PooledReflection, Target, TARGET_KR};
 use super::resolution::ResolutionRow;
 use super::run::{read_manifest, Manifest};
 use super::spec::StudyError;
@@ -421,15 +421,9 @@ fn measured_reflection(rows: &[CaseRow]) -> String {
         "window",
         "K_r <= 5 %",
     ]);
-    for r in with {
+    for r in &with {
         for x in &r.reflection {
-            let verdict = match x.against_target() {
-                Target::NotResolved => "not resolved",
-                Target::Met => "yes",
-                Target::Missed => "**no**",
-                Target::WithinError => "within 2 se",
-            }
-            .to_string();
+            let verdict = target_words(x.against_target()).to_string();
             s += &table_row(&[
                 r.name.clone(),
                 x.side.clone(),
@@ -458,6 +452,66 @@ fn measured_reflection(rows: &[CaseRow]) -> String {
                 verdict,
             ]);
         }
+    }
+    s + "\n" + &pooled_reflection(&with)
+}
+
+/// The verdict column's words for `t`.
+fn target_words(t: Target) -> &'static str {
+    match t {
+        Target::NotResolved => "not resolved",
+        Target::Met => "yes",
+        Target::Missed => "**no**",
+        Target::WithinError => "within 2 se",
+    }
+}
+
+/// Each KC's K_r at f0 pooled over the resolved sides of its finished cases
+/// ([`PooledReflection`]); empty where no KC has a side with an error.
+fn pooled_reflection(with: &[&CaseRow]) -> String {
+    let mut kcs: Vec<f64> = with.iter().map(|r| r.keulegan_carpenter).collect();
+    kcs.sort_by(f64::total_cmp);
+    kcs.dedup();
+    let pooled: Vec<(f64, usize, PooledReflection)> = kcs
+        .into_iter()
+        .filter_map(|kc| {
+            let of_kc = with.iter().filter(|r| r.keulegan_carpenter == kc);
+            let cases = of_kc.clone().count();
+            PooledReflection::of_sides(of_kc.flat_map(|r| &r.reflection)).map(|p| (kc, cases, p))
+        })
+        .collect();
+    if pooled.is_empty() {
+        return String::new();
+    }
+    let mut s = String::from(
+        "Pooled per KC: a damping layer's reflection depends on the layer and the wave's \
+         frequency, not on the body's submergence, and a tank's two layers are mirror \
+         images, so every side of every case of one KC measures the same K_r at f0. Its \
+         best estimate is the mean of the judged K_r of the resolved sides weighted by \
+         1 / se^2, with the error 1 / sqrt(sum of the weights); chi^2 / dof of the sides \
+         about it says whether they agree within their errors, and where it exceeds 1 the \
+         error is scaled by its square root (the Birge ratio). The verdict judges the \
+         pooled K_r with the scaled error.\n\n",
+    );
+    s += &table_head(&[
+        "KC",
+        "cases",
+        "sides",
+        "pooled K_r at f0",
+        "chi^2 / dof",
+        "scaled se",
+        "K_r <= 5 %",
+    ]);
+    for (kc, cases, p) in pooled {
+        s += &table_row(&[
+            fmt_num(kc),
+            cases.to_string(),
+            p.sides.to_string(),
+            with_error(p.kr, p.se),
+            format!("{:.2}", p.chi2_per_dof),
+            format!("{:.3}", p.se_scaled),
+            target_words(p.against_target()).to_string(),
+        ]);
     }
     s + "\n"
 }
