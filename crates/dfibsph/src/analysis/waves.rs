@@ -111,11 +111,10 @@ impl LinearWave {
     pub fn laminar_decay(&self, nu: f64) -> LaminarDecay {
         let k2 = self.k * self.k;
         let kh2 = 2.0 * self.k * self.depth;
-        // an infinite depth (or sinh overflowing) leaves no motion at the bed
-        let bed = 2.0 * k2 * (nu / (2.0 * self.omega)).sqrt() / (kh2 + kh2.sinh());
         LaminarDecay {
             interior: 2.0 * nu * k2 / self.group_speed,
-            bed: if bed.is_finite() { bed } else { 0.0 },
+            // an infinite depth (or sinh overflowing) divides by infinity: 0 at the bed
+            bed: 2.0 * k2 * (nu / (2.0 * self.omega)).sqrt() / (kh2 + kh2.sinh()),
         }
     }
 
