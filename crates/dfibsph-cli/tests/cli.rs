@@ -281,7 +281,7 @@ fn the_settled_kc10_tank_reads_below_5_percent_but_within_two_errors_of_it() {
 }
 
 /// The study file's KC = 7 and 10 cases run in their own tanks at dx = 0.2 D (every H/D
-/// at KC = 7; H/D = 0.5 to 1.5 at KC = 10, and H/D = 0.5 with the layers at 4 omega)
+/// at KC = 7 and 10, and H/D = 0.5 with the layers at 4 omega)
 /// read, from their rows of 12 gauges a side over the last five periods, what
 /// docs/study/README.md quotes ("The study's tank at KC = 7 and 10", "Scatter that
 /// neighbouring gauges share"): per side K_r at f0 with k fitted, its standard error,
@@ -358,6 +358,13 @@ fn the_study_tanks_at_kc7_and_10_read_their_rows_of_twelve() {
             [
                 [0.017, 0.024, 0.943, 0.087, 0.86],
                 [0.098, 0.019, 0.974, 0.072, 0.93],
+            ],
+        ),
+        (
+            "paper-study-layout-dx0.2/runs/kc10-h2",
+            [
+                [0.064, 0.013, 0.931, 0.016, 0.18],
+                [0.027, 0.012, 0.950, 0.019, 0.41],
             ],
         ),
     ];
