@@ -285,7 +285,7 @@ fn f4(rows: &[&CaseRow]) -> (Verdict, String) {
 }
 
 /// Distinct sorted values of `key` over `rows`.
-fn distinct(rows: &[&CaseRow], key: fn(&CaseRow) -> f64) -> Vec<f64> {
+pub(super) fn distinct(rows: &[&CaseRow], key: fn(&CaseRow) -> f64) -> Vec<f64> {
     let mut v: Vec<f64> = rows.iter().map(|r| key(r)).collect();
     v.sort_by(f64::total_cmp);
     v.dedup();

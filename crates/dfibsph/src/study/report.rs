@@ -1,7 +1,7 @@
 //! `study.csv`, the figures and `report.md` of a study directory, regenerated from the
 //! finished cases' outputs every time (so they never count a case twice).
 
-use super::findings::{evaluate, Finding};
+use super::findings::{distinct, evaluate, Finding};
 use super::reflection::{PooledReflection, Target, TARGET_KR};
 use super::resolution::ResolutionRow;
 use super::run::{read_manifest, Manifest};
@@ -469,10 +469,7 @@ fn target_words(t: Target) -> &'static str {
 /// Each KC's K_r at f0 pooled over the resolved sides of its finished cases
 /// ([`PooledReflection`]); empty where no KC has a side with an error.
 fn pooled_reflection(with: &[&CaseRow]) -> String {
-    let mut kcs: Vec<f64> = with.iter().map(|r| r.keulegan_carpenter).collect();
-    kcs.sort_by(f64::total_cmp);
-    kcs.dedup();
-    let pooled: Vec<(f64, usize, PooledReflection)> = kcs
+    let pooled: Vec<(f64, usize, PooledReflection)> = distinct(with, |r| r.keulegan_carpenter)
         .into_iter()
         .filter_map(|kc| {
             let of_kc = with.iter().filter(|r| r.keulegan_carpenter == kc);
