@@ -932,14 +932,15 @@ fn gauge_rows(run: &Path, harmonic: usize, span: RowWindow) -> ExitCode {
                 f.kr_fitted_correlated.correlation
             );
         }
-        println!("  with a decay in space (I e^-(a+ik)x + R e^(a+ik)x, x from the nearest gauge used):\n  d_min  gauges  k/k_lin  a (1/D)   |I|      K_r nearest     se  K_r farthest  residual  se corr.    rho");
+        println!("  with a decay in space (I e^-(a+ik)x + R e^(a+ik)x, x from the nearest gauge used):\n  d_min  gauges  k/k_lin  a (1/D)   a se     |I|      K_r nearest     se  K_r farthest  residual  se corr.    rho");
         for f in &fits.damped {
             println!(
-                "  {:5.1}  {:6}  {:7.3}  {:8.5}  {:.5}  {:11.3}  {:5.3}  {:12.3}  {:8.4}  {:8.3}  {:5.2}",
+                "  {:5.1}  {:6}  {:7.3}  {:8.5}  {:7.5}  {:.5}  {:11.3}  {:5.3}  {:12.3}  {:8.4}  {:8.3}  {:5.2}",
                 f.d_min,
                 f.gauges,
                 f.k_over_linear,
                 f.decay,
+                f.decay_se,
                 f.incident,
                 f.kr_nearest,
                 f.kr_nearest_se,

@@ -183,7 +183,8 @@ fn fit_line(text: &str, d_min: &str, gauges: &str) -> Vec<f64> {
 
 /// `gauges` on the shipped row of gauges at KC = 10 in the tank twice as long (36 a side,
 /// 3 to 150 D) gives the damped fits that docs/study/README.md quotes: from 15 D on, k
-/// 0.932 and 0.918 of linear theory's, decay rates 0.0059 and 0.0097 per D, K_r 0.058
+/// 0.932 and 0.918 of linear theory's, decay rates 0.0059 and 0.0097 per D (standard
+/// errors 0.00054 and 0.00074), K_r 0.058
 /// and 0.010 at the nearest gauge (standard errors 0.010 and 0.007) and 0.285 and 0.136
 /// at the farthest, with 2.1 and 3.1 % of the energy left. Linear theory's laminar decay
 /// in the case's viscosity, 0.00052 per D, is printed beside them: the fitted rates are
@@ -205,15 +206,15 @@ fn gauges_fits_waves_that_decay_along_the_row() {
     assert_eq!(sides.len(), 2, "{text}");
     let wants = [
         [
-            15.0, 30.0, 0.932, 0.0059, 0.01992, 0.058, 0.010, 0.285, 0.0208,
+            15.0, 30.0, 0.932, 0.0059, 0.00054, 0.01992, 0.058, 0.010, 0.285, 0.0208,
         ],
         [
-            15.0, 30.0, 0.918, 0.00973, 0.02372, 0.010, 0.007, 0.136, 0.0314,
+            15.0, 30.0, 0.918, 0.00973, 0.00074, 0.02372, 0.010, 0.007, 0.136, 0.0314,
         ],
     ];
     for (side, want) in sides.iter().zip(wants) {
         let got = fit_line(side, "15.0", "30");
-        assert_eq!(got.len(), 11, "{got:?}");
+        assert_eq!(got.len(), 12, "{got:?}");
         for (g, w) in got.iter().zip(want) {
             assert!((g - w).abs() <= 0.0005 * w.abs().max(1.0), "{got:?}");
         }

@@ -81,8 +81,10 @@ pub struct DampedFit {
     pub gauges: usize,
     /// The wavenumber of least residual over linear theory's.
     pub k_over_linear: f64,
-    /// The amplitude's decay rate per unit length, alpha.
+    /// The amplitude's decay rate per unit length, alpha, and its standard error
+    /// ([`super::reflection::damped_decay_standard_error`]; NaN with four gauges).
     pub decay: f64,
+    pub decay_se: f64,
     /// K_r = |R/I| e^{2 alpha x} at the nearest and at the farthest gauge used.
     pub kr_nearest: f64,
     pub kr_farthest: f64,
@@ -174,6 +176,7 @@ fn damped_fit(gauges: &[RowGauge], first: usize, k_lin: f64) -> DampedFit {
         gauges: z.len(),
         k_over_linear: fit.k / k_lin,
         decay: fit.alpha,
+        decay_se: fit.alpha_se,
         kr_nearest,
         kr_farthest: kr_nearest * (2.0 * fit.alpha * far).exp(),
         kr_nearest_se: fit.kr_se,

@@ -475,6 +475,60 @@ pub fn damped_kr_standard_error(x: &[f64], k: f64, alpha: f64, i: C, r: C, resid
     kr_standard_error_of_waves(&incident, &reflected, i, r, residual, 6)
 }
 
+/// The standard error of the decay rate alpha of [`damped_least_squares`]'s fit at
+/// (`k`, `alpha`) with amplitudes `i`, `r` and `residual`, all six real parameters (I, R,
+/// k, alpha) taken as fitted. The model Z_m = I A_m + R B_m, A_m = e^{-(alpha + ik) x_m},
+/// B_m = e^{(alpha + ik) x_m}, moves with them along the columns A, iA, B, iB,
+/// i x (R B - I A) (over k) and x (R B - I A) (over alpha); with the gauges' scatter as
+/// independent noise of variance s^2 = residual / (2n - 6) in each real part,
+///   Var alpha = s^2 [(J^T J)^-1]_alpha,alpha,  (J^T J)_jl = sum_m Re(conj(c_j,m) c_l,m),
+/// to first order (Gauss-Newton). NaN where fewer than [`MIN_SCATTER_DOF`] degrees of
+/// freedom are left or J^T J is singular.
+pub fn damped_decay_standard_error(
+    x: &[f64],
+    k: f64,
+    alpha: f64,
+    i: C,
+    r: C,
+    residual: f64,
+) -> f64 {
+    let dof = 2.0 * x.len() as f64 - 6.0;
+    if dof < MIN_SCATTER_DOF || !(k.is_finite() && alpha.is_finite() && residual.is_finite()) {
+        return f64::NAN;
+    }
+    let (a, b) = decaying_columns(x, k, alpha);
+    let along_x: Vec<C> = x
+        .iter()
+        .zip(a.iter().zip(&b))
+        .map(|(&xm, (am, bm))| xm * (r * bm - i * am))
+        .collect();
+    let times_i = |v: &[C]| v.iter().map(|e| C::i() * e).collect::<Vec<C>>();
+    let columns = [
+        a.clone(),
+        times_i(&a),
+        b.clone(),
+        times_i(&b),
+        times_i(&along_x),
+        along_x,
+    ];
+    let gram: Vec<Vec<C>> = columns
+        .iter()
+        .map(|cj| {
+            columns
+                .iter()
+                .map(|cl| C::new(cj.iter().zip(cl).map(|(p, q)| (p.conj() * q).re).sum(), 0.0))
+                .collect()
+        })
+        .collect();
+    let unit_alpha: Vec<C> = (0..6)
+        .map(|j| C::new(f64::from(u8::from(j == 5)), 0.0))
+        .collect();
+    let Some(column) = solve_complex(gram, unit_alpha) else {
+        return f64::NAN;
+    };
+    (residual / dof * column[5].re).max(0.0).sqrt()
+}
+
 /// x with a x = b, by Gaussian elimination with partial pivoting; None where a pivot
 /// vanishes against the matrix's scale (a singular system).
 fn solve_complex(mut a: Vec<Vec<C>>, mut b: Vec<C>) -> Option<Vec<C>> {
@@ -654,6 +708,8 @@ pub struct DecayingFit {
     pub incident: C,
     pub reflected: C,
     pub residual: f64,
+    /// The standard error of alpha ([`damped_decay_standard_error`]).
+    pub alpha_se: f64,
     /// The standard error of |R / I| at x = 0 ([`damped_kr_standard_error`]).
     pub kr_se: f64,
     /// That error with the scatter's correlation from gauge to gauge taken in.
@@ -668,6 +724,7 @@ impl DecayingFit {
         incident: C::new(f64::NAN, 0.0),
         reflected: C::new(0.0, 0.0),
         residual: f64::NAN,
+        alpha_se: f64::NAN,
         kr_se: f64::NAN,
         correlated: CorrelatedError::UNREAD,
     };
@@ -678,12 +735,13 @@ impl DecayingFit {
     }
 }
 
-/// [`fit_damped_wave`], then its amplitudes, residual and the standard errors of K_r
-/// (independent and correlated scatter).
+/// [`fit_damped_wave`], then its amplitudes, residual, the standard error of the decay
+/// rate and those of K_r (independent and correlated scatter).
 pub fn fit_decaying_waves(x: &[f64], z: &[C], k_lin: f64) -> Option<DecayingFit> {
     let (k, alpha) = fit_damped_wave(x, z, k_lin)?;
     let (incident, reflected, residual) = damped_least_squares(x, z, k, alpha)?;
     let kr_se = damped_kr_standard_error(x, k, alpha, incident, reflected, residual);
+    let alpha_se = damped_decay_standard_error(x, k, alpha, incident, reflected, residual);
     let (a, b) = decaying_columns(x, k, alpha);
     let correlated = correlated_kr_error(&a, &b, incident, reflected, z, kr_se);
     Some(DecayingFit {
@@ -692,6 +750,7 @@ pub fn fit_decaying_waves(x: &[f64], z: &[C], k_lin: f64) -> Option<DecayingFit>
         incident,
         reflected,
         residual,
+        alpha_se,
         kr_se,
         correlated,
     })
@@ -799,18 +858,19 @@ mod tests {
         assert_relative_eq!(f0.apparent_k_over_linear, 0.9, max_relative = 1e-4);
     }
 
-    /// K_r and its standard error from `fit` over 4000 draws of `exact` with complex
-    /// noise of variance `v` at each gauge: the draws' mean K_r, their standard
-    /// deviation, and the mean predicted error.
+    /// A fitted value (K_r, say) and its standard error from `fit` over `draws` draws
+    /// of `exact` with complex noise of variance `v` at each gauge: the draws' mean
+    /// value, their standard deviation, and the mean predicted error.
     fn noisy_rows(
         exact: &[C],
         v: f64,
         seed: u64,
+        draws: usize,
         fit: impl Fn(&[C]) -> (f64, f64),
     ) -> (f64, f64, f64) {
         let mut seed = seed;
         let (mut kr, mut se) = (Vec::new(), Vec::new());
-        for _ in 0..4000 {
+        for _ in 0..draws {
             let z: Vec<C> = exact
                 .iter()
                 .map(|e| e + crate::analysis::complex_noise(&mut seed, v))
@@ -841,7 +901,7 @@ mod tests {
             .map(|&xm| i0 * C::from_polar(1.0, -k * xm) + r0 * C::from_polar(1.0, k * xm))
             .collect();
         let v = (0.08f64 * 0.017).powi(2);
-        let (mean, spread, predicted) = noisy_rows(&exact, v, 7, |z| {
+        let (mean, spread, predicted) = noisy_rows(&exact, v, 7, 4000, |z| {
             let (i, r, res) = least_squares(&x, z, k);
             (r.norm() / i.norm(), kr_standard_error(&x, k, i, r, res, 4))
         });
@@ -883,22 +943,30 @@ mod tests {
         );
     }
 
+    /// The row of the tests of decaying waves: k and decay rate, 12 gauges over half a
+    /// wavelength, the exact values there of waves with K_r 0.1 at the first gauge, and a
+    /// noise variance of (8 % of the incident amplitude)^2.
+    fn decaying_row() -> (f64, f64, Vec<f64>, Vec<C>, f64) {
+        let (k, alpha) = (TAU / 71.3, 0.008);
+        let x: Vec<f64> = (0..12).map(|m| 35.6 / 11.0 * m as f64).collect();
+        let (incident, reflected) = decaying_columns(&x, k, alpha);
+        let (i0, r0) = (C::from_polar(0.02, -0.6), C::from_polar(0.002, 2.4));
+        let exact = incident
+            .iter()
+            .zip(&reflected)
+            .map(|(a, b)| i0 * a + r0 * b)
+            .collect();
+        (k, alpha, x, exact, (0.08f64 * 0.02).powi(2))
+    }
+
     /// The same for waves that decay along their directions of travel: 12 gauges over
     /// half a wavelength, K_r 0.1 at the first gauge, decay 0.008 per unit length, noise
     /// 8 % of the incident amplitude, 4000 draws fitted at the true k and decay.
     #[test]
     fn the_standard_error_of_the_decaying_waves_is_the_spread_over_noisy_rows() {
-        let (k, alpha) = (TAU / 71.3, 0.008);
-        let x: Vec<f64> = (0..12).map(|m| 35.6 / 11.0 * m as f64).collect();
+        let (k, alpha, x, exact, v) = decaying_row();
         let (incident, reflected) = decaying_columns(&x, k, alpha);
-        let (i0, r0) = (C::from_polar(0.02, -0.6), C::from_polar(0.002, 2.4));
-        let exact: Vec<C> = incident
-            .iter()
-            .zip(&reflected)
-            .map(|(a, b)| i0 * a + r0 * b)
-            .collect();
-        let v = (0.08f64 * 0.02).powi(2);
-        let (mean, spread, predicted) = noisy_rows(&exact, v, 11, |z| {
+        let (mean, spread, predicted) = noisy_rows(&exact, v, 11, 4000, |z| {
             let (i, r, res) = damped_least_squares(&x, z, k, alpha).unwrap();
             let se = kr_standard_error_of_waves(&incident, &reflected, i, r, res, 4);
             (r.norm() / i.norm(), se)
@@ -909,6 +977,26 @@ mod tests {
         let (i, r, res) = damped_least_squares(&x, &exact, k, alpha).unwrap();
         assert!(damped_kr_standard_error(&x, k, alpha, i, r, res + 1e-8) > 0.0);
         assert!(damped_kr_standard_error(&x[..3], k, alpha, i, r, 1e-8).is_nan());
+    }
+
+    /// The standard error of the fitted decay rate is the spread of the decay rates that
+    /// [`fit_damped_wave`] finds over noisy rows: the row of the previous test (12 gauges
+    /// over half a wavelength, K_r 0.1, decay 0.008 per unit length, noise 8 % of the
+    /// incident amplitude), k and the decay fitted in each of 400 draws. The mean
+    /// predicted error and the draws' standard deviation agree to the draws' sampling
+    /// error (about 4 %).
+    #[test]
+    fn the_standard_error_of_the_decay_rate_is_the_spread_of_fitted_decay_rates() {
+        let (k_lin, alpha, x, exact, v) = decaying_row();
+        let (mean, spread, predicted) = noisy_rows(&exact, v, 23, 400, |z| {
+            let (k, a) = fit_damped_wave(&x, z, k_lin).unwrap();
+            let (i, r, res) = damped_least_squares(&x, z, k, a).unwrap();
+            (a, damped_decay_standard_error(&x, k, a, i, r, res))
+        });
+        assert!((mean - alpha).abs() < 0.2 * spread, "{mean} {spread}");
+        assert_relative_eq!(predicted, spread, max_relative = 0.1);
+        let (i, r, res) = damped_least_squares(&x, &exact, k_lin, alpha).unwrap();
+        assert!(damped_decay_standard_error(&x[..4], k_lin, alpha, i, r, res).is_nan());
     }
 
     /// An incident wave that loses amplitude as it travels (e^{-0.008 x}, a wavelength

@@ -1,0 +1,79 @@
+#!/usr/bin/env python3
+"""The waves' decay rate along the rows of gauges of several runs, and the rate they
+share.
+
+    scripts/decay-rates.py RUN [RUN ...] [--d-min 12]
+
+For each run (a directory `dfibsph gauges` reads) it takes, from each side, the fit
+"with a decay in space" over the gauges from d_min on, and prints its decay rate a per D
+and the rate's standard error. Over all the sides given it then prints the inverse-
+variance weighted mean rate, its standard error, and chi^2 of the sides about it with
+its degrees of freedom (sides - 1): a chi^2 near the degrees of freedom says the sides
+agree with one rate within their errors. The binary is $DFIBSPH_BIN, or `dfibsph` on
+the PATH.
+"""
+import math
+import os
+import subprocess
+import sys
+
+
+def side_rates(run, d_min):
+    """(side, a, se) of the decaying fit from d_min on, for each side `gauges` prints."""
+    binary = os.environ.get("DFIBSPH_BIN", "dfibsph")
+    try:
+        out = subprocess.run([binary, "gauges", run], capture_output=True, text=True)
+    except OSError as e:
+        sys.exit(f"{binary}: cannot run it ({e.strerror}); set DFIBSPH_BIN to the dfibsph binary")
+    if out.returncode != 0:
+        sys.exit(f"{run}: dfibsph gauges failed: {out.stderr.strip()}")
+    rates, side, in_decay = [], None, False
+    for line in out.stdout.splitlines():
+        words = line.split()
+        if line.startswith(("left:", "right:")):
+            side, in_decay = line.split(":")[0], False
+        elif "with a decay in space" in line:
+            in_decay = True
+        elif in_decay and words and words[0] != "d_min":
+            try:
+                values = [float(w) for w in words]
+            except ValueError:
+                in_decay = False
+                continue
+            if abs(values[0] - d_min) < 0.05:
+                rates.append((side, values[3], values[4]))
+                in_decay = False
+    if not rates:
+        sys.exit(f"{run}: no fit with a decay from d_min {d_min} D")
+    return rates
+
+
+def pooled(rates):
+    """The weighted mean, its standard error, chi^2 and degrees of freedom."""
+    usable = [(a, se) for a, se in rates if math.isfinite(se) and se > 0]
+    weights = [1.0 / se**2 for _, se in usable]
+    mean = sum(a * w for (a, _), w in zip(usable, weights)) / sum(weights)
+    chi2 = sum(((a - mean) / se) ** 2 for a, se in usable)
+    return mean, math.sqrt(1.0 / sum(weights)), chi2, len(usable) - 1
+
+
+def main(argv):
+    d_min = 12.0
+    if "--d-min" in argv:
+        k = argv.index("--d-min")
+        d_min = float(argv[k + 1])
+        argv = argv[:k] + argv[k + 2 :]
+    if not argv:
+        sys.exit(__doc__.strip().splitlines()[2].strip())
+    table = [(run, side, a, se) for run in argv for side, a, se in side_rates(run, d_min)]
+    print(f"{'run':60s} {'side':5s} {'a (1/D)':>9s} {'se':>9s}")
+    for run, side, a, se in table:
+        print(f"{run:60s} {side:5s} {a:9.5f} {se:9.5f}")
+    every = [(a, se) for _, _, a, se in table]
+    if len(every) > 1:
+        mean, se, chi2, dof = pooled(every)
+        print(f"weighted mean {mean:.5f} +- {se:.5f} per D, chi^2 {chi2:.1f} for {dof} degrees of freedom")
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])
