@@ -5,7 +5,11 @@ directories, or their study.csv files), for example a tank against one twice as 
     scripts/tank-check.py STUDY_A STUDY_B [--tolerance 0.05]
 
 A and B may also be run directories (`dfibsph run`'s, or a study's runs/NAME), each
-holding its summary.json; two single runs are compared whatever their case names.
+holding its summary.json; two single runs are compared whatever their case names. Either
+may be a comma-separated list of repeated runs of the same cases (in the same tank,
+differing only by, say, the time step): each quantity is then their mean, with the
+standard error of the mean sqrt(sum se_i^2) / n, and the runs' own spread (largest less
+smallest) is printed beside it.
 
 For every case both hold and each of cd_rms, cl_rms, cl_mean and eta_rms it prints A, B,
 the difference B - A relative to |B| (B is the reference), the combined standard error
@@ -24,6 +28,36 @@ from study_csv import num, rows
 QUANTITIES = ["cd_rms", "cl_rms", "cl_mean", "eta_rms"]
 
 
+def repeated_rows(spec):
+    """The rows of one study or run, or the mean rows of comma-separated repeated runs
+    (the cases all of them hold), with the runs' spread per quantity."""
+    runs = [rows(p) for p in spec.split(",")]
+    if len(runs) == 1:
+        return runs[0]
+    if all(len(r) == 1 for r in runs):
+        # single runs of one case: the first run's name for all
+        name = next(iter(runs[0]))
+        runs = [{name: next(iter(r.values()))} for r in runs]
+    common = [c for c in runs[0] if all(c in r for r in runs)]
+    mean = {}
+    for case in common:
+        row = {"case": case}
+        for q in QUANTITIES:
+            values = [num(r[case], q) for r in runs]
+            errors = [num(r[case], q + "_se") for r in runs]
+            row[q] = sum(values) / len(values)
+            row[q + "_se"] = math.sqrt(sum(e * e for e in errors)) / len(errors)
+            row[q + "_spread"] = max(values) - min(values)
+        mean[case] = row
+    return mean
+
+
+def spread_note(row, q):
+    """The repeated runs' spread of a quantity, where the row is a mean of several."""
+    spread = row.get(q + "_spread")
+    return "" if spread is None else f" [runs' spread {spread:.3g}]"
+
+
 def main(argv):
     tol = 0.05
     if "--tolerance" in argv:
@@ -32,7 +66,7 @@ def main(argv):
         del argv[k : k + 2]
     if len(argv) != 3:
         sys.exit(__doc__)
-    a, b = rows(argv[1]), rows(argv[2])
+    a, b = repeated_rows(argv[1]), repeated_rows(argv[2])
     common = [c for c in a if c in b]
     if not common and len(a) == 1 and len(b) == 1:
         # two single runs of one case in two tanks: compare them under A's name
@@ -60,7 +94,8 @@ def main(argv):
             if q == "cl_mean":
                 extra = f" (difference {abs(vb - va) / num(rb, 'cl_rms'):.1%} of B's cl_rms)"
             print(
-                f"{case} | {q} | {va:.4g} | {vb:.4g} | {rel:+.1%} | {se:.2g} | {z:.1f} | {verdict}{extra}"
+                f"{case} | {q} | {va:.4g}{spread_note(ra, q)} | {vb:.4g}{spread_note(rb, q)} | "
+                f"{rel:+.1%} | {se:.2g} | {z:.1f} | {verdict}{extra}"
             )
 
 
