@@ -61,10 +61,13 @@ def main(argv):
     d_min = 12.0
     if "--d-min" in argv:
         k = argv.index("--d-min")
-        d_min = float(argv[k + 1])
+        try:
+            d_min = float(argv[k + 1])
+        except (IndexError, ValueError):
+            sys.exit("--d-min: wants a distance from the body in D, e.g. --d-min 12")
         argv = argv[:k] + argv[k + 2 :]
     if not argv:
-        sys.exit(__doc__.strip().splitlines()[2].strip())
+        sys.exit("usage: scripts/decay-rates.py RUN [RUN ...] [--d-min 12]")
     table = [(run, side, a, se) for run in argv for side, a, se in side_rates(run, d_min)]
     print(f"{'run':60s} {'side':5s} {'a (1/D)':>9s} {'se':>9s}")
     for run, side, a, se in table:
