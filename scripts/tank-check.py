@@ -28,6 +28,13 @@ from study_csv import num, rows
 QUANTITIES = ["cd_rms", "cl_rms", "cl_mean", "eta_rms"]
 
 
+def under_one_name(tables):
+    """Single-run tables of one case (a run each) under the first table's case name, so
+    that runs named differently compare as one case."""
+    name = next(iter(tables[0]))
+    return [{name: next(iter(t.values()))} for t in tables]
+
+
 def repeated_rows(spec):
     """The rows of one study or run, or the mean rows of comma-separated repeated runs
     (the cases all of them hold), with the runs' spread per quantity."""
@@ -35,9 +42,7 @@ def repeated_rows(spec):
     if len(runs) == 1:
         return runs[0]
     if all(len(r) == 1 for r in runs):
-        # single runs of one case: the first run's name for all
-        name = next(iter(runs[0]))
-        runs = [{name: next(iter(r.values()))} for r in runs]
+        runs = under_one_name(runs)
     common = [c for c in runs[0] if all(c in r for r in runs)]
     mean = {}
     for case in common:
@@ -70,9 +75,8 @@ def main(argv):
     common = [c for c in a if c in b]
     if not common and len(a) == 1 and len(b) == 1:
         # two single runs of one case in two tanks: compare them under A's name
-        (name,) = a
-        b = {name: next(iter(b.values()))}
-        common = [name]
+        a, b = under_one_name([a, b])
+        common = list(a)
     if not common:
         sys.exit("no finished case in both studies")
     print(f"A = {argv[1]}, B = {argv[2]} (reference), tolerance {100 * tol:g} %")

@@ -81,9 +81,10 @@ pub struct DampedFit {
     pub gauges: usize,
     /// The wavenumber of least residual over linear theory's.
     pub k_over_linear: f64,
-    /// The amplitude's decay rate per unit length, alpha, and its standard error
-    /// ([`super::reflection::damped_decay_standard_error`]; NaN with four gauges).
+    /// The amplitude's decay rate per unit length, alpha.
     pub decay: f64,
+    /// The standard error of `decay` ([`super::reflection::damped_decay_standard_error`];
+    /// NaN with four gauges, which leave too little).
     pub decay_se: f64,
     /// K_r = |R/I| e^{2 alpha x} at the nearest and at the farthest gauge used.
     pub kr_nearest: f64,

@@ -503,14 +503,8 @@ pub fn damped_decay_standard_error(
         .map(|(&xm, (am, bm))| xm * (r * bm - i * am))
         .collect();
     let times_i = |v: &[C]| v.iter().map(|e| C::i() * e).collect::<Vec<C>>();
-    let columns = [
-        a.clone(),
-        times_i(&a),
-        b.clone(),
-        times_i(&b),
-        times_i(&along_x),
-        along_x,
-    ];
+    let (ia, ib, i_along_x) = (times_i(&a), times_i(&b), times_i(&along_x));
+    let columns = [a, ia, b, ib, i_along_x, along_x];
     let gram: Vec<Vec<C>> = columns
         .iter()
         .map(|cj| {
@@ -520,9 +514,8 @@ pub fn damped_decay_standard_error(
                 .collect()
         })
         .collect();
-    let unit_alpha: Vec<C> = (0..6)
-        .map(|j| C::new(f64::from(u8::from(j == 5)), 0.0))
-        .collect();
+    let mut unit_alpha = vec![C::new(0.0, 0.0); 6];
+    unit_alpha[5] = C::new(1.0, 0.0);
     let Some(column) = solve_complex(gram, unit_alpha) else {
         return f64::NAN;
     };
