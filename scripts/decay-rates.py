@@ -12,6 +12,7 @@ its degrees of freedom (sides - 1): a chi^2 near the degrees of freedom says the
 agree with one rate within their errors. The binary is $DFIBSPH_BIN, or `dfibsph` on
 the PATH.
 """
+import json
 import math
 import os
 import subprocess
@@ -19,30 +20,20 @@ import sys
 
 
 def side_rates(run, d_min):
-    """(side, a, se) of the decaying fit from d_min on, for each side `gauges` prints."""
+    """(side, a, se) of the decaying fit from d_min on, for each side `gauges` fits."""
     binary = os.environ.get("DFIBSPH_BIN", "dfibsph")
     try:
-        out = subprocess.run([binary, "gauges", run], capture_output=True, text=True)
+        out = subprocess.run([binary, "gauges", run, "--json"], capture_output=True, text=True)
     except OSError as e:
         sys.exit(f"{binary}: cannot run it ({e.strerror}); set DFIBSPH_BIN to the dfibsph binary")
     if out.returncode != 0:
         sys.exit(f"{run}: dfibsph gauges failed: {out.stderr.strip()}")
-    rates, side, in_decay = [], None, False
-    for line in out.stdout.splitlines():
-        words = line.split()
-        if line.startswith(("left:", "right:")):
-            side, in_decay = line.split(":")[0], False
-        elif "with a decay in space" in line:
-            in_decay = True
-        elif in_decay and words and words[0] != "d_min":
-            try:
-                values = [float(w) for w in words]
-            except ValueError:
-                in_decay = False
-                continue
-            if abs(values[0] - d_min) < 0.05:
-                rates.append((side, values[3], values[4]))
-                in_decay = False
+    rates = []
+    for side, fits in json.loads(out.stdout)["sides"].items():
+        for fit in fits["decaying"]:
+            if abs(fit["d_min"] - d_min) < 0.05:
+                se = fit["decay_se"]
+                rates.append((side, fit["decay"], math.nan if se is None else se))
     if not rates:
         sys.exit(f"{run}: no fit with a decay from d_min {d_min} D")
     return rates

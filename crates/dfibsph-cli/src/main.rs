@@ -104,6 +104,10 @@ enum Command {
         /// Use only the gauges at most D from the body.
         #[arg(long, value_name = "D")]
         within: Option<f64>,
+        /// Print the fits as one JSON object instead of tables (values that could not
+        /// be fitted are null).
+        #[arg(long)]
+        json: bool,
     },
     /// Write the summary.json of finished runs again from their records, by this
     /// version's analysis (after it changed); the runs' own statistics are kept.
@@ -273,6 +277,7 @@ fn main() -> ExitCode {
             periods,
             until,
             within,
+            json,
         } => gauge_rows(
             &run,
             harmonic as usize,
@@ -281,6 +286,7 @@ fn main() -> ExitCode {
                 until,
                 within,
             },
+            json,
         ),
         Command::Summarise { runs } => summarise_again(&runs),
         Command::Bench {
@@ -875,7 +881,7 @@ fn summarise_again(runs: &[PathBuf]) -> ExitCode {
 }
 
 /// `dfibsph gauges`: print each side's gauges and fits.
-fn gauge_rows(run: &Path, harmonic: usize, span: RowWindow) -> ExitCode {
+fn gauge_rows(run: &Path, harmonic: usize, span: RowWindow, json: bool) -> ExitCode {
     use dfibsph::study::reflection::read_gauge_rows;
     if let Err(code) = require_run_files(run, &["case.resolved.toml", "gauges.csv"]) {
         return code;
@@ -887,6 +893,10 @@ fn gauge_rows(run: &Path, harmonic: usize, span: RowWindow) -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    if json {
+        println!("{:#}", rows.to_json());
+        return ExitCode::SUCCESS;
+    }
     println!(
         "{}: {} f0, window t = {:.3}-{:.3} ({} periods), linear wavelength {:.2} D",
         run.display(),

@@ -221,6 +221,62 @@ fn gauges_fits_waves_that_decay_along_the_row() {
     }
 }
 
+/// `gauges --json` carries the numbers the tables print: on the shipped KC = 10 row, each
+/// side's decaying fit from 15 D agrees with its table line to the printed digits, every
+/// d_min of the tables has its fit in the JSON, the laminar decay is the table's, and the
+/// fits with too few gauges for a standard error (four) give null, not a number.
+#[test]
+fn gauges_json_holds_what_the_tables_print() {
+    let row = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../docs/study/tank-check-kc10-double-row"
+    );
+    let table = dfibsph().args(["gauges", row]).output().unwrap();
+    assert_success(&table);
+    let text = String::from_utf8(table.stdout).unwrap();
+    let out = dfibsph().args(["gauges", row, "--json"]).output().unwrap();
+    assert_success(&out);
+    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let laminar = json["laminar_decay"]["total"].as_f64().unwrap();
+    assert!((laminar - 0.00052).abs() < 5e-6, "{laminar}");
+    let tables: Vec<&str> = text.split("with a decay in space").skip(1).collect();
+    for (name, table) in ["left", "right"].iter().zip(tables) {
+        let fits = json["sides"][name]["decaying"].as_array().unwrap();
+        let line = fit_line(table, "15.0", "30");
+        let fit = fits
+            .iter()
+            .find(|f| (f["d_min"].as_f64().unwrap() - 15.0).abs() < 0.05)
+            .unwrap();
+        // each column with the decimals the table prints it to
+        let keys = [
+            ("k_over_linear", 3),
+            ("decay", 5),
+            ("decay_se", 5),
+            ("incident", 5),
+            ("kr_nearest", 3),
+            ("kr_nearest_se", 3),
+            ("kr_farthest", 3),
+            ("residual", 4),
+        ];
+        for ((key, decimals), printed) in keys.iter().zip(&line[2..10]) {
+            let value = fit[key].as_f64().unwrap();
+            let half_digit = 0.5001 * 10f64.powi(-decimals);
+            assert!(
+                (value - printed).abs() <= half_digit,
+                "{name} {key}: {value} against {printed}"
+            );
+        }
+        assert_eq!(fit["gauges"].as_u64(), Some(30));
+        let shortest = fits.last().unwrap();
+        assert_eq!(shortest["gauges"].as_u64(), Some(4), "{shortest}");
+        assert!(shortest["decay_se"].is_null(), "{shortest}");
+        let free = json["sides"][name]["free"].as_array().unwrap();
+        let gauges = json["sides"][name]["gauges"].as_array().unwrap();
+        assert_eq!(free.len(), gauges.len() - 2);
+        assert_eq!(fits.len(), gauges.len() - 3);
+    }
+}
+
 /// K_r at the fitted k and its standard error, of each side's fits from d_min 12-18 D, as
 /// `gauges --within 60` prints them for the run in `docs/study/NAME` (over its analysis
 /// window).

@@ -343,6 +343,78 @@ pub struct GaugeRows {
     pub sides: Vec<(&'static str, RowFits)>,
 }
 
+impl GaugeRows {
+    /// Every number `dfibsph gauges` prints, as JSON for scripts: the window, the
+    /// wavelength, the laminar decay and, per side, the gauges' amplitudes and each fit
+    /// by its nearest distance d_min. A value a fit could not give (NaN) is `null`.
+    pub fn to_json(&self) -> serde_json::Value {
+        use serde_json::json;
+        let correlated = |c: &CorrelatedError| json!({"correlation": c.correlation, "se": c.se});
+        let side = |fits: &RowFits| {
+            json!({
+                "gauges": fits.gauges.iter().map(|g| json!({
+                    "distance": g.distance,
+                    "amplitude": g.amplitude.norm(),
+                    "phase_deg": g.amplitude.arg().to_degrees(),
+                })).collect::<Vec<_>>(),
+                "free": fits.free.iter().map(|f| json!({
+                    "d_min": f.d_min,
+                    "gauges": f.gauges,
+                    "kr_linear": f.kr_linear,
+                    "residual_linear": f.residual_linear,
+                    "kr_fitted": f.kr_fitted,
+                    "kr_fitted_se": f.kr_fitted_se,
+                    "k_over_linear": f.k_over_linear,
+                    "residual_fitted": f.residual_fitted,
+                    "kr_fitted_correlated": correlated(&f.kr_fitted_correlated),
+                })).collect::<Vec<_>>(),
+                "decaying": fits.damped.iter().map(|f| json!({
+                    "d_min": f.d_min,
+                    "gauges": f.gauges,
+                    "k_over_linear": f.k_over_linear,
+                    "decay": f.decay,
+                    "decay_se": f.decay_se,
+                    "incident": f.incident,
+                    "kr_nearest": f.kr_nearest,
+                    "kr_nearest_se": f.kr_nearest_se,
+                    "kr_farthest": f.kr_farthest,
+                    "residual": f.residual,
+                    "kr_nearest_correlated": correlated(&f.kr_nearest_correlated),
+                })).collect::<Vec<_>>(),
+                "with_bound": fits.with_bound.iter().map(|b| json!({
+                    "d_min": b.d_min,
+                    "gauges": b.gauges,
+                    "k_over_linear": b.k_over_linear,
+                    "incident": b.incident,
+                    "reflected": b.reflected,
+                    "bound": b.bound,
+                    "residual": b.residual,
+                    "bound_alone": b.bound_alone,
+                    "residual_alone": b.residual_alone,
+                })).collect::<Vec<_>>(),
+            })
+        };
+        let sides: serde_json::Map<String, serde_json::Value> = self
+            .sides
+            .iter()
+            .map(|(name, fits)| (name.to_string(), side(fits)))
+            .collect();
+        json!({
+            "harmonic": self.harmonic,
+            "window": [self.window.0, self.window.1],
+            "periods": self.periods,
+            "wavelength": self.wavelength,
+            "laminar_decay": {
+                "total": self.laminar_decay.total(),
+                "bed": self.laminar_decay.bed,
+                "interior": self.laminar_decay.interior,
+            },
+            "k_bound_over_linear": self.k_bound_over_linear,
+            "sides": sides,
+        })
+    }
+}
+
 /// Which samples and gauges [`read_gauge_rows`] fits.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct RowWindow {
