@@ -5,11 +5,12 @@ share.
     scripts/decay-rates.py RUN [RUN ...] [--d-min 12]
 
 For each run (a directory `dfibsph gauges` reads) it takes, from each side, the fit
-"with a decay in space" over the gauges from d_min on, and prints its decay rate a per D
-and the rate's standard error. Over all the sides given it then prints the inverse-
-variance weighted mean rate, its standard error, and chi^2 of the sides about it with
-its degrees of freedom (sides - 1): a chi^2 near the degrees of freedom says the sides
-agree with one rate within their errors. The binary is $DFIBSPH_BIN, or `dfibsph` on
+"with a decay in space" over the gauges from d_min on, and prints its decay rate a per D,
+the rate's standard error with the gauges' scatter independent, and that error widened
+for scatter correlated along the row. Over all the sides given it then prints, with
+either error, the inverse-variance weighted mean rate, its standard error, and chi^2 of
+the sides about it with its degrees of freedom (sides - 1): a chi^2 near the degrees of
+freedom says the sides agree with one rate within their errors. The binary is $DFIBSPH_BIN, or `dfibsph` on
 the PATH.
 """
 import json
@@ -20,7 +21,7 @@ import sys
 
 
 def side_rates(run, d_min):
-    """(side, a, se) of the decaying fit from d_min on, for each side `gauges` fits."""
+    """(side, a, se, widened se) of the decaying fit from d_min on, for each side."""
     binary = os.environ.get("DFIBSPH_BIN", "dfibsph")
     try:
         out = subprocess.run([binary, "gauges", run, "--json"], capture_output=True, text=True)
@@ -32,8 +33,9 @@ def side_rates(run, d_min):
     for side, fits in json.loads(out.stdout)["sides"].items():
         for fit in fits["decaying"]:
             if abs(fit["d_min"] - d_min) < 0.05:
-                se = fit["decay_se"]
-                rates.append((side, fit["decay"], math.nan if se is None else se))
+                se, widened = fit["decay_se"], fit["decay_se_correlated"]
+                nan_for_none = lambda v: math.nan if v is None else v
+                rates.append((side, fit["decay"], nan_for_none(se), nan_for_none(widened)))
     if not rates:
         sys.exit(f"{run}: no fit with a decay from d_min {d_min} D")
     return rates
@@ -59,14 +61,17 @@ def main(argv):
         argv = argv[:k] + argv[k + 2 :]
     if not argv:
         sys.exit("usage: scripts/decay-rates.py RUN [RUN ...] [--d-min 12]")
-    table = [(run, side, a, se) for run in argv for side, a, se in side_rates(run, d_min)]
-    print(f"{'run':60s} {'side':5s} {'a (1/D)':>9s} {'se':>9s}")
-    for run, side, a, se in table:
-        print(f"{run:60s} {side:5s} {a:9.5f} {se:9.5f}")
-    every = [(a, se) for _, _, a, se in table]
-    if len(every) > 1:
-        mean, se, chi2, dof = pooled(every)
-        print(f"weighted mean {mean:.5f} +- {se:.5f} per D, chi^2 {chi2:.1f} for {dof} degrees of freedom")
+    table = [(run, *fit) for run in argv for fit in side_rates(run, d_min)]
+    print(f"{'run':60s} {'side':5s} {'a (1/D)':>9s} {'se':>9s} {'se corr.':>9s}")
+    for run, side, a, se, widened in table:
+        print(f"{run:60s} {side:5s} {a:9.5f} {se:9.5f} {widened:9.5f}")
+    if len(table) > 1:
+        for name, column in [("independent", 3), ("widened", 4)]:
+            mean, se, chi2, dof = pooled([(row[2], row[column]) for row in table])
+            print(
+                f"weighted mean ({name} errors) {mean:.5f} +- {se:.5f} per D, "
+                f"chi^2 {chi2:.1f} for {dof} degrees of freedom"
+            )
 
 
 if __name__ == "__main__":

@@ -942,10 +942,10 @@ fn gauge_rows(run: &Path, harmonic: usize, span: RowWindow, json: bool) -> ExitC
                 f.kr_fitted_correlated.correlation
             );
         }
-        println!("  with a decay in space (I e^-(a+ik)x + R e^(a+ik)x, x from the nearest gauge used):\n  d_min  gauges  k/k_lin  a (1/D)   a se     |I|      K_r nearest     se  K_r farthest  residual  se corr.    rho");
+        println!("  with a decay in space (I e^-(a+ik)x + R e^(a+ik)x, x from the nearest gauge used):\n  d_min  gauges  k/k_lin  a (1/D)   a se     |I|      K_r nearest     se  K_r farthest  residual  se corr.    rho  a se corr.");
         for f in &fits.damped {
             println!(
-                "  {:5.1}  {:6}  {:7.3}  {:8.5}  {:7.5}  {:.5}  {:11.3}  {:5.3}  {:12.3}  {:8.4}  {:8.3}  {:5.2}",
+                "  {:5.1}  {:6}  {:7.3}  {:8.5}  {:7.5}  {:.5}  {:11.3}  {:5.3}  {:12.3}  {:8.4}  {:8.3}  {:5.2}  {:10.5}",
                 f.d_min,
                 f.gauges,
                 f.k_over_linear,
@@ -957,7 +957,8 @@ fn gauge_rows(run: &Path, harmonic: usize, span: RowWindow, json: bool) -> ExitC
                 f.kr_farthest,
                 f.residual,
                 f.kr_nearest_correlated.se,
-                f.kr_nearest_correlated.correlation
+                f.kr_nearest_correlated.correlation,
+                f.decay_correlated.se
             );
         }
         let Some(kb) = rows.k_bound_over_linear else {

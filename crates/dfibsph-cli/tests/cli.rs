@@ -184,7 +184,8 @@ fn fit_line(text: &str, d_min: &str, gauges: &str) -> Vec<f64> {
 /// `gauges` on the shipped row of gauges at KC = 10 in the tank twice as long (36 a side,
 /// 3 to 150 D) gives the damped fits that docs/study/README.md quotes: from 15 D on, k
 /// 0.932 and 0.918 of linear theory's, decay rates 0.0059 and 0.0097 per D (standard
-/// errors 0.00054 and 0.00074), K_r 0.058
+/// errors 0.00054 and 0.00074, 0.00087 and 0.00132 widened for the scatter's correlation
+/// along the row, rho 0.50 and 0.63), K_r 0.058
 /// and 0.010 at the nearest gauge (standard errors 0.010 and 0.007) and 0.285 and 0.136
 /// at the farthest, with 2.1 and 3.1 % of the energy left. Linear theory's laminar decay
 /// in the case's viscosity, 0.00052 per D, is printed beside them: the fitted rates are
@@ -206,15 +207,17 @@ fn gauges_fits_waves_that_decay_along_the_row() {
     assert_eq!(sides.len(), 2, "{text}");
     let wants = [
         [
-            15.0, 30.0, 0.932, 0.0059, 0.00054, 0.01992, 0.058, 0.010, 0.285, 0.0208,
+            15.0, 30.0, 0.932, 0.0059, 0.00054, 0.01992, 0.058, 0.010, 0.285, 0.0208, 0.015, 0.50,
+            0.00087,
         ],
         [
-            15.0, 30.0, 0.918, 0.00973, 0.00074, 0.02372, 0.010, 0.007, 0.136, 0.0314,
+            15.0, 30.0, 0.918, 0.00973, 0.00074, 0.02372, 0.010, 0.007, 0.136, 0.0314, 0.012, 0.63,
+            0.00132,
         ],
     ];
     for (side, want) in sides.iter().zip(wants) {
         let got = fit_line(side, "15.0", "30");
-        assert_eq!(got.len(), 12, "{got:?}");
+        assert_eq!(got.len(), 13, "{got:?}");
         for (g, w) in got.iter().zip(want) {
             assert!((g - w).abs() <= 0.0005 * w.abs().max(1.0), "{got:?}");
         }
@@ -343,85 +346,86 @@ fn the_settled_kc10_tank_reads_below_5_percent_but_within_two_errors_of_it() {
 /// docs/study/README.md quotes ("The study's tank at KC = 7 and 10", "Scatter that
 /// neighbouring gauges share"): per side K_r at f0 with k fitted, its standard error,
 /// k over linear theory's, the error widened for scatter correlated along the row, and
-/// that correlation, as `dfibsph gauges` prints them.
+/// that correlation, and of the waves that decay along the row the widened error and
+/// its correlation, as `dfibsph gauges` prints them.
 #[test]
 fn the_study_tanks_at_kc7_and_10_read_their_rows_of_twelve() {
     let runs = [
         (
             "paper-study-layout-dx0.2/runs/kc10-h0.5",
             [
-                [0.057, 0.020, 0.983, 0.021, 0.03],
-                [0.033, 0.021, 0.932, 0.049, 0.64],
+                [0.057, 0.020, 0.983, 0.022, 0.09, 0.016, 0.00],
+                [0.033, 0.021, 0.932, 0.066, 0.80, 0.084, 0.95],
             ],
         ),
         (
             "tank-check-kc10-layers-4omega",
             [
-                [0.110, 0.023, 0.953, 0.043, 0.52],
-                [0.038, 0.023, 0.939, 0.040, 0.46],
+                [0.110, 0.023, 0.953, 0.055, 0.66, 0.018, 0.37],
+                [0.038, 0.023, 0.939, 0.049, 0.59, 0.013, 0.03],
             ],
         ),
         (
             "paper-study-layout-dx0.2/runs/kc7-h0.5",
             [
-                [0.031, 0.015, 0.939, 0.016, 0.09],
-                [0.031, 0.014, 0.943, 0.020, 0.33],
+                [0.031, 0.015, 0.939, 0.018, 0.16, 0.019, 0.22],
+                [0.031, 0.014, 0.943, 0.023, 0.44, 0.034, 0.66],
             ],
         ),
         (
             "paper-study-layout-dx0.2/runs/kc7-h0.75",
             [
-                [0.026, 0.012, 0.991, 0.012, 0.06],
-                [0.022, 0.016, 0.923, 0.025, 0.39],
+                [0.026, 0.012, 0.991, 0.013, 0.13, 0.015, 0.23],
+                [0.022, 0.016, 0.923, 0.030, 0.51, 0.054, 0.81],
             ],
         ),
         (
             "paper-study-layout-dx0.2/runs/kc7-h1",
             [
-                [0.010, 0.016, 0.947, 0.022, 0.28],
-                [0.032, 0.011, 0.924, 0.011, 0.00],
+                [0.010, 0.016, 0.947, 0.025, 0.37, 0.029, 0.49],
+                [0.032, 0.011, 0.924, 0.011, 0.00, 0.011, 0.03],
             ],
         ),
         (
             "paper-study-layout-dx0.2/runs/kc7-h1.5",
             [
-                [0.043, 0.011, 0.932, 0.013, 0.17],
-                [0.054, 0.012, 0.900, 0.019, 0.41],
+                [0.043, 0.011, 0.932, 0.014, 0.25, 0.015, 0.33],
+                [0.054, 0.012, 0.900, 0.023, 0.53, 0.015, 0.31],
             ],
         ),
         (
             "paper-study-layout-dx0.2/runs/kc7-h2",
             [
-                [0.019, 0.014, 0.929, 0.022, 0.42],
-                [0.088, 0.007, 0.909, 0.008, 0.11],
+                [0.019, 0.014, 0.929, 0.027, 0.54, 0.013, 0.22],
+                [0.088, 0.007, 0.909, 0.009, 0.18, 0.010, 0.29],
             ],
         ),
         (
             "paper-study-layout-dx0.2/runs/kc10-h0.75",
             [
-                [0.027, 0.028, 0.971, 0.031, 0.10],
-                [0.085, 0.029, 0.925, 0.124, 0.90],
+                [0.027, 0.028, 0.971, 0.034, 0.17, 0.024, 0.13],
+                [0.085, 0.029, 0.925, 0.137, 0.95, 0.012, 0.09],
             ],
         ),
         (
             "paper-study-layout-dx0.2/runs/kc10-h1",
             [
-                [0.130, 0.021, 0.923, 0.099, 0.93],
-                [0.067, 0.020, 0.963, 0.021, 0.01],
+                [0.130, 0.021, 0.923, 0.103, 0.95, 0.021, 0.65],
+                [0.067, 0.020, 0.963, 0.022, 0.07, 0.017, 0.00],
             ],
         ),
         (
             "paper-study-layout-dx0.2/runs/kc10-h1.5",
             [
-                [0.017, 0.024, 0.943, 0.087, 0.86],
-                [0.098, 0.019, 0.974, 0.072, 0.93],
+                [0.017, 0.024, 0.943, 0.098, 0.93, 0.015, 0.25],
+                [0.098, 0.019, 0.974, 0.073, 0.95, 0.039, 0.95],
             ],
         ),
         (
             "paper-study-layout-dx0.2/runs/kc10-h2",
             [
-                [0.064, 0.013, 0.931, 0.016, 0.18],
-                [0.027, 0.012, 0.950, 0.019, 0.41],
+                [0.064, 0.013, 0.931, 0.017, 0.26, 0.015, 0.25],
+                [0.027, 0.012, 0.950, 0.023, 0.53, 0.008, 0.01],
             ],
         ),
     ];
@@ -431,14 +435,22 @@ fn the_study_tanks_at_kc7_and_10_read_their_rows_of_twelve() {
         assert_success(&out);
         let text = String::from_utf8(out.stdout).unwrap();
         let (left, right) = text.split_once("\nright:").expect(&text);
-        // d_min, gauges, K_r (k_lin), residual, K_r (k fitted), se, k/k_lin, residual,
-        // se corr., rho
         for (side, want) in [left, right].into_iter().zip(wants) {
-            let got = fit_line(side, "12.0", "12");
+            let (constant, decaying) = side.split_once("with a decay in space").expect(side);
+            // d_min, gauges, K_r (k_lin), residual, K_r (k fitted), se, k/k_lin, residual,
+            // se corr., rho
+            let got = fit_line(constant, "12.0", "12");
             assert_eq!(got.len(), 10, "{case}: {got:?}");
-            let picked = [got[4], got[5], got[6], got[8], got[9]];
-            for ((g, w), tol) in picked.iter().zip(want).zip([5e-4, 5e-4, 5e-4, 5e-4, 5e-3]) {
-                assert!((g - w).abs() <= tol, "{case}: {got:?}");
+            // d_min, gauges, k/k_lin, a, a se, |I|, K_r nearest, se, K_r farthest,
+            // residual, se corr., rho, a se corr.
+            let damped = fit_line(decaying, "12.0", "12");
+            assert_eq!(damped.len(), 13, "{case}: {damped:?}");
+            let picked = [
+                got[4], got[5], got[6], got[8], got[9], damped[10], damped[11],
+            ];
+            let tols = [5e-4, 5e-4, 5e-4, 5e-4, 5e-3, 5e-4, 5e-3];
+            for ((g, w), tol) in picked.iter().zip(want).zip(tols) {
+                assert!((g - w).abs() <= tol, "{case}: {got:?} {damped:?}");
             }
         }
     }

@@ -23,7 +23,7 @@
 
 use super::reflection::{
     decaying_columns, fit_decaying_waves, fit_wavenumber, fit_wavenumber_beside, fit_waves,
-    kr_standard_error, least_squares, DecayingFit,
+    kr_standard_error, least_squares, wave_jacobian, DecayingFit,
 };
 use super::scatter::{correlated_kr_error, CorrelatedError};
 use realfft::num_complex::Complex64 as C;
@@ -86,6 +86,9 @@ pub struct DampedFit {
     /// The standard error of `decay` ([`super::reflection::damped_decay_standard_error`];
     /// NaN with four gauges, which leave too little).
     pub decay_se: f64,
+    /// That error with the scatter's correlation along the row taken in (the
+    /// correlation of `kr_nearest_correlated`).
+    pub decay_correlated: CorrelatedError,
     /// K_r = |R/I| e^{2 alpha x} at the nearest and at the farthest gauge used.
     pub kr_nearest: f64,
     pub kr_farthest: f64,
@@ -136,7 +139,9 @@ pub fn fit_row(mut gauges: Vec<RowGauge>, k_lin: f64, k_bound: Option<f64>) -> R
                 fitted.unwrap_or((f64::NAN, (C::default(), C::default(), f64::NAN)));
             let se = kr_standard_error(&x, k, fi, fr, fres, 5);
             let (incident, reflected) = decaying_columns(&x, k, 0.0);
-            let correlated = correlated_kr_error(&incident, &reflected, fi, fr, &z, se);
+            let fitted = wave_jacobian(&x, k, 0.0, (fi, fr), 5);
+            let correlated =
+                correlated_kr_error((&incident, &reflected), (fi, fr), &z, se, &fitted);
             FreeFit {
                 d_min: gauges[first].distance,
                 gauges: z.len(),
@@ -178,6 +183,7 @@ fn damped_fit(gauges: &[RowGauge], first: usize, k_lin: f64) -> DampedFit {
         k_over_linear: fit.k / k_lin,
         decay: fit.alpha,
         decay_se: fit.alpha_se,
+        decay_correlated: fit.alpha_correlated,
         kr_nearest,
         kr_farthest: kr_nearest * (2.0 * fit.alpha * far).exp(),
         kr_nearest_se: fit.kr_se,

@@ -477,25 +477,78 @@ pub fn damped_kr_standard_error(x: &[f64], k: f64, alpha: f64, i: C, r: C, resid
 
 /// The standard error of the decay rate alpha of [`damped_least_squares`]'s fit at
 /// (`k`, `alpha`) with amplitudes `i`, `r` and `residual`, all six real parameters (I, R,
-/// k, alpha) taken as fitted. The model Z_m = I A_m + R B_m, A_m = e^{-(alpha + ik) x_m},
-/// B_m = e^{(alpha + ik) x_m}, moves with them along the columns A, iA, B, iB,
-/// i x (R B - I A) (over k) and x (R B - I A) (over alpha); with the gauges' scatter as
-/// independent noise of variance s^2 = residual / (2n - 6) in each real part,
-///   Var alpha = s^2 [(J^T J)^-1]_alpha,alpha,  (J^T J)_jl = sum_m Re(conj(c_j,m) c_l,m),
-/// to first order (Gauss-Newton). NaN where fewer than [`MIN_SCATTER_DOF`] degrees of
-/// freedom are left or J^T J is singular.
+/// k, alpha) taken as fitted, for gauge scatter correlated as `rho`^|m - l| along the
+/// row (AR(1), [`super::scatter`]; `rho` = 0 for independent scatter). The model
+/// Z_m = I A_m + R B_m, A_m = e^{-(alpha + ik) x_m}, B_m = e^{(alpha + ik) x_m}, moves with
+/// them along the columns c_j: A, iA, B, iB, i x (R B - I A) (over k) and x (R B - I A)
+/// (over alpha). To first order (Gauss-Newton) the fitted parameters move by
+/// G^-1 J^T eps, G_jl = sum_m Re(conj(c_j,m) c_l,m), and with complex scatter of
+/// covariance sigma^2 S, S_ml = rho^|m - l| (each real part sigma^2 / 2 S),
+///   Var alpha = sigma^2 / 2 g^T W g,  g = G^-1 e_alpha,  W_jl = sum_ml S_ml Re(conj(c_j,m) c_l,l),
+/// with sigma^2 / 2 = residual / (2n - tr(G^-1 W)), the expected residual's share of
+/// the scatter. At rho = 0, W = G and this is s^2 [G^-1]_alpha,alpha with
+/// s^2 = residual / (2n - 6). NaN where fewer than [`MIN_SCATTER_DOF`] degrees of freedom
+/// are left or G is singular.
 pub fn damped_decay_standard_error(
     x: &[f64],
     k: f64,
     alpha: f64,
-    i: C,
-    r: C,
+    (i, r): (C, C),
     residual: f64,
+    rho: f64,
 ) -> f64 {
-    let dof = 2.0 * x.len() as f64 - 6.0;
-    if dof < MIN_SCATTER_DOF || !(k.is_finite() && alpha.is_finite() && residual.is_finite()) {
+    let n = x.len();
+    let dof = 2.0 * n as f64 - 6.0;
+    if dof < MIN_SCATTER_DOF
+        || !(k.is_finite() && alpha.is_finite() && residual.is_finite() && rho.is_finite())
+    {
         return f64::NAN;
     }
+    let columns = decay_jacobian(x, k, alpha, i, r);
+    let gram = real_gram(&columns, |m, l| if m == l { 1.0 } else { 0.0 });
+    let weighted = real_gram(&columns, |m, l| rho.powi(m.abs_diff(l) as i32));
+    let mut unit_alpha = vec![C::new(0.0, 0.0); 6];
+    unit_alpha[5] = C::new(1.0, 0.0);
+    let Some(g) = solve_complex(gram.clone(), unit_alpha) else {
+        return f64::NAN;
+    };
+    let g_w_g: f64 = (0..6)
+        .flat_map(|j| (0..6).map(move |l| (j, l)))
+        .map(|(j, l)| g[j].re * weighted[j][l].re * g[l].re)
+        .sum();
+    let mut fitted_share = 0.0;
+    for l in 0..6 {
+        let column = weighted.iter().map(|row| row[l]).collect();
+        let Some(solved) = solve_complex(gram.clone(), column) else {
+            return f64::NAN;
+        };
+        fitted_share += solved[l].re;
+    }
+    let left = 2.0 * n as f64 - fitted_share;
+    if left <= 0.0 {
+        return f64::NAN;
+    }
+    (residual / left * g_w_g).max(0.0).sqrt()
+}
+
+/// The columns along which the model I A + R B, A_m = e^{-(alpha + ik) x_m},
+/// B_m = e^{(alpha + ik) x_m}, moves with its real parameters, the first `parameters` of
+/// A, iA, B, iB (the amplitudes), i x (R B - I A) (k) and x (R B - I A) (alpha): 4 for
+/// waves of a fixed wavenumber and decay, 5 with k fitted, 6 with the decay fitted too.
+pub fn wave_jacobian(
+    x: &[f64],
+    k: f64,
+    alpha: f64,
+    (i, r): (C, C),
+    parameters: usize,
+) -> Vec<Vec<C>> {
+    let mut columns = decay_jacobian(x, k, alpha, i, r).to_vec();
+    columns.truncate(parameters);
+    columns
+}
+
+/// The six columns of [`wave_jacobian`].
+fn decay_jacobian(x: &[f64], k: f64, alpha: f64, i: C, r: C) -> [Vec<C>; 6] {
     let (a, b) = decaying_columns(x, k, alpha);
     let along_x: Vec<C> = x
         .iter()
@@ -504,27 +557,28 @@ pub fn damped_decay_standard_error(
         .collect();
     let times_i = |v: &[C]| v.iter().map(|e| C::i() * e).collect::<Vec<C>>();
     let (ia, ib, i_along_x) = (times_i(&a), times_i(&b), times_i(&along_x));
-    let columns = [a, ia, b, ib, i_along_x, along_x];
-    let gram: Vec<Vec<C>> = columns
-        .iter()
-        .map(|cj| {
-            columns
-                .iter()
-                .map(|cl| C::new(cj.iter().zip(cl).map(|(p, q)| (p.conj() * q).re).sum(), 0.0))
-                .collect()
-        })
-        .collect();
-    let mut unit_alpha = vec![C::new(0.0, 0.0); 6];
-    unit_alpha[5] = C::new(1.0, 0.0);
-    let Some(column) = solve_complex(gram, unit_alpha) else {
-        return f64::NAN;
+    [a, ia, b, ib, i_along_x, along_x]
+}
+
+/// sum_ml s(m, l) Re(conj(c_j,m) c_l,l) for each pair of `columns` (a real matrix, kept
+/// complex for [`solve_complex`]).
+fn real_gram(columns: &[Vec<C>; 6], s: impl Fn(usize, usize) -> f64) -> Vec<Vec<C>> {
+    let n = columns[0].len();
+    let pair = |cj: &[C], cl: &[C]| -> f64 {
+        (0..n)
+            .flat_map(|m| (0..n).map(move |l| (m, l)))
+            .map(|(m, l)| s(m, l) * (cj[m].conj() * cl[l]).re)
+            .sum()
     };
-    (residual / dof * column[5].re).max(0.0).sqrt()
+    columns
+        .iter()
+        .map(|cj| columns.iter().map(|cl| C::new(pair(cj, cl), 0.0)).collect())
+        .collect()
 }
 
 /// x with a x = b, by Gaussian elimination with partial pivoting; None where a pivot
 /// vanishes against the matrix's scale (a singular system).
-fn solve_complex(mut a: Vec<Vec<C>>, mut b: Vec<C>) -> Option<Vec<C>> {
+pub(crate) fn solve_complex(mut a: Vec<Vec<C>>, mut b: Vec<C>) -> Option<Vec<C>> {
     let n = b.len();
     let scale = a.iter().flatten().map(|v| v.norm()).fold(0.0, f64::max);
     for i in 0..n {
@@ -661,7 +715,8 @@ fn component(
     });
     let kr_correlated = chosen.map_or(CorrelatedError::UNREAD, |(k, (i, r, _))| {
         let (incident, reflected) = decaying_columns(x, k, 0.0);
-        correlated_kr_error(&incident, &reflected, i, r, z, se)
+        let fitted = wave_jacobian(x, k, 0.0, (i, r), parameters);
+        correlated_kr_error((&incident, &reflected), (i, r), z, se, &fitted)
     });
     let valid = k.is_some_and(|k| well_conditioned(conditioning(x, k)));
     let decaying = (x.len() >= 4 && !bound && valid)
@@ -703,6 +758,9 @@ pub struct DecayingFit {
     pub residual: f64,
     /// The standard error of alpha ([`damped_decay_standard_error`]).
     pub alpha_se: f64,
+    /// That error with the scatter's correlation from gauge to gauge taken in (the
+    /// correlation that [`Self::correlated`] reads).
+    pub alpha_correlated: CorrelatedError,
     /// The standard error of |R / I| at x = 0 ([`damped_kr_standard_error`]).
     pub kr_se: f64,
     /// That error with the scatter's correlation from gauge to gauge taken in.
@@ -718,6 +776,7 @@ impl DecayingFit {
         reflected: C::new(0.0, 0.0),
         residual: f64::NAN,
         alpha_se: f64::NAN,
+        alpha_correlated: CorrelatedError::UNREAD,
         kr_se: f64::NAN,
         correlated: CorrelatedError::UNREAD,
     };
@@ -734,9 +793,20 @@ pub fn fit_decaying_waves(x: &[f64], z: &[C], k_lin: f64) -> Option<DecayingFit>
     let (k, alpha) = fit_damped_wave(x, z, k_lin)?;
     let (incident, reflected, residual) = damped_least_squares(x, z, k, alpha)?;
     let kr_se = damped_kr_standard_error(x, k, alpha, incident, reflected, residual);
-    let alpha_se = damped_decay_standard_error(x, k, alpha, incident, reflected, residual);
+    let waves = (incident, reflected);
+    let alpha_se = damped_decay_standard_error(x, k, alpha, waves, residual, 0.0);
     let (a, b) = decaying_columns(x, k, alpha);
-    let correlated = correlated_kr_error(&a, &b, incident, reflected, z, kr_se);
+    let fitted = wave_jacobian(x, k, alpha, waves, 6);
+    let correlated = correlated_kr_error((&a, &b), waves, z, kr_se, &fitted);
+    let rho = correlated.correlation;
+    let alpha_correlated = CorrelatedError {
+        correlation: rho,
+        se: if rho.is_finite() {
+            damped_decay_standard_error(x, k, alpha, waves, residual, rho)
+        } else {
+            alpha_se
+        },
+    };
     Some(DecayingFit {
         k,
         alpha,
@@ -744,6 +814,7 @@ pub fn fit_decaying_waves(x: &[f64], z: &[C], k_lin: f64) -> Option<DecayingFit>
         reflected,
         residual,
         alpha_se,
+        alpha_correlated,
         kr_se,
         correlated,
     })
@@ -861,21 +932,51 @@ mod tests {
         draws: usize,
         fit: impl Fn(&[C]) -> (f64, f64),
     ) -> (f64, f64, f64) {
+        let fits = fits_of_noisy_rows(exact, (v, 0.0), seed, draws, fit);
+        let (mean, spread) = mean_and_spread(fits.iter().map(|f| f.0));
+        let predicted = fits.iter().map(|f| f.1).sum::<f64>() / fits.len() as f64;
+        (mean, spread, predicted)
+    }
+
+    /// The mean and the standard deviation of `values`.
+    fn mean_and_spread(values: impl Iterator<Item = f64>) -> (f64, f64) {
+        let v: Vec<f64> = values.collect();
+        let n = v.len() as f64;
+        let mean = v.iter().sum::<f64>() / n;
+        let spread = (v.iter().map(|e| (e - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
+        (mean, spread)
+    }
+
+    /// `fit` of each of `draws` draws of `exact` with complex noise correlated from gauge
+    /// to gauge as rho^|m - l| (AR(1) along the row, each gauge's variance v; `noise` is
+    /// (v, rho)).
+    fn fits_of_noisy_rows<T>(
+        exact: &[C],
+        (v, rho): (f64, f64),
+        seed: u64,
+        draws: usize,
+        fit: impl Fn(&[C]) -> T,
+    ) -> Vec<T> {
         let mut seed = seed;
-        let (mut kr, mut se) = (Vec::new(), Vec::new());
-        for _ in 0..draws {
-            let z: Vec<C> = exact
-                .iter()
-                .map(|e| e + crate::analysis::complex_noise(&mut seed, v))
-                .collect();
-            let (k, e) = fit(&z);
-            kr.push(k);
-            se.push(e);
-        }
-        let n = kr.len() as f64;
-        let mean = kr.iter().sum::<f64>() / n;
-        let spread = (kr.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)).sqrt();
-        (mean, spread, se.iter().sum::<f64>() / n)
+        (0..draws)
+            .map(|_| {
+                let mut eps = C::default();
+                let z: Vec<C> = exact
+                    .iter()
+                    .enumerate()
+                    .map(|(m, e)| {
+                        let fresh = crate::analysis::complex_noise(&mut seed, v);
+                        eps = if m == 0 {
+                            fresh
+                        } else {
+                            rho * eps + (1.0 - rho * rho).sqrt() * fresh
+                        };
+                        e + eps
+                    })
+                    .collect();
+                fit(&z)
+            })
+            .collect()
     }
 
     /// The standard error of K_r is the spread of K_r over many rows of noisy gauges:
@@ -984,12 +1085,83 @@ mod tests {
         let (mean, spread, predicted) = noisy_rows(&exact, v, 23, 400, |z| {
             let (k, a) = fit_damped_wave(&x, z, k_lin).unwrap();
             let (i, r, res) = damped_least_squares(&x, z, k, a).unwrap();
-            (a, damped_decay_standard_error(&x, k, a, i, r, res))
+            (a, damped_decay_standard_error(&x, k, a, (i, r), res, 0.0))
         });
         assert!((mean - alpha).abs() < 0.2 * spread, "{mean} {spread}");
         assert_relative_eq!(predicted, spread, max_relative = 0.1);
         let (i, r, res) = damped_least_squares(&x, &exact, k_lin, alpha).unwrap();
-        assert!(damped_decay_standard_error(&x[..4], k_lin, alpha, i, r, res).is_nan());
+        assert!(damped_decay_standard_error(&x[..4], k_lin, alpha, (i, r), res, 0.0).is_nan());
+    }
+
+    /// With the gauges' scatter correlated along the row (AR(1), rho 0.6), the row of the
+    /// previous tests with k and the decay fitted in each of 400 draws: the independent
+    /// error of the decay rate falls short of the spread of the fitted rates, the error
+    /// at the true rho is that spread, and so is the median of the errors with the
+    /// correlation each row's residuals show ([`DecayingFit::alpha_correlated`]), the rho
+    /// read averaging within 0.1 of 0.6. But one row of 12 reads rho loosely (about one
+    /// in six 0.1 or less, over one in five 0.9 or more), so one row's widened error is
+    /// uncertain by a factor of about 2, and the errors' mean lies above the spread.
+    /// K_r's errors at the nearest gauge leave the fitted k's and decay's own uncertainty
+    /// out ([`damped_kr_standard_error`]): there the independent error is under half the
+    /// spread of K_r, and the widened one's median short of it by up to 30 %.
+    #[test]
+    fn the_decay_rates_error_with_correlated_scatter_is_the_spread_of_fitted_rates() {
+        let (k_lin, alpha, x, exact, v) = decaying_row();
+        let fits = fits_of_noisy_rows(&exact, (v, 0.6), 29, 400, |z| {
+            let f = fit_decaying_waves(&x, z, k_lin).unwrap();
+            let waves = (f.incident, f.reflected);
+            let at_true_rho = damped_decay_standard_error(&x, f.k, f.alpha, waves, f.residual, 0.6);
+            (f, at_true_rho)
+        });
+        let median = |mut v: Vec<f64>| {
+            v.sort_by(f64::total_cmp);
+            0.5 * (v[v.len() / 2 - 1] + v[v.len() / 2])
+        };
+        let mean_of = |v: Vec<f64>| v.iter().sum::<f64>() / v.len() as f64;
+        let (mean, spread) = mean_and_spread(fits.iter().map(|f| f.0.alpha));
+        let independent = mean_of(fits.iter().map(|f| f.0.alpha_se).collect());
+        let at_true_rho = mean_of(fits.iter().map(|f| f.1).collect());
+        let widened = median(fits.iter().map(|f| f.0.alpha_correlated.se).collect());
+        let rho = mean_of(
+            fits.iter()
+                .map(|f| f.0.alpha_correlated.correlation)
+                .collect(),
+        );
+        assert!((mean - alpha).abs() < 0.2 * spread, "{mean} {spread}");
+        assert!(independent < 0.8 * spread, "{independent} {spread}");
+        assert_relative_eq!(at_true_rho, spread, max_relative = 0.1);
+        assert_relative_eq!(widened, spread, max_relative = 0.12);
+        assert!((rho - 0.6).abs() < 0.1, "{rho}");
+        let share = |keep: &dyn Fn(f64) -> bool| {
+            let n = fits
+                .iter()
+                .filter(|f| keep(f.0.alpha_correlated.correlation))
+                .count();
+            n as f64 / fits.len() as f64
+        };
+        let (low, high) = (share(&|r| r <= 0.1), share(&|r| r >= 0.9));
+        // one row in six or more reads rho 0.1 or less, one in five or more 0.9 or more
+        assert!(low > 1.0 / 6.0 - 0.02 && high > 0.2, "{low} {high}");
+        let (_, kr_spread) = mean_and_spread(fits.iter().map(|f| f.0.kr()));
+        let kr_independent = mean_of(fits.iter().map(|f| f.0.kr_se).collect());
+        let kr_widened = median(fits.iter().map(|f| f.0.correlated.se).collect());
+        // K_r's errors leave the fitted k's and decay's own uncertainty out: both short
+        assert!(
+            kr_independent < 0.5 * kr_spread,
+            "{kr_independent} {kr_spread}"
+        );
+        assert!(
+            kr_widened > 0.7 * kr_spread && kr_widened < kr_spread,
+            "{kr_widened} {kr_spread}"
+        );
+        // at rho = 0 the correlated form is the independent one
+        let (i, r, res) = damped_least_squares(&x, &exact, k_lin, alpha).unwrap();
+        let res = res + 1e-8;
+        assert_relative_eq!(
+            damped_decay_standard_error(&x, k_lin, alpha, (i, r), res, 0.0),
+            damped_decay_standard_error(&x, k_lin, alpha, (i, r), res, 1e-12),
+            max_relative = 1e-9
+        );
     }
 
     /// An incident wave that loses amplitude as it travels (e^{-0.008 x}, a wavelength

@@ -8,12 +8,16 @@
 //! is too small. Here the scatter is modelled as an AR(1) sequence along the row: the
 //! scatter eps of gauges m and l correlates as rho^|m - l|, E[eps eps^H] = sigma^2 S(rho).
 //!
-//! - **The correlation** ([`scatter_correlation`]): the residuals e = P eps of a least
-//!   squares fit, P = 1 - A (A^H A)^-1 A^H the projection off the fitted waves' columns
-//!   A, correlate less than the scatter does (the fit takes up its smooth part). So
-//!   rho is the value at which the
+//! - **The correlation** ([`scatter_correlation`]): the residuals of a least squares
+//!   fit correlate less than the scatter does (the fit takes up its smooth part), and
+//!   the more so the more the fit moves: the amplitudes, and a fitted wavenumber or
+//!   decay rate too. In real form (each gauge's real and imaginary parts, each
+//!   scattering as sigma^2 / 2 S, apart from each other) the residuals are e = P eps to
+//!   first order, P = 1 - J (J^T J)^-1 J^T the projection off the columns J along which
+//!   the fitted model moves with each real parameter. So rho is the value at which the
 //!   residuals' expected neighbour ratio E[sum_m Re(e_m conj e_{m+1})] / E[sum_m |e_m|^2]
-//!   = Re sum_m (P S P)_{m,m+1} / tr(P S) equals their own.
+//!   = tr(P N P S) / tr(P S) (N the neighbour pairs, 1/2 at (m, m+1) and (m+1, m) in each
+//!   part) equals their own.
 //! - **The widened error** ([`correlated_error_factor`]): the amplitudes then scatter
 //!   with covariance sigma^2 N^-1 A^H S A N^-1 (N = A^H A), sigma^2 estimated from
 //!   E sum |e|^2 = sigma^2 tr(P S); K_r's variance u^H Cov u / 2 (u its gradient, as in
@@ -25,7 +29,7 @@
 //! independent one, and no higher than [`MAX_CORRELATION`]; a row of fewer than
 //! [`MIN_GAUGES`] gauges cannot tell it and keeps the independent error.
 
-use super::reflection::{kr_gradient, NormalMatrix};
+use super::reflection::{kr_gradient, solve_complex, NormalMatrix};
 use realfft::num_complex::Complex64 as C;
 
 /// The fewest gauges from which the correlation is read.
@@ -87,13 +91,12 @@ fn at_correlation(c: &[f64], rho: f64) -> f64 {
     c.iter().rev().fold(0.0, |acc, v| acc * rho + v)
 }
 
-/// A fit's two waves at a row's gauges, with what both the correlation and the factor
-/// need: the normal matrix, the projection P and tr(P S) by lag.
+/// A fit's two waves at a row's gauges, with what the factor needs: the normal matrix
+/// and tr(P S) by lag.
 struct Row<'a> {
     a: &'a [C],
     b: &'a [C],
     normal: NormalMatrix,
-    projection: Vec<Vec<C>>,
     trace: Vec<f64>,
 }
 
@@ -109,47 +112,8 @@ impl<'a> Row<'a> {
             a,
             b,
             normal,
-            projection,
             trace,
         })
-    }
-
-    /// [`scatter_correlation`] from the fit's `residuals`.
-    fn correlation(&self, residuals: &[C]) -> f64 {
-        let n = residuals.len();
-        let energy: f64 = residuals.iter().map(|e| e.norm_sqr()).sum();
-        if n < MIN_GAUGES || !energy.is_finite() {
-            return f64::NAN;
-        }
-        if energy <= 0.0 {
-            return 0.0;
-        }
-        let seen = residuals
-            .windows(2)
-            .map(|w| (w[0] * w[1].conj()).re)
-            .sum::<f64>()
-            / energy;
-        // sum_m (P S P)_{m,m+1} = sum_{jk} S_jk G_kj, G_kj = sum_m P_{k,m+1} P_{m,j}
-        let p = &self.projection;
-        let neighbours = by_lag(n, |j, k| (0..n - 1).map(|m| p[k][m + 1] * p[m][j]).sum());
-        let expected =
-            |rho: f64| at_correlation(&neighbours, rho) / at_correlation(&self.trace, rho);
-        let (mut lo, mut hi) = (0.0, MAX_CORRELATION);
-        if seen <= expected(lo) {
-            return lo;
-        }
-        if seen >= expected(hi) {
-            return hi;
-        }
-        for _ in 0..50 {
-            let mid = 0.5 * (lo + hi);
-            if expected(mid) < seen {
-                lo = mid;
-            } else {
-                hi = mid;
-            }
-        }
-        0.5 * (lo + hi)
     }
 
     /// [`correlated_error_factor`] for the fitted amplitudes `i`, `r` at `rho`.
@@ -175,11 +139,140 @@ impl<'a> Row<'a> {
     }
 }
 
+/// The real projection P = 1 - J (J^T J)^-1 J^T (2n x 2n, the real parts of the n gauges
+/// first, then their imaginary parts) off the `fitted` columns, each the complex change
+/// of the model at the n gauges along one real parameter; None where J^T J is singular.
+fn real_projection(fitted: &[Vec<C>]) -> Option<Vec<Vec<f64>>> {
+    let n = fitted.first()?.len();
+    let part = |c: &[C], row: usize| if row < n { c[row].re } else { c[row - n].im };
+    let gram: Vec<Vec<C>> = fitted
+        .iter()
+        .map(|cj| {
+            let g = |cl: &Vec<C>| (0..2 * n).map(|m| part(cj, m) * part(cl, m)).sum();
+            fitted.iter().map(|cl| C::new(g(cl), 0.0)).collect()
+        })
+        .collect();
+    let inverse: Vec<Vec<C>> = (0..fitted.len())
+        .map(|j| {
+            let unit = (0..fitted.len())
+                .map(|l| C::new(if l == j { 1.0 } else { 0.0 }, 0.0))
+                .collect();
+            solve_complex(gram.clone(), unit)
+        })
+        .collect::<Option<_>>()?;
+    // G^-1 J^T, one row per parameter
+    let spread: Vec<Vec<f64>> = (0..fitted.len())
+        .map(|j| {
+            (0..2 * n)
+                .map(|m| {
+                    (0..fitted.len())
+                        .map(|l| inverse[l][j].re * part(&fitted[l], m))
+                        .sum()
+                })
+                .collect()
+        })
+        .collect();
+    Some(
+        (0..2 * n)
+            .map(|a| {
+                (0..2 * n)
+                    .map(|b| {
+                        let hat: f64 = (0..fitted.len())
+                            .map(|j| part(&fitted[j], a) * spread[j][b])
+                            .sum();
+                        if a == b {
+                            1.0 - hat
+                        } else {
+                            -hat
+                        }
+                    })
+                    .collect()
+            })
+            .collect(),
+    )
+}
+
+/// sum_ab S~_ab M_ba of a real 2n x 2n matrix `m` (the two parts as in
+/// [`real_projection`]), as coefficients c_d of rho^d: S~ holds S = rho^|m - l| in each
+/// part and nothing between them.
+fn real_by_lag(m: &[Vec<f64>]) -> Vec<f64> {
+    let n = m.len() / 2;
+    let mut c = vec![0.0; n];
+    for part in [0, n] {
+        for j in 0..n {
+            for k in 0..n {
+                c[j.abs_diff(k)] += m[part + k][part + j];
+            }
+        }
+    }
+    c
+}
+
+/// The rho in [0, [`MAX_CORRELATION`]] at which `expected`(rho), increasing, is `seen`.
+fn matching_correlation(seen: f64, expected: impl Fn(f64) -> f64) -> f64 {
+    let (mut lo, mut hi) = (0.0, MAX_CORRELATION);
+    if seen <= expected(lo) {
+        return lo;
+    }
+    if seen >= expected(hi) {
+        return hi;
+    }
+    for _ in 0..50 {
+        let mid = 0.5 * (lo + hi);
+        if expected(mid) < seen {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
 /// The AR(1) correlation of the scatter along a row of gauges, in their order along it,
-/// from the `residuals` of a fit of the waves `a` and `b` (module comment); NaN with
-/// fewer than [`MIN_GAUGES`] gauges, a singular fit or residuals that are not finite.
-pub fn scatter_correlation(a: &[C], b: &[C], residuals: &[C]) -> f64 {
-    Row::of(a, b).map_or(f64::NAN, |row| row.correlation(residuals))
+/// from the `residuals` of a fit that moved along the `fitted` columns, each the complex
+/// change of the model at the gauges along one real parameter (module comment): for
+/// waves `a` and `b` of fixed wavenumber [`amplitude_columns`]`(a, b)`, with a fitted k
+/// or decay rate their columns too. NaN with fewer than [`MIN_GAUGES`] gauges, a
+/// singular fit or residuals that are not finite.
+pub fn scatter_correlation(fitted: &[Vec<C>], residuals: &[C]) -> f64 {
+    let n = residuals.len();
+    let energy: f64 = residuals.iter().map(|e| e.norm_sqr()).sum();
+    if n < MIN_GAUGES || !energy.is_finite() || fitted.iter().any(|c| c.len() != n) {
+        return f64::NAN;
+    }
+    let Some(p) = real_projection(fitted) else {
+        return f64::NAN;
+    };
+    if energy <= 0.0 {
+        return 0.0;
+    }
+    let seen = residuals
+        .windows(2)
+        .map(|w| (w[0] * w[1].conj()).re)
+        .sum::<f64>()
+        / energy;
+    // P N P, N = 1/2 at (m, m+1) and (m+1, m) in each part
+    let neighbours_of = |a: usize, b: usize| -> f64 {
+        [0, n]
+            .iter()
+            .flat_map(|&part| (0..n - 1).map(move |m| part + m))
+            .map(|c| 0.5 * (p[a][c] * p[c + 1][b] + p[a][c + 1] * p[c][b]))
+            .sum()
+    };
+    let pnp: Vec<Vec<f64>> = (0..2 * n)
+        .map(|a| (0..2 * n).map(|b| neighbours_of(a, b)).collect())
+        .collect();
+    let (neighbours, trace) = (real_by_lag(&pnp), real_by_lag(&p));
+    matching_correlation(seen, |rho| {
+        at_correlation(&neighbours, rho) / at_correlation(&trace, rho)
+    })
+}
+
+/// The columns along which waves `a` and `b` of fixed wavenumber move with the real and
+/// imaginary parts of their amplitudes: a, i a, b, i b.
+pub fn amplitude_columns(a: &[C], b: &[C]) -> Vec<Vec<C>> {
+    let times_i = |v: &[C]| v.iter().map(|e| C::i() * e).collect::<Vec<C>>();
+    vec![a.to_vec(), times_i(a), b.to_vec(), times_i(b)]
 }
 
 /// The factor f by which scatter correlated as `rho`^|m - l| widens the standard error
@@ -190,16 +283,16 @@ pub fn correlated_error_factor(a: &[C], b: &[C], i: C, r: C, rho: f64) -> f64 {
 }
 
 /// The error of K_r from the fit Z = `i` a + `r` b to the amplitudes `z` of a row's
-/// gauges in their order along it, with the scatter's correlation read from the fit's
+/// gauges in their order along it, which moved along the `fitted` columns
+/// ([`scatter_correlation`]), with the scatter's correlation read from the fit's
 /// residuals: `independent` (the independent error) widened by
 /// [`correlated_error_factor`] at [`scatter_correlation`]'s rho.
 pub fn correlated_kr_error(
-    a: &[C],
-    b: &[C],
-    i: C,
-    r: C,
+    (a, b): (&[C], &[C]),
+    (i, r): (C, C),
     z: &[C],
     independent: f64,
+    fitted: &[Vec<C>],
 ) -> CorrelatedError {
     let residuals: Vec<C> = (0..z.len()).map(|m| z[m] - i * a[m] - r * b[m]).collect();
     let Some(row) = Row::of(a, b) else {
@@ -208,7 +301,7 @@ pub fn correlated_kr_error(
             se: independent,
         };
     };
-    let correlation = row.correlation(&residuals);
+    let correlation = scatter_correlation(fitted, &residuals);
     let se = if correlation.is_finite() && independent.is_finite() {
         independent * row.factor(i, r, correlation)
     } else {
@@ -250,7 +343,8 @@ mod tests {
                 .collect();
             let (i, r, res) = least_squares(&x, &z, k);
             let independent = kr_standard_error(&x, k, i, r, res, 4);
-            let widened = correlated_kr_error(&a, &b, i, r, &z, independent);
+            let fitted = amplitude_columns(&a, &b);
+            let widened = correlated_kr_error((&a, &b), (i, r), &z, independent, &fitted);
             kr.push(r.norm() / i.norm());
             for (s, e) in sums
                 .iter_mut()
@@ -308,13 +402,17 @@ mod tests {
         );
         assert!(correlated_error_factor(&a, &b, i, r, 0.6) > 1.2);
         let z: Vec<C> = a.iter().map(|v| i * v + C::new(1e-4, 0.0)).collect();
-        let short = correlated_kr_error(&a[..5], &b[..5], i, r, &z[..5], 0.01);
+        let short_fit = amplitude_columns(&a[..5], &b[..5]);
+        let short = correlated_kr_error((&a[..5], &b[..5]), (i, r), &z[..5], 0.01, &short_fit);
         assert!(short.correlation.is_nan());
         assert_eq!(short.se, 0.01);
         // a fit that was not made reads no correlation
         let nan = C::new(f64::NAN, 0.0);
-        assert!(correlated_kr_error(&a, &b, nan, nan, &z, f64::NAN)
-            .correlation
-            .is_nan());
+        let fitted = amplitude_columns(&a, &b);
+        assert!(
+            correlated_kr_error((&a, &b), (nan, nan), &z, f64::NAN, &fitted)
+                .correlation
+                .is_nan()
+        );
     }
 }

@@ -374,6 +374,7 @@ impl GaugeRows {
                     "k_over_linear": f.k_over_linear,
                     "decay": f.decay,
                     "decay_se": f.decay_se,
+                    "decay_se_correlated": f.decay_correlated.se,
                     "incident": f.incident,
                     "kr_nearest": f.kr_nearest,
                     "kr_nearest_se": f.kr_nearest_se,
