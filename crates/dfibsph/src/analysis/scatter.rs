@@ -161,7 +161,7 @@ fn real_projection(fitted: &[Vec<C>]) -> Option<Vec<Vec<f64>>> {
         })
         .collect::<Option<_>>()?;
     // G^-1 J^T, one row per parameter
-    let spread: Vec<Vec<f64>> = (0..fitted.len())
+    let pseudo_inverse: Vec<Vec<f64>> = (0..fitted.len())
         .map(|j| {
             (0..2 * n)
                 .map(|m| {
@@ -178,7 +178,7 @@ fn real_projection(fitted: &[Vec<C>]) -> Option<Vec<Vec<f64>>> {
                 (0..2 * n)
                     .map(|b| {
                         let hat: f64 = (0..fitted.len())
-                            .map(|j| part(&fitted[j], a) * spread[j][b])
+                            .map(|j| part(&fitted[j], a) * pseudo_inverse[j][b])
                             .sum();
                         if a == b {
                             1.0 - hat
