@@ -1055,7 +1055,9 @@ mod tests {
 
     /// The same for waves that decay along their directions of travel: 12 gauges over
     /// half a wavelength, K_r 0.1 at the first gauge, decay 0.008 per unit length, noise
-    /// 8 % of the incident amplitude, 4000 draws fitted at the true k and decay.
+    /// 8 % of the incident amplitude, 4000 draws fitted at the true k and decay. Fitted
+    /// with k and the decay (400 draws), the error leaves their own uncertainty out and
+    /// falls short of the spread of K_r by 5-30 %.
     #[test]
     fn the_standard_error_of_the_decaying_waves_is_the_spread_over_noisy_rows() {
         let (k, alpha, x, exact, v) = decaying_row();
@@ -1067,6 +1069,15 @@ mod tests {
         });
         assert_relative_eq!(mean, 0.1, max_relative = 0.05);
         assert_relative_eq!(predicted, spread, max_relative = 0.05);
+        // with k and the decay fitted in each draw (400 draws) the error, which leaves
+        // their own uncertainty out, falls short of K_r's spread by 5-30 %
+        let fits = fits_of_noisy_rows(&exact, (v, 0.0), 31, 400, |z| {
+            fit_decaying_waves(&x, z, k).unwrap()
+        });
+        let (_, fitted_spread) = mean_and_spread(fits.iter().map(|f| f.kr()));
+        let fitted_se = fits.iter().map(|f| f.kr_se).sum::<f64>() / fits.len() as f64;
+        let short = fitted_se / fitted_spread;
+        assert!((0.7..0.95).contains(&short), "{fitted_se} {fitted_spread}");
         // k and the decay fitted: two more parameters, a larger error
         let (i, r, res) = damped_least_squares(&x, &exact, k, alpha).unwrap();
         assert!(damped_kr_standard_error(&x, k, alpha, i, r, res + 1e-8) > 0.0);
