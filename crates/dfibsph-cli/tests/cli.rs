@@ -181,6 +181,23 @@ fn fit_line(text: &str, d_min: &str, gauges: &str) -> Vec<f64> {
         .collect()
 }
 
+/// What `gauges` with `args` prints for the shipped row of gauges at KC = 10 in the tank
+/// twice as long.
+fn gauges_of_the_kc10_double_row(args: &[&str]) -> String {
+    let row = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../docs/study/tank-check-kc10-double-row"
+    );
+    let out = dfibsph()
+        .arg("gauges")
+        .arg(row)
+        .args(args)
+        .output()
+        .unwrap();
+    assert_success(&out);
+    String::from_utf8(out.stdout).unwrap()
+}
+
 /// `gauges` on the shipped row of gauges at KC = 10 in the tank twice as long (36 a side,
 /// 3 to 150 D) gives the damped fits that docs/study/README.md quotes: from 15 D on, k
 /// 0.932 and 0.918 of linear theory's, decay rates 0.0059 and 0.0097 per D (standard
@@ -192,13 +209,7 @@ fn fit_line(text: &str, d_min: &str, gauges: &str) -> Vec<f64> {
 /// 11 and 19 times what viscosity alone takes out.
 #[test]
 fn gauges_fits_waves_that_decay_along_the_row() {
-    let row = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../docs/study/tank-check-kc10-double-row"
-    );
-    let out = dfibsph().args(["gauges", row]).output().unwrap();
-    assert_success(&out);
-    let text = String::from_utf8(out.stdout).unwrap();
+    let text = gauges_of_the_kc10_double_row(&[]);
     assert!(
         text.contains("no-slip bed): a = 0.00052 per D (0.00049 in the bed's Stokes layer, 0.00002 in the interior)"),
         "{text}"
@@ -230,16 +241,9 @@ fn gauges_fits_waves_that_decay_along_the_row() {
 /// fits with too few gauges for a standard error (four) give null, not a number.
 #[test]
 fn gauges_json_holds_what_the_tables_print() {
-    let row = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../docs/study/tank-check-kc10-double-row"
-    );
-    let table = dfibsph().args(["gauges", row]).output().unwrap();
-    assert_success(&table);
-    let text = String::from_utf8(table.stdout).unwrap();
-    let out = dfibsph().args(["gauges", row, "--json"]).output().unwrap();
-    assert_success(&out);
-    let json: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let text = gauges_of_the_kc10_double_row(&[]);
+    let json: serde_json::Value =
+        serde_json::from_str(&gauges_of_the_kc10_double_row(&["--json"])).unwrap();
     let laminar = json["laminar_decay"]["total"].as_f64().unwrap();
     assert!((laminar - 0.00052).abs() < 5e-6, "{laminar}");
     let tables: Vec<&str> = text.split("with a decay in space").skip(1).collect();
