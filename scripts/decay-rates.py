@@ -10,14 +10,19 @@ the rate's standard error with the gauges' scatter independent, and that error w
 for scatter correlated along the row. Over all the sides given it then prints, with
 either error, the inverse-variance weighted mean rate, its standard error, and chi^2 of
 the sides about it with its degrees of freedom (sides - 1): a chi^2 near the degrees of
-freedom says the sides agree with one rate within their errors. The binary is $DFIBSPH_BIN, or `dfibsph` on
-the PATH.
+freedom says the sides agree with one rate within their errors. The binary is
+$DFIBSPH_BIN, or `dfibsph` on the PATH.
 """
 import json
 import math
 import os
 import subprocess
 import sys
+
+
+def nan_for_null(value):
+    """A JSON number, NaN for null (a value the fit could not give)."""
+    return math.nan if value is None else value
 
 
 def side_rates(run, d_min):
@@ -34,8 +39,7 @@ def side_rates(run, d_min):
         for fit in fits["decaying"]:
             if abs(fit["d_min"] - d_min) < 0.05:
                 se, widened = fit["decay_se"], fit["decay_se_correlated"]
-                nan_for_none = lambda v: math.nan if v is None else v
-                rates.append((side, fit["decay"], nan_for_none(se), nan_for_none(widened)))
+                rates.append((side, fit["decay"], nan_for_null(se), nan_for_null(widened)))
     if not rates:
         sys.exit(f"{run}: no fit with a decay from d_min {d_min} D")
     return rates

@@ -504,26 +504,22 @@ pub fn damped_decay_standard_error(
     {
         return f64::NAN;
     }
-    let columns = decay_jacobian(x, k, alpha, i, r);
+    let columns = wave_jacobian(x, k, alpha, (i, r), 6);
     let gram = real_gram(&columns, |m, l| if m == l { 1.0 } else { 0.0 });
     let weighted = real_gram(&columns, |m, l| rho.powi(m.abs_diff(l) as i32));
-    let mut unit_alpha = vec![C::new(0.0, 0.0); 6];
-    unit_alpha[5] = C::new(1.0, 0.0);
-    let Some(g) = solve_complex(gram.clone(), unit_alpha) else {
+    let Some(inverse) = real_inverse(gram) else {
         return f64::NAN;
     };
+    let g = &inverse[5];
     let g_w_g: f64 = (0..6)
         .flat_map(|j| (0..6).map(move |l| (j, l)))
-        .map(|(j, l)| g[j].re * weighted[j][l].re * g[l].re)
+        .map(|(j, l)| g[j] * weighted[j][l].re * g[l])
         .sum();
-    let mut fitted_share = 0.0;
-    for l in 0..6 {
-        let column = weighted.iter().map(|row| row[l]).collect();
-        let Some(solved) = solve_complex(gram.clone(), column) else {
-            return f64::NAN;
-        };
-        fitted_share += solved[l].re;
-    }
+    // tr(G^-1 W)
+    let fitted_share: f64 = (0..6)
+        .flat_map(|j| (0..6).map(move |l| (j, l)))
+        .map(|(j, l)| inverse[j][l] * weighted[l][j].re)
+        .sum();
     let left = 2.0 * n as f64 - fitted_share;
     if left <= 0.0 {
         return f64::NAN;
@@ -542,13 +538,6 @@ pub fn wave_jacobian(
     (i, r): (C, C),
     parameters: usize,
 ) -> Vec<Vec<C>> {
-    let mut columns = decay_jacobian(x, k, alpha, i, r).to_vec();
-    columns.truncate(parameters);
-    columns
-}
-
-/// The six columns of [`wave_jacobian`].
-fn decay_jacobian(x: &[f64], k: f64, alpha: f64, i: C, r: C) -> [Vec<C>; 6] {
     let (a, b) = decaying_columns(x, k, alpha);
     let along_x: Vec<C> = x
         .iter()
@@ -557,13 +546,15 @@ fn decay_jacobian(x: &[f64], k: f64, alpha: f64, i: C, r: C) -> [Vec<C>; 6] {
         .collect();
     let times_i = |v: &[C]| v.iter().map(|e| C::i() * e).collect::<Vec<C>>();
     let (ia, ib, i_along_x) = (times_i(&a), times_i(&b), times_i(&along_x));
-    [a, ia, b, ib, i_along_x, along_x]
+    let mut columns = vec![a, ia, b, ib, i_along_x, along_x];
+    columns.truncate(parameters);
+    columns
 }
 
 /// sum_ml s(m, l) Re(conj(c_j,m) c_l,l) for each pair of `columns` (a real matrix, kept
-/// complex for [`solve_complex`]).
-fn real_gram(columns: &[Vec<C>; 6], s: impl Fn(usize, usize) -> f64) -> Vec<Vec<C>> {
-    let n = columns[0].len();
+/// complex for [`solve_complex`]); with s the identity, J^T J of the columns' real form.
+pub(crate) fn real_gram(columns: &[Vec<C>], s: impl Fn(usize, usize) -> f64) -> Vec<Vec<C>> {
+    let n = columns.first().map_or(0, Vec::len);
     let pair = |cj: &[C], cl: &[C]| -> f64 {
         (0..n)
             .flat_map(|m| (0..n).map(move |l| (m, l)))
@@ -576,9 +567,24 @@ fn real_gram(columns: &[Vec<C>; 6], s: impl Fn(usize, usize) -> f64) -> Vec<Vec<
         .collect()
 }
 
+/// The inverse of a real symmetric matrix held complex (as [`real_gram`] gives it), row
+/// j its j-th column; None where it is singular.
+pub(crate) fn real_inverse(gram: Vec<Vec<C>>) -> Option<Vec<Vec<f64>>> {
+    let p = gram.len();
+    (0..p)
+        .map(|j| {
+            let unit = (0..p)
+                .map(|l| C::new(if l == j { 1.0 } else { 0.0 }, 0.0))
+                .collect();
+            let column = solve_complex(gram.clone(), unit)?;
+            Some(column.iter().map(|v| v.re).collect())
+        })
+        .collect()
+}
+
 /// x with a x = b, by Gaussian elimination with partial pivoting; None where a pivot
 /// vanishes against the matrix's scale (a singular system).
-pub(crate) fn solve_complex(mut a: Vec<Vec<C>>, mut b: Vec<C>) -> Option<Vec<C>> {
+fn solve_complex(mut a: Vec<Vec<C>>, mut b: Vec<C>) -> Option<Vec<C>> {
     let n = b.len();
     let scale = a.iter().flatten().map(|v| v.norm()).fold(0.0, f64::max);
     for i in 0..n {

@@ -29,7 +29,7 @@
 //! independent one, and no higher than [`MAX_CORRELATION`]; a row of fewer than
 //! [`MIN_GAUGES`] gauges cannot tell it and keeps the independent error.
 
-use super::reflection::{kr_gradient, solve_complex, NormalMatrix};
+use super::reflection::{kr_gradient, real_gram, real_inverse, NormalMatrix};
 use realfft::num_complex::Complex64 as C;
 
 /// The fewest gauges from which the correlation is read.
@@ -58,34 +58,6 @@ impl CorrelatedError {
     };
 }
 
-/// The projection P = 1 - A N^-1 A^H off the columns `a` and `b` (row-major n x n).
-fn projection(a: &[C], b: &[C], normal: &NormalMatrix) -> Vec<Vec<C>> {
-    let n = a.len();
-    (0..n)
-        .map(|m| {
-            let [p, q] = normal.solve([a[m].conj(), b[m].conj()]);
-            (0..n)
-                .map(|l| {
-                    let hat = a[l] * p + b[l] * q;
-                    C::new(if m == l { 1.0 } else { 0.0 }, 0.0) - hat.conj()
-                })
-                .collect()
-        })
-        .collect()
-}
-
-/// The real parts of `entry(j, k)` summed over each lag d = |j - k|: with them
-/// sum_{jk} S_jk Re entry(j, k) = sum_d c_d rho^d for S = rho^|j - k|.
-fn by_lag(n: usize, entry: impl Fn(usize, usize) -> C) -> Vec<f64> {
-    let mut c = vec![0.0; n];
-    for j in 0..n {
-        for k in 0..n {
-            c[j.abs_diff(k)] += entry(j, k).re;
-        }
-    }
-    c
-}
-
 /// sum_d c_d rho^d.
 fn at_correlation(c: &[f64], rho: f64) -> f64 {
     c.iter().rev().fold(0.0, |acc, v| acc * rho + v)
@@ -106,8 +78,8 @@ impl<'a> Row<'a> {
         if normal.is_singular() {
             return None;
         }
-        let projection = projection(a, b, &normal);
-        let trace = by_lag(a.len(), |j, k| projection[k][j]);
+        // tr(P S) by lag, in real form (twice the complex one: the factor is a ratio)
+        let trace = real_by_lag(&real_projection(&amplitude_columns(a, b))?);
         Some(Self {
             a,
             b,
@@ -145,30 +117,13 @@ impl<'a> Row<'a> {
 fn real_projection(fitted: &[Vec<C>]) -> Option<Vec<Vec<f64>>> {
     let n = fitted.first()?.len();
     let part = |c: &[C], row: usize| if row < n { c[row].re } else { c[row - n].im };
-    let gram: Vec<Vec<C>> = fitted
-        .iter()
-        .map(|cj| {
-            let g = |cl: &Vec<C>| (0..2 * n).map(|m| part(cj, m) * part(cl, m)).sum();
-            fitted.iter().map(|cl| C::new(g(cl), 0.0)).collect()
-        })
-        .collect();
-    let inverse: Vec<Vec<C>> = (0..fitted.len())
-        .map(|j| {
-            let unit = (0..fitted.len())
-                .map(|l| C::new(if l == j { 1.0 } else { 0.0 }, 0.0))
-                .collect();
-            solve_complex(gram.clone(), unit)
-        })
-        .collect::<Option<_>>()?;
+    let inverse = real_inverse(real_gram(fitted, |m, l| if m == l { 1.0 } else { 0.0 }))?;
     // G^-1 J^T, one row per parameter
-    let pseudo_inverse: Vec<Vec<f64>> = (0..fitted.len())
-        .map(|j| {
+    let pseudo_inverse: Vec<Vec<f64>> = inverse
+        .iter()
+        .map(|row| {
             (0..2 * n)
-                .map(|m| {
-                    (0..fitted.len())
-                        .map(|l| inverse[l][j].re * part(&fitted[l], m))
-                        .sum()
-                })
+                .map(|m| row.iter().zip(fitted).map(|(g, c)| g * part(c, m)).sum())
                 .collect()
         })
         .collect();
