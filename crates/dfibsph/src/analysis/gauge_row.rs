@@ -140,8 +140,7 @@ pub fn fit_row(mut gauges: Vec<RowGauge>, k_lin: f64, k_bound: Option<f64>) -> R
             let se = kr_standard_error(&x, k, fi, fr, fres, 5);
             let (incident, reflected) = decaying_columns(&x, k, 0.0);
             let fitted = wave_jacobian(&x, k, 0.0, (fi, fr), 5);
-            let correlated =
-                correlated_kr_error((&incident, &reflected), (fi, fr), &z, se, &fitted);
+            let correlated = correlated_kr_error((&incident, &reflected), (fi, fr), &z, &fitted);
             FreeFit {
                 d_min: gauges[first].distance,
                 gauges: z.len(),

@@ -233,85 +233,80 @@ pub fn least_squares(x: &[f64], z: &[C], k: f64) -> (C, C, f64) {
 pub const MIN_SCATTER_DOF: f64 = 3.0;
 
 /// The standard error of K_r = |R| / |I| from [`least_squares`] at wavenumber `k` over
-/// gauges at `x`, with incident and reflected amplitudes `i`, `r` and its `residual`:
-/// [`kr_standard_error_of_waves`] for the waves e^{-ikx} and e^{ikx}, where it reads
+/// gauges at `x`, with incident and reflected amplitudes `i`, `r` and its `residual`,
+/// `parameters` real parameters fitted (4 for I and R, 5 with k fitted too):
+/// [`kr_error`] for the waves e^{-ikx} and e^{ikx} ([`wave_jacobian`]), the fitted k's
+/// own uncertainty included. With k fixed it reads
 ///   Var K_r = sigma^2 / (2 det |I|^2) [n (1 + K_r^2) + 2 K_r Re(conj S e^{-i arg(R/I)})],
-/// S = sum_m e^{2ik x_m}, det = n^2 - |S|^2. The uncertainty of a fitted k is not in it.
+/// S = sum_m e^{2ik x_m}, det = n^2 - |S|^2, sigma^2 = 2 residual / (2n - 4).
 pub fn kr_standard_error(x: &[f64], k: f64, i: C, r: C, residual: f64, parameters: usize) -> f64 {
     if !k.is_finite() {
         return f64::NAN;
     }
-    let (incident, reflected) = decaying_columns(x, k, 0.0);
-    kr_standard_error_of_waves(&incident, &reflected, i, r, residual, parameters)
+    let columns = wave_jacobian(x, k, 0.0, (i, r), parameters);
+    kr_error(&columns, (i, r), residual, 0.0)
 }
 
-/// The standard error of K_r = |R| / |I| for a fit Z_m = I a_m + R b_m of the waves'
-/// values `incident` (a_m) and `reflected` (b_m) at the gauges, with the fitted `i`, `r`
-/// and `residual`. The gauges' scatter about the fit is taken as independent noise of
-/// one variance at every gauge, sigma^2 = 2 residual / (2n - p) for a complex amplitude
-/// (n gauges, p real parameters fitted: 4 for I and R, one more for each of k and a
-/// decay rate fitted). The noise moves (I, R) by a vector of covariance sigma^2 N^-1,
-/// N the normal matrix [[sum |a|^2, sum conj(a) b], [sum conj(b) a, sum |b|^2]], and K_r
-/// to first order by Re(u^H (dI, dR)), u = (-K_r e^{i arg I}, e^{i arg R}) / |I|, so
-///   Var K_r = sigma^2 / 2 u^H N^-1 u.
-/// NaN where fewer than [`MIN_SCATTER_DOF`] degrees of freedom are left to measure the
-/// scatter (two gauges, or three with k fitted) or the system is singular.
-pub fn kr_standard_error_of_waves(
-    incident: &[C],
-    reflected: &[C],
-    i: C,
-    r: C,
-    residual: f64,
-    parameters: usize,
-) -> f64 {
-    let dof = 2.0 * incident.len() as f64 - parameters as f64;
-    let normal = NormalMatrix::of(incident, reflected);
-    if dof < MIN_SCATTER_DOF || normal.is_singular() || i.norm() == 0.0 || !i.is_finite() {
+/// The standard error of K_r = |R| / |I| of a fit of waves Z_m = I a_m + R b_m whose
+/// model moves along the real `columns` ([`wave_jacobian`]: a, i a, b, i b, then the
+/// columns of a fitted k and decay rate), with the fitted `i`, `r` and `residual`, for
+/// scatter correlated as `rho`^|m - l| ([`fitted_standard_error`]). K_r moves to first
+/// order by Re(u^H (dI, dR)), u = (-K_r e^{i arg I}, e^{i arg R}) / |I|, so its gradient
+/// over the real parameters is (Re u_I, Im u_I, Re u_R, Im u_R, 0, ...): K_r at x = 0
+/// does not move with k or the decay, but its error does, through their covariance with
+/// the amplitudes. NaN for a vanishing or unfitted I.
+pub fn kr_error(columns: &[Vec<C>], (i, r): (C, C), residual: f64, rho: f64) -> f64 {
+    if i.norm() == 0.0 || !i.is_finite() || !r.is_finite() || columns.len() < 4 {
         return f64::NAN;
     }
-    let sigma2 = 2.0 * residual / dof;
-    (0.5 * sigma2 * normal.inverse_quadratic(kr_gradient(i, r)))
-        .max(0.0)
-        .sqrt()
+    let u = kr_gradient(i, r);
+    let mut gradient = vec![u[0].re, u[0].im, u[1].re, u[1].im];
+    gradient.resize(columns.len(), 0.0);
+    fitted_standard_error(columns, &gradient, residual, rho)
 }
 
-/// The normal matrix N = [[sum |a|^2, sum conj(a) b], [sum conj(b) a, sum |b|^2]] of a
-/// fit of two waves whose values at the gauges are the columns a and b.
-pub(crate) struct NormalMatrix {
-    n11: f64,
-    n12: C,
-    n22: f64,
-    det: f64,
-}
-
-impl NormalMatrix {
-    pub(crate) fn of(a: &[C], b: &[C]) -> Self {
-        let n11: f64 = a.iter().map(|v| v.norm_sqr()).sum();
-        let n22: f64 = b.iter().map(|v| v.norm_sqr()).sum();
-        let n12: C = a.iter().zip(b).map(|(p, q)| p.conj() * q).sum();
-        let det = n11 * n22 - n12.norm_sqr();
-        Self { n11, n12, n22, det }
+/// The standard error of a quantity q of a least-squares fit of complex gauge amplitudes
+/// whose model moves along the real `columns` c_j (the complex change of the model at
+/// the n gauges along each real parameter), with q's `gradient` over those parameters
+/// and the fit's `residual`, for scatter correlated as `rho`^|m - l| along the row
+/// (AR(1), [`super::scatter`]; `rho` = 0 for independent scatter). To first order
+/// (Gauss-Newton) the fitted parameters move by G^-1 J^T eps, G_jl = sum_m
+/// Re(conj(c_j,m) c_l,m); with complex scatter of covariance sigma^2 S, S_ml =
+/// rho^|m - l| (each real part sigma^2 / 2 S),
+///   Var q = sigma^2 / 2 h^T W h,  h = G^-1 grad q,  W_jl = sum_ml S_ml Re(conj(c_j,m) c_l,l),
+/// with sigma^2 / 2 = residual / (2n - tr(G^-1 W)), the expected residual's share of
+/// the scatter. At rho = 0, W = G and this is s^2 grad^T G^-1 grad with
+/// s^2 = residual / (2n - p), p the parameters. NaN where fewer than
+/// [`MIN_SCATTER_DOF`] degrees of freedom are left, G is singular or an input is not
+/// finite.
+pub fn fitted_standard_error(columns: &[Vec<C>], gradient: &[f64], residual: f64, rho: f64) -> f64 {
+    let (n, p) = (columns.first().map_or(0, Vec::len), columns.len());
+    let finite = residual.is_finite()
+        && rho.is_finite()
+        && gradient.iter().all(|g| g.is_finite())
+        && columns.iter().flatten().all(|c| c.is_finite());
+    if 2.0 * n as f64 - (p as f64) < MIN_SCATTER_DOF || gradient.len() != p || !finite {
+        return f64::NAN;
     }
-
-    /// Whether the two columns are too near parallel to be told apart.
-    pub(crate) fn is_singular(&self) -> bool {
-        self.det <= 1e-12 * self.n11 * self.n22
+    let gram = real_gram(columns, |m, l| if m == l { 1.0 } else { 0.0 });
+    let weighted = real_gram(columns, |m, l| rho.powi(m.abs_diff(l) as i32));
+    let Some(inverse) = real_inverse(gram) else {
+        return f64::NAN;
+    };
+    let h: Vec<f64> = (0..p)
+        .map(|j| (0..p).map(|l| inverse[l][j] * gradient[l]).sum())
+        .collect();
+    let pairs = || (0..p).flat_map(|j| (0..p).map(move |l| (j, l)));
+    let h_w_h: f64 = pairs().map(|(j, l)| h[j] * weighted[j][l].re * h[l]).sum();
+    // tr(G^-1 W)
+    let fitted_share: f64 = pairs()
+        .map(|(j, l)| inverse[j][l] * weighted[l][j].re)
+        .sum();
+    let left = 2.0 * n as f64 - fitted_share;
+    if left <= 0.0 {
+        return f64::NAN;
     }
-
-    /// N^-1 v.
-    pub(crate) fn solve(&self, v: [C; 2]) -> [C; 2] {
-        [
-            (self.n22 * v[0] - self.n12 * v[1]) / self.det,
-            (self.n11 * v[1] - self.n12.conj() * v[0]) / self.det,
-        ]
-    }
-
-    /// u^H N^-1 u (real: N is Hermitian).
-    pub(crate) fn inverse_quadratic(&self, u: [C; 2]) -> f64 {
-        (self.n22 * u[0].norm_sqr() + self.n11 * u[1].norm_sqr()
-            - 2.0 * (u[0].conj() * self.n12 * u[1]).re)
-            / self.det
-    }
+    (residual / left * h_w_h).max(0.0).sqrt()
 }
 
 /// The gradient u = (-K_r e^{i arg I}, e^{i arg R}) / |I| of K_r = |R| / |I| over (I, R):
@@ -464,31 +459,33 @@ pub fn fit_damped_wave(x: &[f64], z: &[C], k_lin: f64) -> Option<(f64, f64)> {
 }
 
 /// The standard error of K_r = |R / I| at x = 0 of [`damped_least_squares`]'s fit at
-/// (`k`, `alpha`) over gauges at `x` ([`kr_standard_error_of_waves`], with k and the
-/// decay rate fitted: six parameters). The uncertainty of the fitted k and alpha is not
-/// in it.
-pub fn damped_kr_standard_error(x: &[f64], k: f64, alpha: f64, i: C, r: C, residual: f64) -> f64 {
+/// (`k`, `alpha`) over gauges at `x` with amplitudes `i`, `r` and `residual`, k and the
+/// decay rate fitted (six parameters, their own uncertainty included: [`kr_error`]),
+/// for scatter correlated as `rho`^|m - l| (0 for independent scatter).
+pub fn damped_kr_standard_error(
+    x: &[f64],
+    k: f64,
+    alpha: f64,
+    (i, r): (C, C),
+    residual: f64,
+    rho: f64,
+) -> f64 {
     if !(k.is_finite() && alpha.is_finite()) {
         return f64::NAN;
     }
-    let (incident, reflected) = decaying_columns(x, k, alpha);
-    kr_standard_error_of_waves(&incident, &reflected, i, r, residual, 6)
+    kr_error(
+        &wave_jacobian(x, k, alpha, (i, r), 6),
+        (i, r),
+        residual,
+        rho,
+    )
 }
 
 /// The standard error of the decay rate alpha of [`damped_least_squares`]'s fit at
 /// (`k`, `alpha`) with amplitudes `i`, `r` and `residual`, all six real parameters (I, R,
 /// k, alpha) taken as fitted, for gauge scatter correlated as `rho`^|m - l| along the
-/// row (AR(1), [`super::scatter`]; `rho` = 0 for independent scatter). The model
-/// Z_m = I A_m + R B_m, A_m = e^{-(alpha + ik) x_m}, B_m = e^{(alpha + ik) x_m}, moves with
-/// them along the columns c_j: A, iA, B, iB, i x (R B - I A) (over k) and x (R B - I A)
-/// (over alpha). To first order (Gauss-Newton) the fitted parameters move by
-/// G^-1 J^T eps, G_jl = sum_m Re(conj(c_j,m) c_l,m), and with complex scatter of
-/// covariance sigma^2 S, S_ml = rho^|m - l| (each real part sigma^2 / 2 S),
-///   Var alpha = sigma^2 / 2 g^T W g,  g = G^-1 e_alpha,  W_jl = sum_ml S_ml Re(conj(c_j,m) c_l,l),
-/// with sigma^2 / 2 = residual / (2n - tr(G^-1 W)), the expected residual's share of
-/// the scatter. At rho = 0, W = G and this is s^2 [G^-1]_alpha,alpha with
-/// s^2 = residual / (2n - 6). NaN where fewer than [`MIN_SCATTER_DOF`] degrees of freedom
-/// are left or G is singular.
+/// row ([`fitted_standard_error`] with the gradient e_alpha; `rho` = 0 for independent
+/// scatter).
 pub fn damped_decay_standard_error(
     x: &[f64],
     k: f64,
@@ -497,34 +494,11 @@ pub fn damped_decay_standard_error(
     residual: f64,
     rho: f64,
 ) -> f64 {
-    let n = x.len();
-    let dof = 2.0 * n as f64 - 6.0;
-    if dof < MIN_SCATTER_DOF
-        || !(k.is_finite() && alpha.is_finite() && residual.is_finite() && rho.is_finite())
-    {
+    if !(k.is_finite() && alpha.is_finite()) {
         return f64::NAN;
     }
     let columns = wave_jacobian(x, k, alpha, (i, r), 6);
-    let gram = real_gram(&columns, |m, l| if m == l { 1.0 } else { 0.0 });
-    let weighted = real_gram(&columns, |m, l| rho.powi(m.abs_diff(l) as i32));
-    let Some(inverse) = real_inverse(gram) else {
-        return f64::NAN;
-    };
-    let g = &inverse[5];
-    let g_w_g: f64 = (0..6)
-        .flat_map(|j| (0..6).map(move |l| (j, l)))
-        .map(|(j, l)| g[j] * weighted[j][l].re * g[l])
-        .sum();
-    // tr(G^-1 W)
-    let fitted_share: f64 = (0..6)
-        .flat_map(|j| (0..6).map(move |l| (j, l)))
-        .map(|(j, l)| inverse[j][l] * weighted[l][j].re)
-        .sum();
-    let left = 2.0 * n as f64 - fitted_share;
-    if left <= 0.0 {
-        return f64::NAN;
-    }
-    (residual / left * g_w_g).max(0.0).sqrt()
+    fitted_standard_error(&columns, &[0.0, 0.0, 0.0, 0.0, 0.0, 1.0], residual, rho)
 }
 
 /// The columns along which the model I A + R B, A_m = e^{-(alpha + ik) x_m},
@@ -722,7 +696,7 @@ fn component(
     let kr_correlated = chosen.map_or(CorrelatedError::UNREAD, |(k, (i, r, _))| {
         let (incident, reflected) = decaying_columns(x, k, 0.0);
         let fitted = wave_jacobian(x, k, 0.0, (i, r), parameters);
-        correlated_kr_error((&incident, &reflected), (i, r), z, se, &fitted)
+        correlated_kr_error((&incident, &reflected), (i, r), z, &fitted)
     });
     let valid = k.is_some_and(|k| well_conditioned(conditioning(x, k)));
     let decaying = (x.len() >= 4 && !bound && valid)
@@ -798,12 +772,12 @@ impl DecayingFit {
 pub fn fit_decaying_waves(x: &[f64], z: &[C], k_lin: f64) -> Option<DecayingFit> {
     let (k, alpha) = fit_damped_wave(x, z, k_lin)?;
     let (incident, reflected, residual) = damped_least_squares(x, z, k, alpha)?;
-    let kr_se = damped_kr_standard_error(x, k, alpha, incident, reflected, residual);
     let waves = (incident, reflected);
+    let kr_se = damped_kr_standard_error(x, k, alpha, waves, residual, 0.0);
     let alpha_se = damped_decay_standard_error(x, k, alpha, waves, residual, 0.0);
     let (a, b) = decaying_columns(x, k, alpha);
     let fitted = wave_jacobian(x, k, alpha, waves, 6);
-    let correlated = correlated_kr_error((&a, &b), waves, z, kr_se, &fitted);
+    let correlated = correlated_kr_error((&a, &b), waves, z, &fitted);
     let rho = correlated.correlation;
     let alpha_correlated = CorrelatedError {
         correlation: rho,
@@ -1020,8 +994,9 @@ mod tests {
         assert!(kr_standard_error(&quarter, k, i0, r0, 1e-6, 5).is_finite());
     }
 
-    /// The general form of the error, for the constant-amplitude waves, is the closed
-    /// form of [`kr_standard_error`]'s comment at uneven gauges (S != 0).
+    /// The general form of the error, for the constant-amplitude waves at a fixed k, is
+    /// the closed form of [`kr_standard_error`]'s comment at uneven gauges (S != 0); with
+    /// k fitted too it is larger, by more than the one degree of freedom fewer.
     #[test]
     fn the_standard_error_of_the_two_waves_is_its_closed_form() {
         let k = TAU / 71.3;
@@ -1032,15 +1007,17 @@ mod tests {
         let n = x.len() as f64;
         let s: C = x.iter().map(|&xm| C::from_polar(1.0, 2.0 * k * xm)).sum();
         let det = n * n - s.norm_sqr();
-        let (kr, sigma2) = (r.norm() / i.norm(), 2.0 * res / (2.0 * n - 5.0));
+        let (kr, sigma2) = (r.norm() / i.norm(), 2.0 * res / (2.0 * n - 4.0));
         let cross = (s.conj() * C::from_polar(1.0, -(r / i).arg())).re;
         let want =
             (sigma2 / (2.0 * det * i.norm_sqr()) * (n * (1.0 + kr * kr) + 2.0 * kr * cross)).sqrt();
         assert_relative_eq!(
-            kr_standard_error(&x, k, i, r, res, 5),
+            kr_standard_error(&x, k, i, r, res, 4),
             want,
             max_relative = 1e-12
         );
+        let fewer_dof = want * ((2.0 * n - 4.0) / (2.0 * n - 5.0)).sqrt();
+        assert!(kr_standard_error(&x, k, i, r, res, 5) > 1.001 * fewer_dof);
     }
 
     /// The row of the tests of decaying waves: k and decay rate, 12 gauges over half a
@@ -1062,32 +1039,79 @@ mod tests {
     /// The same for waves that decay along their directions of travel: 12 gauges over
     /// half a wavelength, K_r 0.1 at the first gauge, decay 0.008 per unit length, noise
     /// 8 % of the incident amplitude, 4000 draws fitted at the true k and decay. Fitted
-    /// with k and the decay (400 draws), the error leaves their own uncertainty out and
-    /// falls short of the spread of K_r by 5-30 %.
+    /// with k and the decay in each of 1000 draws, the error with their uncertainty
+    /// taken in ([`damped_kr_standard_error`]) is the spread of K_r to the draws'
+    /// sampling error (about 2-3 %); the error of the amplitudes alone at the fitted k
+    /// and decay, which leaves it out, falls short of it by over 10 %.
     #[test]
     fn the_standard_error_of_the_decaying_waves_is_the_spread_over_noisy_rows() {
         let (k, alpha, x, exact, v) = decaying_row();
-        let (incident, reflected) = decaying_columns(&x, k, alpha);
         let (mean, spread, predicted) = noisy_rows(&exact, v, 11, 4000, |z| {
             let (i, r, res) = damped_least_squares(&x, z, k, alpha).unwrap();
-            let se = kr_standard_error_of_waves(&incident, &reflected, i, r, res, 4);
-            (r.norm() / i.norm(), se)
+            let columns = wave_jacobian(&x, k, alpha, (i, r), 4);
+            (r.norm() / i.norm(), kr_error(&columns, (i, r), res, 0.0))
         });
         assert_relative_eq!(mean, 0.1, max_relative = 0.05);
         assert_relative_eq!(predicted, spread, max_relative = 0.05);
-        // with k and the decay fitted in each draw (400 draws) the error, which leaves
-        // their own uncertainty out, falls short of K_r's spread by 5-30 %
-        let fits = fits_of_noisy_rows(&exact, (v, 0.0), 31, 400, |z| {
-            fit_decaying_waves(&x, z, k).unwrap()
+        let fits = fits_of_noisy_rows(&exact, (v, 0.0), 31, 1000, |z| {
+            let f = fit_decaying_waves(&x, z, k).unwrap();
+            let amplitudes = wave_jacobian(&x, f.k, f.alpha, (f.incident, f.reflected), 4);
+            let amplitudes_only = kr_error(&amplitudes, (f.incident, f.reflected), f.residual, 0.0);
+            (f, amplitudes_only)
         });
-        let (_, fitted_spread) = mean_and_spread(fits.iter().map(|f| f.kr()));
-        let fitted_se = fits.iter().map(|f| f.kr_se).sum::<f64>() / fits.len() as f64;
-        let short = fitted_se / fitted_spread;
-        assert!((0.7..0.95).contains(&short), "{fitted_se} {fitted_spread}");
-        // k and the decay fitted: two more parameters, a larger error
+        let (_, fitted_spread) = mean_and_spread(fits.iter().map(|f| f.0.kr()));
+        let mean_of = |e: &dyn Fn(&(DecayingFit, f64)) -> f64| {
+            fits.iter().map(e).sum::<f64>() / fits.len() as f64
+        };
+        let fitted_se = mean_of(&|f| f.0.kr_se);
+        let amplitudes_only = mean_of(&|f| f.1);
+        assert_relative_eq!(fitted_se, fitted_spread, max_relative = 0.08);
+        assert!(
+            amplitudes_only < 0.9 * fitted_spread,
+            "{amplitudes_only} {fitted_spread}"
+        );
         let (i, r, res) = damped_least_squares(&x, &exact, k, alpha).unwrap();
-        assert!(damped_kr_standard_error(&x, k, alpha, i, r, res + 1e-8) > 0.0);
-        assert!(damped_kr_standard_error(&x[..3], k, alpha, i, r, 1e-8).is_nan());
+        assert!(damped_kr_standard_error(&x, k, alpha, (i, r), res + 1e-8, 0.0) > 0.0);
+        assert!(damped_kr_standard_error(&x[..3], k, alpha, (i, r), 1e-8, 0.0).is_nan());
+    }
+
+    /// Over a quarter wavelength (12 gauges, the span of the study file's rows at KC =
+    /// 3), k and the decay fitted in each of 300 draws, decay 0.008 per unit length: with
+    /// the noise 2 % of the incident amplitude and K_r 0.03 the error is the spread of
+    /// K_r to 10 %; with 8 % and K_r 0.1 it lies above the spread, by up to 35 % (the
+    /// fit keeps the decay rate at 0 or more, which narrows the spread of the fitted
+    /// parameters below their first-order covariance), and the error of the amplitudes
+    /// alone falls short of it by a third or more.
+    #[test]
+    fn over_a_quarter_wavelength_the_decaying_waves_error_is_the_spread_or_above() {
+        let (k, alpha) = (TAU / 71.3, 0.008);
+        let x: Vec<f64> = (0..12).map(|m| 71.3 / 44.0 * m as f64).collect();
+        let (incident, reflected) = decaying_columns(&x, k, alpha);
+        let over_spread = |noise: f64, kr: f64, seed: u64| {
+            let (i0, r0) = (C::from_polar(0.02, -0.6), C::from_polar(0.02 * kr, 2.4));
+            let exact: Vec<C> = incident
+                .iter()
+                .zip(&reflected)
+                .map(|(a, b)| i0 * a + r0 * b)
+                .collect();
+            let v = (noise * 0.02f64).powi(2);
+            let fits = fits_of_noisy_rows(&exact, (v, 0.0), seed, 300, |z| {
+                let f = fit_decaying_waves(&x, z, k).unwrap();
+                let amplitudes = wave_jacobian(&x, f.k, f.alpha, (f.incident, f.reflected), 4);
+                let alone = kr_error(&amplitudes, (f.incident, f.reflected), f.residual, 0.0);
+                (f.kr(), f.kr_se, alone)
+            });
+            let (_, spread) = mean_and_spread(fits.iter().map(|f| f.0));
+            let mean = |e: fn(&(f64, f64, f64)) -> f64| {
+                fits.iter().map(e).sum::<f64>() / fits.len() as f64 / spread
+            };
+            (mean(|f| f.1), mean(|f| f.2))
+        };
+        let (resolved, _) = over_spread(0.02, 0.03, 41);
+        assert_relative_eq!(resolved, 1.0, max_relative = 0.1);
+        let (loose, alone) = over_spread(0.08, 0.1, 43);
+        assert!((1.0..1.35).contains(&loose), "{loose}");
+        assert!(alone < 0.67, "{alone}");
     }
 
     /// The standard error of the fitted decay rate is the spread of the decay rates that
@@ -1118,9 +1142,9 @@ mod tests {
     /// read averaging within 0.1 of 0.6. But one row of 12 reads rho loosely (about one
     /// in six 0.1 or less, over one in five 0.9 or more), so one row's widened error is
     /// uncertain by a factor of about 2, and the errors' mean lies above the spread.
-    /// K_r's errors at the nearest gauge leave the fitted k's and decay's own uncertainty
-    /// out ([`damped_kr_standard_error`]): there the independent error is under half the
-    /// spread of K_r, and the widened one's median short of it by up to 30 %.
+    /// K_r's errors at the nearest gauge ([`damped_kr_standard_error`]) do the same: the
+    /// independent one falls short of the spread of K_r, the one at the true rho is that
+    /// spread, and so is the widened one's median.
     #[test]
     fn the_decay_rates_error_with_correlated_scatter_is_the_spread_of_fitted_rates() {
         let (k_lin, alpha, x, exact, v) = decaying_row();
@@ -1128,7 +1152,8 @@ mod tests {
             let f = fit_decaying_waves(&x, z, k_lin).unwrap();
             let waves = (f.incident, f.reflected);
             let at_true_rho = damped_decay_standard_error(&x, f.k, f.alpha, waves, f.residual, 0.6);
-            (f, at_true_rho)
+            let kr_at_true_rho = damped_kr_standard_error(&x, f.k, f.alpha, waves, f.residual, 0.6);
+            (f, at_true_rho, kr_at_true_rho)
         });
         let median = |mut v: Vec<f64>| {
             v.sort_by(f64::total_cmp);
@@ -1161,16 +1186,14 @@ mod tests {
         assert!(low > 1.0 / 6.0 - 0.02 && high > 0.2, "{low} {high}");
         let (_, kr_spread) = mean_and_spread(fits.iter().map(|f| f.0.kr()));
         let kr_independent = mean_of(fits.iter().map(|f| f.0.kr_se).collect());
+        let kr_at_true_rho = mean_of(fits.iter().map(|f| f.2).collect());
         let kr_widened = median(fits.iter().map(|f| f.0.correlated.se).collect());
-        // K_r's errors leave the fitted k's and decay's own uncertainty out: both short
         assert!(
-            kr_independent < 0.5 * kr_spread,
+            kr_independent < 0.6 * kr_spread,
             "{kr_independent} {kr_spread}"
         );
-        assert!(
-            kr_widened > 0.7 * kr_spread && kr_widened < kr_spread,
-            "{kr_widened} {kr_spread}"
-        );
+        assert_relative_eq!(kr_at_true_rho, kr_spread, max_relative = 0.1);
+        assert_relative_eq!(kr_widened, kr_spread, max_relative = 0.12);
         // at rho = 0 the correlated form is the independent one
         let (i, r, res) = damped_least_squares(&x, &exact, k_lin, alpha).unwrap();
         let res = res + 1e-8;

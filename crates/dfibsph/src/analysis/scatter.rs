@@ -18,18 +18,18 @@
 //!   residuals' expected neighbour ratio E[sum_m Re(e_m conj e_{m+1})] / E[sum_m |e_m|^2]
 //!   = tr(P N P S) / tr(P S) (N the neighbour pairs, 1/2 at (m, m+1) and (m+1, m) in each
 //!   part) equals their own.
-//! - **The widened error** ([`correlated_error_factor`]): the amplitudes then scatter
-//!   with covariance sigma^2 N^-1 A^H S A N^-1 (N = A^H A), sigma^2 estimated from
-//!   E sum |e|^2 = sigma^2 tr(P S); K_r's variance u^H Cov u / 2 (u its gradient, as in
-//!   [`super::reflection::kr_standard_error_of_waves`]) is widened over the independent
-//!   one by f^2 = [u^H N^-1 A^H S A N^-1 u / tr(P S)] / [u^H N^-1 u / tr P], which is 1
-//!   at rho = 0.
+//! - **The widened error** ([`correlated_kr_error`]): the fitted parameters then
+//!   scatter with covariance (sigma^2 / 2) G^-1 W G^-1 (G = J^T J, W = J^T S J in real
+//!   form), sigma^2 estimated from E sum |e|^2 = (sigma^2 / 2) tr(P S) in real form, and
+//!   K_r's variance is its gradient's quadratic form in that covariance
+//!   ([`super::reflection::fitted_standard_error`]); at rho = 0 it is the independent
+//!   error.
 //!
 //! The correlation is read no lower than 0, so the widened error is never below the
 //! independent one, and no higher than [`MAX_CORRELATION`]; a row of fewer than
 //! [`MIN_GAUGES`] gauges cannot tell it and keeps the independent error.
 
-use super::reflection::{kr_gradient, real_gram, real_inverse, NormalMatrix};
+use super::reflection::{kr_error, real_gram, real_inverse};
 use realfft::num_complex::Complex64 as C;
 
 /// The fewest gauges from which the correlation is read.
@@ -45,8 +45,8 @@ pub struct CorrelatedError {
     /// The fitted AR(1) correlation of neighbouring gauges' scatter (NaN where a row is
     /// too short to read it).
     pub correlation: f64,
-    /// The independent error widened by [`correlated_error_factor`] (the independent
-    /// error itself where the correlation is not read).
+    /// The error of K_r for scatter of that correlation (the independent error where
+    /// the correlation is not read).
     pub se: f64,
 }
 
@@ -61,54 +61,6 @@ impl CorrelatedError {
 /// sum_d c_d rho^d.
 fn at_correlation(c: &[f64], rho: f64) -> f64 {
     c.iter().rev().fold(0.0, |acc, v| acc * rho + v)
-}
-
-/// A fit's two waves at a row's gauges, with what the factor needs: the normal matrix
-/// and tr(P S) by lag.
-struct Row<'a> {
-    a: &'a [C],
-    b: &'a [C],
-    normal: NormalMatrix,
-    trace: Vec<f64>,
-}
-
-impl<'a> Row<'a> {
-    fn of(a: &'a [C], b: &'a [C]) -> Option<Self> {
-        let normal = NormalMatrix::of(a, b);
-        if normal.is_singular() {
-            return None;
-        }
-        // tr(P S) by lag, in real form (twice the complex one: the factor is a ratio)
-        let trace = real_by_lag(&real_projection(&amplitude_columns(a, b))?);
-        Some(Self {
-            a,
-            b,
-            normal,
-            trace,
-        })
-    }
-
-    /// [`correlated_error_factor`] for the fitted amplitudes `i`, `r` at `rho`.
-    fn factor(&self, i: C, r: C, rho: f64) -> f64 {
-        let (a, b, n) = (self.a, self.b, self.a.len());
-        let s = |m: usize, l: usize| rho.powi(m.abs_diff(l) as i32);
-        // A^H S A
-        let quad = |p: &[C], q: &[C]| -> C {
-            (0..n)
-                .flat_map(|m| (0..n).map(move |l| (m, l)))
-                .map(|(m, l)| p[m].conj() * s(m, l) * q[l])
-                .sum()
-        };
-        let (w11, w12, w22) = (quad(a, a).re, quad(a, b), quad(b, b).re);
-        let u = kr_gradient(i, r);
-        let v = self.normal.solve(u);
-        let correlated =
-            w11 * v[0].norm_sqr() + w22 * v[1].norm_sqr() + 2.0 * (v[0].conj() * w12 * v[1]).re;
-        let independent = self.normal.inverse_quadratic(u);
-        let trace = &self.trace;
-        let ratio = (correlated / at_correlation(trace, rho)) / (independent / trace[0]);
-        ratio.max(0.0).sqrt()
-    }
 }
 
 /// The real projection P = 1 - J (J^T J)^-1 J^T (2n x 2n, the real parts of the n gauges
@@ -230,39 +182,30 @@ pub fn amplitude_columns(a: &[C], b: &[C]) -> Vec<Vec<C>> {
     vec![a.to_vec(), times_i(a), b.to_vec(), times_i(b)]
 }
 
-/// The factor f by which scatter correlated as `rho`^|m - l| widens the standard error
-/// of K_r = |r / i| over the independent one, for the fitted amplitudes `i`, `r` of the
-/// waves `a`, `b` (module comment); NaN for a singular fit.
-pub fn correlated_error_factor(a: &[C], b: &[C], i: C, r: C, rho: f64) -> f64 {
-    Row::of(a, b).map_or(f64::NAN, |row| row.factor(i, r, rho))
-}
-
 /// The error of K_r from the fit Z = `i` a + `r` b to the amplitudes `z` of a row's
-/// gauges in their order along it, which moved along the `fitted` columns
-/// ([`scatter_correlation`]), with the scatter's correlation read from the fit's
-/// residuals: `independent` (the independent error) widened by
-/// [`correlated_error_factor`] at [`scatter_correlation`]'s rho.
+/// gauges in their order along it, which moved along the `fitted` columns (the
+/// [`super::reflection::wave_jacobian`] of the fit, or [`amplitude_columns`]`(a, b)`
+/// for fixed waves), with the scatter's correlation read from the fit's residuals
+/// ([`scatter_correlation`]): [`kr_error`] at that rho, or at 0 (the independent error)
+/// where the row is too short to read it.
 pub fn correlated_kr_error(
     (a, b): (&[C], &[C]),
     (i, r): (C, C),
     z: &[C],
-    independent: f64,
     fitted: &[Vec<C>],
 ) -> CorrelatedError {
     let residuals: Vec<C> = (0..z.len()).map(|m| z[m] - i * a[m] - r * b[m]).collect();
-    let Some(row) = Row::of(a, b) else {
-        return CorrelatedError {
-            correlation: f64::NAN,
-            se: independent,
-        };
-    };
+    let residual: f64 = residuals.iter().map(|e| e.norm_sqr()).sum();
     let correlation = scatter_correlation(fitted, &residuals);
-    let se = if correlation.is_finite() && independent.is_finite() {
-        independent * row.factor(i, r, correlation)
+    let rho = if correlation.is_finite() {
+        correlation
     } else {
-        independent
+        0.0
     };
-    CorrelatedError { correlation, se }
+    CorrelatedError {
+        correlation,
+        se: kr_error(fitted, (i, r), residual, rho),
+    }
 }
 
 #[cfg(test)]
@@ -299,7 +242,7 @@ mod tests {
             let (i, r, res) = least_squares(&x, &z, k);
             let independent = kr_standard_error(&x, k, i, r, res, 4);
             let fitted = amplitude_columns(&a, &b);
-            let widened = correlated_kr_error((&a, &b), (i, r), &z, independent, &fitted);
+            let widened = correlated_kr_error((&a, &b), (i, r), &z, &fitted);
             kr.push(r.norm() / i.norm());
             for (s, e) in sums
                 .iter_mut()
@@ -340,8 +283,8 @@ mod tests {
         assert!(rho < 0.08, "{rho}");
     }
 
-    /// The factor is 1 exactly without correlation; a row of fewer than six gauges keeps
-    /// the independent error and reads no correlation.
+    /// The error at rho = 0 is the independent one exactly and grows with rho; a row of
+    /// fewer than six gauges keeps the independent error and reads no correlation.
     #[test]
     fn no_correlation_leaves_the_error_as_it_is() {
         let k = TAU / 47.0;
@@ -350,24 +293,31 @@ mod tests {
             .collect();
         let b: Vec<C> = a.iter().map(|v| v.conj()).collect();
         let (i, r) = (C::from_polar(0.02, 0.1), C::from_polar(0.001, 1.3));
+        let x: Vec<f64> = (0..9).map(|m| 2.1 * m as f64).collect();
+        let fitted = amplitude_columns(&a, &b);
+        let independent = kr_standard_error(&x, k, i, r, 1e-6, 4);
         assert_relative_eq!(
-            correlated_error_factor(&a, &b, i, r, 0.0),
-            1.0,
-            epsilon = 1e-12
+            kr_error(&fitted, (i, r), 1e-6, 0.0),
+            independent,
+            max_relative = 1e-12
         );
-        assert!(correlated_error_factor(&a, &b, i, r, 0.6) > 1.2);
+        assert!(kr_error(&fitted, (i, r), 1e-6, 0.6) > 1.2 * independent);
         let z: Vec<C> = a.iter().map(|v| i * v + C::new(1e-4, 0.0)).collect();
         let short_fit = amplitude_columns(&a[..5], &b[..5]);
-        let short = correlated_kr_error((&a[..5], &b[..5]), (i, r), &z[..5], 0.01, &short_fit);
+        let short = correlated_kr_error((&a[..5], &b[..5]), (i, r), &z[..5], &short_fit);
+        let residual: f64 = (0..5)
+            .map(|m| (z[m] - i * a[m] - r * b[m]).norm_sqr())
+            .sum();
         assert!(short.correlation.is_nan());
-        assert_eq!(short.se, 0.01);
+        assert_relative_eq!(
+            short.se,
+            kr_standard_error(&x[..5], k, i, r, residual, 4),
+            max_relative = 1e-9
+        );
         // a fit that was not made reads no correlation
         let nan = C::new(f64::NAN, 0.0);
-        let fitted = amplitude_columns(&a, &b);
-        assert!(
-            correlated_kr_error((&a, &b), (nan, nan), &z, f64::NAN, &fitted)
-                .correlation
-                .is_nan()
-        );
+        assert!(correlated_kr_error((&a, &b), (nan, nan), &z, &fitted)
+            .correlation
+            .is_nan());
     }
 }

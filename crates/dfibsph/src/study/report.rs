@@ -378,7 +378,7 @@ fn measured_reflection(rows: &[CaseRow]) -> String {
          components up to {BAND_MAX_F_OVER_F0} f0 that are not bound. **Target: K_r <= {} %** on each side. \
          With three gauges or more, K_r at f0 carries its standard error (`± se`) from the \
          gauges' scatter about the fitted waves, taken as independent from gauge to gauge \
-         (the fitted k's own uncertainty is not in it). \
+         (to first order in the fit, the fitted k's own uncertainty included, and with the decay fitted the decay's). \
          With four gauges or more, \"decaying\" fits the two waves at f0 with a decay rate \
          in space as well, I e^-(a+ik)x + R e^(a+ik)x (x from the inner gauge; \"decay a\" per \
          unit length), and gives K_r at the inner gauge with its standard error: a wave \
