@@ -240,9 +240,6 @@ pub const MIN_SCATTER_DOF: f64 = 3.0;
 ///   Var K_r = sigma^2 / (2 det |I|^2) [n (1 + K_r^2) + 2 K_r Re(conj S e^{-i arg(R/I)})],
 /// S = sum_m e^{2ik x_m}, det = n^2 - |S|^2, sigma^2 = 2 residual / (2n - 4).
 pub fn kr_standard_error(x: &[f64], k: f64, i: C, r: C, residual: f64, parameters: usize) -> f64 {
-    if !k.is_finite() {
-        return f64::NAN;
-    }
     let columns = wave_jacobian(x, k, 0.0, (i, r), parameters);
     kr_error(&columns, (i, r), residual, 0.0)
 }
@@ -277,8 +274,8 @@ pub fn kr_error(columns: &[Vec<C>], (i, r): (C, C), residual: f64, rho: f64) -> 
 /// with sigma^2 / 2 = residual / (2n - tr(G^-1 W)), the expected residual's share of
 /// the scatter. At rho = 0, W = G and this is s^2 grad^T G^-1 grad with
 /// s^2 = residual / (2n - p), p the parameters. NaN where fewer than
-/// [`MIN_SCATTER_DOF`] degrees of freedom are left, G is singular or an input is not
-/// finite.
+/// [`MIN_SCATTER_DOF`] degrees of freedom are left, G is singular or an input (a column
+/// of an unfitted k or decay rate among them) is not finite.
 pub fn fitted_standard_error(columns: &[Vec<C>], gradient: &[f64], residual: f64, rho: f64) -> f64 {
     let (n, p) = (columns.first().map_or(0, Vec::len), columns.len());
     let finite = residual.is_finite()
@@ -470,15 +467,8 @@ pub fn damped_kr_standard_error(
     residual: f64,
     rho: f64,
 ) -> f64 {
-    if !(k.is_finite() && alpha.is_finite()) {
-        return f64::NAN;
-    }
-    kr_error(
-        &wave_jacobian(x, k, alpha, (i, r), 6),
-        (i, r),
-        residual,
-        rho,
-    )
+    let columns = wave_jacobian(x, k, alpha, (i, r), 6);
+    kr_error(&columns, (i, r), residual, rho)
 }
 
 /// The standard error of the decay rate alpha of [`damped_least_squares`]'s fit at
@@ -494,9 +484,6 @@ pub fn damped_decay_standard_error(
     residual: f64,
     rho: f64,
 ) -> f64 {
-    if !(k.is_finite() && alpha.is_finite()) {
-        return f64::NAN;
-    }
     let columns = wave_jacobian(x, k, alpha, (i, r), 6);
     fitted_standard_error(&columns, &[0.0, 0.0, 0.0, 0.0, 0.0, 1.0], residual, rho)
 }

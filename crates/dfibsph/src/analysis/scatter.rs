@@ -25,8 +25,9 @@
 //!   ([`super::reflection::fitted_standard_error`]); at rho = 0 it is the independent
 //!   error.
 //!
-//! The correlation is read no lower than 0, so the widened error is never below the
-//! independent one, and no higher than [`MAX_CORRELATION`]; a row of fewer than
+//! The correlation is read no lower than 0 (scatter that alternates from gauge to gauge
+//! would narrow the error below the independent one), and no higher than
+//! [`MAX_CORRELATION`]; a row of fewer than
 //! [`MIN_GAUGES`] gauges cannot tell it and keeps the independent error.
 
 use super::reflection::{kr_error, real_gram, real_inverse};
