@@ -286,7 +286,12 @@ pub fn fitted_standard_error(columns: &[Vec<C>], gradient: &[f64], residual: f64
         return f64::NAN;
     }
     let gram = real_gram(columns, |m, l| if m == l { 1.0 } else { 0.0 });
-    let weighted = real_gram(columns, |m, l| rho.powi(m.abs_diff(l) as i32));
+    // S is the identity at rho = 0, so W is G
+    let weighted = if rho == 0.0 {
+        gram.clone()
+    } else {
+        real_gram(columns, |m, l| rho.powi(m.abs_diff(l) as i32))
+    };
     let Some(inverse) = real_inverse(gram) else {
         return f64::NAN;
     };
