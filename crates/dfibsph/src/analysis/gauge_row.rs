@@ -22,10 +22,10 @@
 //! from the body, so the "incident" wave is the one the body radiates.
 
 use super::reflection::{
-    decaying_columns, fit_decaying_waves, fit_wavenumber, fit_wavenumber_beside, fit_waves,
-    kr_standard_error, least_squares, wave_jacobian, DecayingFit,
+    fit_decaying_waves, fit_wavenumber, fit_wavenumber_beside, fit_waves, least_squares,
+    waves_kr_errors, DecayingFit,
 };
-use super::scatter::{correlated_kr_error, CorrelatedError};
+use super::scatter::CorrelatedError;
 use realfft::num_complex::Complex64 as C;
 
 /// One gauge of a row: its distance from the body and its complex amplitude a - i b at
@@ -83,7 +83,7 @@ pub struct DampedFit {
     pub k_over_linear: f64,
     /// The amplitude's decay rate per unit length, alpha.
     pub decay: f64,
-    /// The standard error of `decay` ([`super::reflection::damped_decay_standard_error`];
+    /// The standard error of `decay` ([`super::reflection::damped_covariance`];
     /// NaN with four gauges, which leave too little).
     pub decay_se: f64,
     /// That error with the scatter's correlation along the row taken in (the
@@ -93,7 +93,7 @@ pub struct DampedFit {
     pub kr_nearest: f64,
     pub kr_farthest: f64,
     /// The standard error of `kr_nearest` from the scatter about the fit
-    /// ([`super::reflection::damped_kr_standard_error`]; NaN with four gauges, which leave
+    /// ([`super::reflection::damped_covariance`]; NaN with four gauges, which leave
     /// too little).
     pub kr_nearest_se: f64,
     /// That error with the scatter's correlation along the row taken in.
@@ -137,10 +137,7 @@ pub fn fit_row(mut gauges: Vec<RowGauge>, k_lin: f64, k_bound: Option<f64>) -> R
             let fitted = fit_wavenumber(&x, &z, k_lin).map(|k| (k, least_squares(&x, &z, k)));
             let (k, (fi, fr, fres)) =
                 fitted.unwrap_or((f64::NAN, (C::default(), C::default(), f64::NAN)));
-            let se = kr_standard_error(&x, k, fi, fr, fres, 5);
-            let (incident, reflected) = decaying_columns(&x, k, 0.0);
-            let fitted = wave_jacobian(&x, k, 0.0, (fi, fr), 5);
-            let correlated = correlated_kr_error((&incident, &reflected), (fi, fr), &z, &fitted);
+            let (se, correlated) = waves_kr_errors(&x, &z, k, (fi, fr, fres), 5);
             FreeFit {
                 d_min: gauges[first].distance,
                 gauges: z.len(),

@@ -51,7 +51,7 @@
 //! record that is exactly a sum of such waves are recovered exactly.
 
 use super::first_harmonic;
-use super::scatter::{correlated_kr_error, CorrelatedError};
+use super::scatter::{correlated_covariance, correlated_kr_error, CorrelatedError};
 use super::waves::LinearWave;
 use realfft::num_complex::Complex64 as C;
 use std::f64::consts::TAU;
@@ -108,7 +108,7 @@ pub struct Component {
     /// K_r at the first gauge of the two waves decaying along their directions of
     /// travel, I e^{-(alpha + ik) x} + R e^{(alpha + ik) x} with k and alpha fitted
     /// ([`fit_damped_wave`]), and that K_r's standard error
-    /// ([`damped_kr_standard_error`]; NaN with four gauges). A wave that loses energy as
+    /// ([`damped_covariance`]; NaN with four gauges). A wave that loses energy as
     /// it travels, with nothing reflected, reads K_r = 0 here, where the waves of
     /// constant amplitude read a reflection (the fit bends a standing pattern to the
     /// fall of the amplitude). NaN otherwise.
@@ -244,71 +244,137 @@ pub fn kr_standard_error(x: &[f64], k: f64, i: C, r: C, residual: f64, parameter
     kr_error(&columns, (i, r), residual, 0.0)
 }
 
+/// The standard errors of K_r = |R| / |I| of [`least_squares`]'s waves at wavenumber `k`
+/// over gauges at `x` with amplitudes `z`, fitted as (I, R, residual), `parameters`
+/// real parameters fitted (4 for I and R, 5 with k fitted too): for independent
+/// scatter ([`kr_standard_error`]) and with the scatter's correlation along the row read
+/// from the residuals ([`correlated_kr_error`]).
+pub fn waves_kr_errors(
+    x: &[f64],
+    z: &[C],
+    k: f64,
+    (i, r, residual): (C, C, f64),
+    parameters: usize,
+) -> (f64, CorrelatedError) {
+    let fitted = wave_jacobian(x, k, 0.0, (i, r), parameters);
+    let independent = kr_error(&fitted, (i, r), residual, 0.0);
+    let (a, b) = decaying_columns(x, k, 0.0);
+    (
+        independent,
+        correlated_kr_error((&a, &b), (i, r), z, &fitted),
+    )
+}
+
 /// The standard error of K_r = |R| / |I| of a fit of waves Z_m = I a_m + R b_m whose
 /// model moves along the real `columns` ([`wave_jacobian`]: a, i a, b, i b, then the
 /// columns of a fitted k and decay rate), with the fitted `i`, `r` and `residual`, for
-/// scatter correlated as `rho`^|m - l| ([`fitted_standard_error`]). K_r moves to first
+/// scatter correlated as `rho`^|m - l| ([`FitCovariance`]). K_r moves to first
 /// order by Re(u^H (dI, dR)), u = (-K_r e^{i arg I}, e^{i arg R}) / |I|, so its gradient
 /// over the real parameters is (Re u_I, Im u_I, Re u_R, Im u_R, 0, ...): K_r at x = 0
 /// does not move with k or the decay, but its error does, through their covariance with
 /// the amplitudes. NaN for a vanishing or unfitted I.
 pub fn kr_error(columns: &[Vec<C>], (i, r): (C, C), residual: f64, rho: f64) -> f64 {
-    if i.norm() == 0.0 || !i.is_finite() || !r.is_finite() || columns.len() < 4 {
-        return f64::NAN;
-    }
-    let u = kr_gradient(i, r);
-    let mut gradient = vec![u[0].re, u[0].im, u[1].re, u[1].im];
-    gradient.resize(columns.len(), 0.0);
-    fitted_standard_error(columns, &gradient, residual, rho)
+    FitCovariance::new(columns, residual, rho).map_or(f64::NAN, |c| c.kr_standard_error(i, r))
 }
 
-/// The standard error of a quantity q of a least-squares fit of complex gauge amplitudes
-/// whose model moves along the real `columns` c_j (the complex change of the model at
-/// the n gauges along each real parameter), with q's `gradient` over those parameters
-/// and the fit's `residual`, for scatter correlated as `rho`^|m - l| along the row
-/// (AR(1), [`super::scatter`]; `rho` = 0 for independent scatter). To first order
-/// (Gauss-Newton) the fitted parameters move by G^-1 J^T eps, G_jl = sum_m
+/// The first-order (Gauss-Newton) covariance of the real parameters of a least-squares
+/// fit of complex gauge amplitudes whose model moves along the real columns c_j (the
+/// complex change of the model at the n gauges along each real parameter), for scatter
+/// correlated as rho^|m - l| along the row (AR(1), [`super::scatter`]; rho = 0 for
+/// independent scatter). The fitted parameters move by G^-1 J^T eps, G_jl = sum_m
 /// Re(conj(c_j,m) c_l,m); with complex scatter of covariance sigma^2 S, S_ml =
-/// rho^|m - l| (each real part sigma^2 / 2 S),
+/// rho^|m - l| (each real part sigma^2 / 2 S), a quantity q of the fit with gradient
+/// grad q over the parameters has
 ///   Var q = sigma^2 / 2 h^T W h,  h = G^-1 grad q,  W_jl = sum_ml S_ml Re(conj(c_j,m) c_l,l),
 /// with sigma^2 / 2 = residual / (2n - tr(G^-1 W)), the expected residual's share of
 /// the scatter. At rho = 0, W = G and this is s^2 grad^T G^-1 grad with
-/// s^2 = residual / (2n - p), p the parameters. NaN where fewer than
-/// [`MIN_SCATTER_DOF`] degrees of freedom are left, G is singular or an input (a column
-/// of an unfitted k or decay rate among them) is not finite.
-pub fn fitted_standard_error(columns: &[Vec<C>], gradient: &[f64], residual: f64, rho: f64) -> f64 {
-    let (n, p) = (columns.first().map_or(0, Vec::len), columns.len());
-    let finite = residual.is_finite()
-        && rho.is_finite()
-        && gradient.iter().all(|g| g.is_finite())
-        && columns.iter().flatten().all(|c| c.is_finite());
-    if 2.0 * n as f64 - (p as f64) < MIN_SCATTER_DOF || gradient.len() != p || !finite {
-        return f64::NAN;
+/// s^2 = residual / (2n - p), p the parameters. One covariance gives the error of every
+/// quantity of its fit.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FitCovariance {
+    /// G^-1, row j its j-th column.
+    inverse: Vec<Vec<f64>>,
+    /// W (real, held complex as [`real_gram`] gives it).
+    weighted: Vec<Vec<C>>,
+    /// sigma^2 / 2.
+    scatter: f64,
+}
+
+impl FitCovariance {
+    /// The covariance of the fit that moved along `columns` and left `residual`, for
+    /// scatter correlated as `rho`^|m - l|. None where fewer than [`MIN_SCATTER_DOF`]
+    /// degrees of freedom are left, G is singular or an input (a column of an unfitted
+    /// k or decay rate among them) is not finite.
+    pub fn new(columns: &[Vec<C>], residual: f64, rho: f64) -> Option<Self> {
+        let (n, p) = (columns.first().map_or(0, Vec::len), columns.len());
+        let finite = residual.is_finite()
+            && rho.is_finite()
+            && columns.iter().flatten().all(|c| c.is_finite());
+        if 2.0 * n as f64 - (p as f64) < MIN_SCATTER_DOF || !finite {
+            return None;
+        }
+        let gram = real_gram(columns, |m, l| if m == l { 1.0 } else { 0.0 });
+        // S is the identity at rho = 0, so W is G
+        let weighted = if rho == 0.0 {
+            gram.clone()
+        } else {
+            real_gram(columns, |m, l| rho.powi(m.abs_diff(l) as i32))
+        };
+        let inverse = real_inverse(gram)?;
+        // tr(G^-1 W)
+        let fitted_share: f64 = Self::pairs(p)
+            .map(|(j, l)| inverse[j][l] * weighted[l][j].re)
+            .sum();
+        let left = 2.0 * n as f64 - fitted_share;
+        (left > 0.0).then(|| Self {
+            inverse,
+            weighted,
+            scatter: residual / left,
+        })
     }
-    let gram = real_gram(columns, |m, l| if m == l { 1.0 } else { 0.0 });
-    // S is the identity at rho = 0, so W is G
-    let weighted = if rho == 0.0 {
-        gram.clone()
-    } else {
-        real_gram(columns, |m, l| rho.powi(m.abs_diff(l) as i32))
-    };
-    let Some(inverse) = real_inverse(gram) else {
-        return f64::NAN;
-    };
-    let h: Vec<f64> = (0..p)
-        .map(|j| (0..p).map(|l| inverse[l][j] * gradient[l]).sum())
-        .collect();
-    let pairs = || (0..p).flat_map(|j| (0..p).map(move |l| (j, l)));
-    let h_w_h: f64 = pairs().map(|(j, l)| h[j] * weighted[j][l].re * h[l]).sum();
-    // tr(G^-1 W)
-    let fitted_share: f64 = pairs()
-        .map(|(j, l)| inverse[j][l] * weighted[l][j].re)
-        .sum();
-    let left = 2.0 * n as f64 - fitted_share;
-    if left <= 0.0 {
-        return f64::NAN;
+
+    fn pairs(p: usize) -> impl Iterator<Item = (usize, usize)> {
+        (0..p).flat_map(move |j| (0..p).map(move |l| (j, l)))
     }
-    (residual / left * h_w_h).max(0.0).sqrt()
+
+    /// The standard error of the quantity whose `gradient` over the fit's real
+    /// parameters is given; NaN for a gradient of the wrong length or not finite.
+    pub fn standard_error(&self, gradient: &[f64]) -> f64 {
+        let p = self.inverse.len();
+        if gradient.len() != p || !gradient.iter().all(|g| g.is_finite()) {
+            return f64::NAN;
+        }
+        let h: Vec<f64> = (0..p)
+            .map(|j| (0..p).map(|l| self.inverse[l][j] * gradient[l]).sum())
+            .collect();
+        let h_w_h: f64 = Self::pairs(p)
+            .map(|(j, l)| h[j] * self.weighted[j][l].re * h[l])
+            .sum();
+        (self.scatter * h_w_h).max(0.0).sqrt()
+    }
+
+    /// The standard error of the fit's `j`-th real parameter.
+    pub fn parameter_standard_error(&self, j: usize) -> f64 {
+        let mut gradient = vec![0.0; self.inverse.len()];
+        match gradient.get_mut(j) {
+            Some(g) => *g = 1.0,
+            None => return f64::NAN,
+        }
+        self.standard_error(&gradient)
+    }
+
+    /// The standard error of K_r = |R| / |I| for the fitted amplitudes `i` and `r`, the
+    /// fit's first four parameters their real and imaginary parts ([`kr_error`]); NaN
+    /// for a vanishing or unfitted I.
+    pub fn kr_standard_error(&self, i: C, r: C) -> f64 {
+        if i.norm() == 0.0 || !i.is_finite() || !r.is_finite() || self.inverse.len() < 4 {
+            return f64::NAN;
+        }
+        let u = kr_gradient(i, r);
+        let mut gradient = vec![u[0].re, u[0].im, u[1].re, u[1].im];
+        gradient.resize(self.inverse.len(), 0.0);
+        self.standard_error(&gradient)
+    }
 }
 
 /// The gradient u = (-K_r e^{i arg I}, e^{i arg R}) / |I| of K_r = |R| / |I| over (I, R):
@@ -460,37 +526,24 @@ pub fn fit_damped_wave(x: &[f64], z: &[C], k_lin: f64) -> Option<(f64, f64)> {
     })
 }
 
-/// The standard error of K_r = |R / I| at x = 0 of [`damped_least_squares`]'s fit at
-/// (`k`, `alpha`) over gauges at `x` with amplitudes `i`, `r` and `residual`, k and the
-/// decay rate fitted (six parameters, their own uncertainty included: [`kr_error`]),
-/// for scatter correlated as `rho`^|m - l| (0 for independent scatter).
-pub fn damped_kr_standard_error(
-    x: &[f64],
-    k: f64,
-    alpha: f64,
-    (i, r): (C, C),
-    residual: f64,
-    rho: f64,
-) -> f64 {
-    let columns = wave_jacobian(x, k, alpha, (i, r), 6);
-    kr_error(&columns, (i, r), residual, rho)
-}
+/// The index of the decay rate among [`wave_jacobian`]'s real parameters.
+pub const DECAY_PARAMETER: usize = 5;
 
-/// The standard error of the decay rate alpha of [`damped_least_squares`]'s fit at
-/// (`k`, `alpha`) with amplitudes `i`, `r` and `residual`, all six real parameters (I, R,
-/// k, alpha) taken as fitted, for gauge scatter correlated as `rho`^|m - l| along the
-/// row ([`fitted_standard_error`] with the gradient e_alpha; `rho` = 0 for independent
-/// scatter).
-pub fn damped_decay_standard_error(
+/// The covariance of the six real parameters (I, R, k, alpha: [`wave_jacobian`]) of
+/// [`damped_least_squares`]'s fit at (`k`, `alpha`) over gauges at `x` with amplitudes
+/// `i`, `r` and `residual`, for scatter correlated as `rho`^|m - l| (0 for independent
+/// scatter): K_r's error at x = 0 with k's and the decay's own uncertainty in it
+/// ([`FitCovariance::kr_standard_error`]), and the decay rate's
+/// ([`FitCovariance::parameter_standard_error`] of [`DECAY_PARAMETER`]).
+pub fn damped_covariance(
     x: &[f64],
     k: f64,
     alpha: f64,
     (i, r): (C, C),
     residual: f64,
     rho: f64,
-) -> f64 {
-    let columns = wave_jacobian(x, k, alpha, (i, r), 6);
-    fitted_standard_error(&columns, &[0.0, 0.0, 0.0, 0.0, 0.0, 1.0], residual, rho)
+) -> Option<FitCovariance> {
+    FitCovariance::new(&wave_jacobian(x, k, alpha, (i, r), 6), residual, rho)
 }
 
 /// The columns along which the model I A + R B, A_m = e^{-(alpha + ik) x_m},
@@ -682,13 +735,8 @@ fn component(
     });
     // I and R, and k where the free one was fitted
     let parameters = if x.len() > 2 && !bound { 5 } else { 4 };
-    let se = chosen.map_or(f64::NAN, |(k, (i, r, res))| {
-        kr_standard_error(x, k, i, r, res, parameters)
-    });
-    let kr_correlated = chosen.map_or(CorrelatedError::UNREAD, |(k, (i, r, _))| {
-        let (incident, reflected) = decaying_columns(x, k, 0.0);
-        let fitted = wave_jacobian(x, k, 0.0, (i, r), parameters);
-        correlated_kr_error((&incident, &reflected), (i, r), z, &fitted)
+    let (se, kr_correlated) = chosen.map_or((f64::NAN, CorrelatedError::UNREAD), |(k, fit)| {
+        waves_kr_errors(x, z, k, fit, parameters)
     });
     let valid = k.is_some_and(|k| well_conditioned(conditioning(x, k)));
     let decaying = (x.len() >= 4 && !bound && valid)
@@ -728,12 +776,12 @@ pub struct DecayingFit {
     pub incident: C,
     pub reflected: C,
     pub residual: f64,
-    /// The standard error of alpha ([`damped_decay_standard_error`]).
+    /// The standard error of alpha ([`damped_covariance`]).
     pub alpha_se: f64,
     /// That error with the scatter's correlation from gauge to gauge taken in (the
     /// correlation that [`Self::correlated`] reads).
     pub alpha_correlated: CorrelatedError,
-    /// The standard error of |R / I| at x = 0 ([`damped_kr_standard_error`]).
+    /// The standard error of |R / I| at x = 0 ([`damped_covariance`]).
     pub kr_se: f64,
     /// That error with the scatter's correlation from gauge to gauge taken in.
     pub correlated: CorrelatedError,
@@ -765,19 +813,23 @@ pub fn fit_decaying_waves(x: &[f64], z: &[C], k_lin: f64) -> Option<DecayingFit>
     let (k, alpha) = fit_damped_wave(x, z, k_lin)?;
     let (incident, reflected, residual) = damped_least_squares(x, z, k, alpha)?;
     let waves = (incident, reflected);
-    let kr_se = damped_kr_standard_error(x, k, alpha, waves, residual, 0.0);
-    let alpha_se = damped_decay_standard_error(x, k, alpha, waves, residual, 0.0);
-    let (a, b) = decaying_columns(x, k, alpha);
     let fitted = wave_jacobian(x, k, alpha, waves, 6);
-    let correlated = correlated_kr_error((&a, &b), waves, z, &fitted);
-    let rho = correlated.correlation;
+    let (a, b) = decaying_columns(x, k, alpha);
+    let (rho, at_rho) = correlated_covariance((&a, &b), waves, z, &fitted);
+    let independent = FitCovariance::new(&fitted, residual, 0.0);
+    let error = |c: &Option<FitCovariance>, q: &dyn Fn(&FitCovariance) -> f64| {
+        c.as_ref().map_or(f64::NAN, q)
+    };
+    let kr = |c: &FitCovariance| c.kr_standard_error(incident, reflected);
+    let decay = |c: &FitCovariance| c.parameter_standard_error(DECAY_PARAMETER);
+    let (kr_se, alpha_se) = (error(&independent, &kr), error(&independent, &decay));
+    let correlated = CorrelatedError {
+        correlation: rho,
+        se: error(&at_rho, &kr),
+    };
     let alpha_correlated = CorrelatedError {
         correlation: rho,
-        se: if rho.is_finite() {
-            damped_decay_standard_error(x, k, alpha, waves, residual, rho)
-        } else {
-            alpha_se
-        },
+        se: error(&at_rho, &decay),
     };
     Some(DecayingFit {
         k,
@@ -1015,6 +1067,21 @@ mod tests {
     /// The row of the tests of decaying waves: k and decay rate, 12 gauges over half a
     /// wavelength, the exact values there of waves with K_r 0.1 at the first gauge, and a
     /// noise variance of (8 % of the incident amplitude)^2.
+    /// The standard errors of K_r and of the decay rate of the damped fit at
+    /// (k, alpha) ([`damped_covariance`]), NaN where it has none.
+    fn damped_errors(
+        x: &[f64],
+        (k, alpha): (f64, f64),
+        waves: (C, C),
+        residual: f64,
+        rho: f64,
+    ) -> (f64, f64) {
+        damped_covariance(x, k, alpha, waves, residual, rho).map_or((f64::NAN, f64::NAN), |c| {
+            let kr = c.kr_standard_error(waves.0, waves.1);
+            (kr, c.parameter_standard_error(DECAY_PARAMETER))
+        })
+    }
+
     fn decaying_row() -> (f64, f64, Vec<f64>, Vec<C>, f64) {
         let (k, alpha) = (TAU / 71.3, 0.008);
         let x: Vec<f64> = (0..12).map(|m| 35.6 / 11.0 * m as f64).collect();
@@ -1032,7 +1099,7 @@ mod tests {
     /// half a wavelength, K_r 0.1 at the first gauge, decay 0.008 per unit length, noise
     /// 8 % of the incident amplitude, 4000 draws fitted at the true k and decay. Fitted
     /// with k and the decay in each of 1000 draws, the error with their uncertainty
-    /// taken in ([`damped_kr_standard_error`]) is the spread of K_r to the draws'
+    /// taken in ([`damped_covariance`]) is the spread of K_r to the draws'
     /// sampling error (about 2-3 %); the error of the amplitudes alone at the fitted k
     /// and decay, which leaves it out, falls short of it by over 10 %.
     #[test]
@@ -1063,8 +1130,10 @@ mod tests {
             "{amplitudes_only} {fitted_spread}"
         );
         let (i, r, res) = damped_least_squares(&x, &exact, k, alpha).unwrap();
-        assert!(damped_kr_standard_error(&x, k, alpha, (i, r), res + 1e-8, 0.0) > 0.0);
-        assert!(damped_kr_standard_error(&x[..3], k, alpha, (i, r), 1e-8, 0.0).is_nan());
+        assert!(damped_errors(&x, (k, alpha), (i, r), res + 1e-8, 0.0).0 > 0.0);
+        assert!(damped_errors(&x[..3], (k, alpha), (i, r), 1e-8, 0.0)
+            .0
+            .is_nan());
     }
 
     /// Over a quarter wavelength (12 gauges, the span of the study file's rows at KC =
@@ -1118,12 +1187,14 @@ mod tests {
         let (mean, spread, predicted) = noisy_rows(&exact, v, 23, 400, |z| {
             let (k, a) = fit_damped_wave(&x, z, k_lin).unwrap();
             let (i, r, res) = damped_least_squares(&x, z, k, a).unwrap();
-            (a, damped_decay_standard_error(&x, k, a, (i, r), res, 0.0))
+            (a, damped_errors(&x, (k, a), (i, r), res, 0.0).1)
         });
         assert!((mean - alpha).abs() < 0.2 * spread, "{mean} {spread}");
         assert_relative_eq!(predicted, spread, max_relative = 0.1);
         let (i, r, res) = damped_least_squares(&x, &exact, k_lin, alpha).unwrap();
-        assert!(damped_decay_standard_error(&x[..4], k_lin, alpha, (i, r), res, 0.0).is_nan());
+        assert!(damped_errors(&x[..4], (k_lin, alpha), (i, r), res, 0.0)
+            .1
+            .is_nan());
     }
 
     /// With the gauges' scatter correlated along the row (AR(1), rho 0.6), the row of the
@@ -1134,7 +1205,7 @@ mod tests {
     /// read averaging within 0.1 of 0.6. But one row of 12 reads rho loosely (about one
     /// in six 0.1 or less, over one in five 0.9 or more), so one row's widened error is
     /// uncertain by a factor of about 2, and the errors' mean lies above the spread.
-    /// K_r's errors at the nearest gauge ([`damped_kr_standard_error`]) do the same: the
+    /// K_r's errors at the nearest gauge ([`damped_covariance`]) do the same: the
     /// independent one falls short of the spread of K_r, the one at the true rho is that
     /// spread, and so is the widened one's median.
     #[test]
@@ -1143,8 +1214,8 @@ mod tests {
         let fits = fits_of_noisy_rows(&exact, (v, 0.6), 29, 400, |z| {
             let f = fit_decaying_waves(&x, z, k_lin).unwrap();
             let waves = (f.incident, f.reflected);
-            let at_true_rho = damped_decay_standard_error(&x, f.k, f.alpha, waves, f.residual, 0.6);
-            let kr_at_true_rho = damped_kr_standard_error(&x, f.k, f.alpha, waves, f.residual, 0.6);
+            let (kr_at_true_rho, at_true_rho) =
+                damped_errors(&x, (f.k, f.alpha), waves, f.residual, 0.6);
             (f, at_true_rho, kr_at_true_rho)
         });
         let median = |mut v: Vec<f64>| {
@@ -1190,8 +1261,8 @@ mod tests {
         let (i, r, res) = damped_least_squares(&x, &exact, k_lin, alpha).unwrap();
         let res = res + 1e-8;
         assert_relative_eq!(
-            damped_decay_standard_error(&x, k_lin, alpha, (i, r), res, 0.0),
-            damped_decay_standard_error(&x, k_lin, alpha, (i, r), res, 1e-12),
+            damped_errors(&x, (k_lin, alpha), (i, r), res, 0.0).1,
+            damped_errors(&x, (k_lin, alpha), (i, r), res, 1e-12).1,
             max_relative = 1e-9
         );
     }

@@ -22,7 +22,7 @@
 //!   scatter with covariance (sigma^2 / 2) G^-1 W G^-1 (G = J^T J, W = J^T S J in real
 //!   form), sigma^2 estimated from E sum |e|^2 = (sigma^2 / 2) tr(P S) in real form, and
 //!   K_r's variance is its gradient's quadratic form in that covariance
-//!   ([`super::reflection::fitted_standard_error`]); at rho = 0 it is the independent
+//!   ([`super::reflection::FitCovariance`]); at rho = 0 it is the independent
 //!   error.
 //!
 //! The correlation is read no lower than 0 (scatter that alternates from gauge to gauge
@@ -30,7 +30,7 @@
 //! [`MAX_CORRELATION`]; a row of fewer than
 //! [`MIN_GAUGES`] gauges cannot tell it and keeps the independent error.
 
-use super::reflection::{kr_error, real_gram, real_inverse};
+use super::reflection::{real_gram, real_inverse, FitCovariance};
 use realfft::num_complex::Complex64 as C;
 
 /// The fewest gauges from which the correlation is read.
@@ -183,18 +183,18 @@ pub fn amplitude_columns(a: &[C], b: &[C]) -> Vec<Vec<C>> {
     vec![a.to_vec(), times_i(a), b.to_vec(), times_i(b)]
 }
 
-/// The error of K_r from the fit Z = `i` a + `r` b to the amplitudes `z` of a row's
-/// gauges in their order along it, which moved along the `fitted` columns (the
-/// [`super::reflection::wave_jacobian`] of the fit, or [`amplitude_columns`]`(a, b)`
-/// for fixed waves), with the scatter's correlation read from the fit's residuals
-/// ([`scatter_correlation`]): [`kr_error`] at that rho, or at 0 (the independent error)
-/// where the row is too short to read it.
-pub fn correlated_kr_error(
+/// The scatter's correlation read from the residuals of the fit Z = `i` a + `r` b to the
+/// amplitudes `z` of a row's gauges in their order along it, which moved along the
+/// `fitted` columns (the [`super::reflection::wave_jacobian`] of the fit, or
+/// [`amplitude_columns`]`(a, b)` for fixed waves) ([`scatter_correlation`]; NaN where
+/// the row is too short to read it), and the fit's covariance at that rho (at 0, the
+/// independent one, where it is not read).
+pub fn correlated_covariance(
     (a, b): (&[C], &[C]),
     (i, r): (C, C),
     z: &[C],
     fitted: &[Vec<C>],
-) -> CorrelatedError {
+) -> (f64, Option<FitCovariance>) {
     let residuals: Vec<C> = (0..z.len()).map(|m| z[m] - i * a[m] - r * b[m]).collect();
     let residual: f64 = residuals.iter().map(|e| e.norm_sqr()).sum();
     let correlation = scatter_correlation(fitted, &residuals);
@@ -203,9 +203,22 @@ pub fn correlated_kr_error(
     } else {
         0.0
     };
+    (correlation, FitCovariance::new(fitted, residual, rho))
+}
+
+/// The error of K_r from the fit of [`correlated_covariance`], with the correlation
+/// read: [`FitCovariance::kr_standard_error`] at that rho, or at 0 (the independent
+/// error) where the row is too short to read it.
+pub fn correlated_kr_error(
+    (a, b): (&[C], &[C]),
+    (i, r): (C, C),
+    z: &[C],
+    fitted: &[Vec<C>],
+) -> CorrelatedError {
+    let (correlation, covariance) = correlated_covariance((a, b), (i, r), z, fitted);
     CorrelatedError {
         correlation,
-        se: kr_error(fitted, (i, r), residual, rho),
+        se: covariance.map_or(f64::NAN, |c| c.kr_standard_error(i, r)),
     }
 }
 
@@ -213,7 +226,7 @@ pub fn correlated_kr_error(
 mod tests {
     use super::*;
     use crate::analysis::complex_noise;
-    use crate::analysis::reflection::{kr_standard_error, least_squares};
+    use crate::analysis::reflection::{kr_error, kr_standard_error, least_squares};
     use approx::assert_relative_eq;
     use std::f64::consts::TAU;
 
