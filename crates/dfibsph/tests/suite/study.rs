@@ -140,14 +140,14 @@ fn paper_study_expands_to_the_paper_grid() {
         assert!((7.0 - top - c.submergence).abs() < 1e-12);
         assert_eq!(case.numerics.dx, 0.04);
         // [layout]: layers 1.5 L wide at KC = 3 and 3 L at KC = 7 and 10; 12 gauges a
-        // side from 7 D to 7 D + L/4 at KC = 3 and from 12 D to 12 D + L/2 at KC = 7 and
-        // 10, 2 D to the layer, the body in the middle; L from omega^2 = g k tanh(k h);
+        // side over half a wavelength, from 7 D to 7 D + L/2 at KC = 3 and from 12 D to
+        // 12 D + L/2 at KC = 7 and 10, 2 D to the layer, the body in the middle; L from omega^2 = g k tanh(k h);
         // at KC = 10 the liquid settles for 2 periods
         let l = LinearWave::of_period(t, 1.0 / 0.35f64.powi(2), 7.0)
             .unwrap()
             .wavelength;
         let (width, inner, spacing, settle) = if c.keulegan_carpenter == 3.0 {
-            (1.5, 7.0, 0.25, 0.0)
+            (1.5, 7.0, 0.5, 0.0)
         } else if c.keulegan_carpenter == 7.0 {
             (3.0, 12.0, 0.5, 0.0)
         } else {
@@ -200,7 +200,7 @@ fn paper_study_expands_to_the_paper_grid() {
         .iter()
         .map(|&k| s.cases[k].case.tank.length)
         .collect();
-    assert!((lengths[0] - 58.88).abs() < 0.01);
+    assert!((lengths[0] - 64.72).abs() < 0.01);
     assert!(
         (lengths[1] - 355.60).abs() < 0.01 && (lengths[2] - 527.18).abs() < 0.01,
         "{lengths:?}"
