@@ -294,8 +294,8 @@ pub fn kr_error(columns: &[Vec<C>], (i, r): (C, C), residual: f64, rho: f64) -> 
 pub struct FitCovariance {
     /// G^-1, row j its j-th column.
     inverse: Vec<Vec<f64>>,
-    /// W (real, held complex as [`real_gram`] gives it).
-    weighted: Vec<Vec<C>>,
+    /// W.
+    weighted: Vec<Vec<f64>>,
     /// sigma^2 / 2.
     scatter: f64,
 }
@@ -320,10 +320,14 @@ impl FitCovariance {
         } else {
             real_gram(columns, |m, l| rho.powi(m.abs_diff(l) as i32))
         };
+        let weighted: Vec<Vec<f64>> = weighted
+            .iter()
+            .map(|row| row.iter().map(|v| v.re).collect())
+            .collect();
         let inverse = real_inverse(gram)?;
         // tr(G^-1 W)
         let fitted_share: f64 = Self::pairs(p)
-            .map(|(j, l)| inverse[j][l] * weighted[l][j].re)
+            .map(|(j, l)| inverse[j][l] * weighted[l][j])
             .sum();
         let left = 2.0 * n as f64 - fitted_share;
         (left > 0.0).then(|| Self {
@@ -348,7 +352,7 @@ impl FitCovariance {
             .map(|j| (0..p).map(|l| self.inverse[l][j] * gradient[l]).sum())
             .collect();
         let h_w_h: f64 = Self::pairs(p)
-            .map(|(j, l)| h[j] * self.weighted[j][l].re * h[l])
+            .map(|(j, l)| h[j] * self.weighted[j][l] * h[l])
             .sum();
         (self.scatter * h_w_h).max(0.0).sqrt()
     }
@@ -374,6 +378,14 @@ impl FitCovariance {
         let mut gradient = vec![u[0].re, u[0].im, u[1].re, u[1].im];
         gradient.resize(self.inverse.len(), 0.0);
         self.standard_error(&gradient)
+    }
+
+    /// The standard errors of K_r at x = 0 and of the decay rate of a fit of decaying
+    /// waves with amplitudes `i`, `r` along [`wave_jacobian`]'s six columns
+    /// ([`damped_covariance`]).
+    pub fn decaying_errors(&self, i: C, r: C) -> (f64, f64) {
+        let decay = self.parameter_standard_error(DECAY_PARAMETER);
+        (self.kr_standard_error(i, r), decay)
     }
 }
 
@@ -816,20 +828,20 @@ pub fn fit_decaying_waves(x: &[f64], z: &[C], k_lin: f64) -> Option<DecayingFit>
     let fitted = wave_jacobian(x, k, alpha, waves, 6);
     let (a, b) = decaying_columns(x, k, alpha);
     let (rho, at_rho) = correlated_covariance((&a, &b), waves, z, &fitted);
-    let independent = FitCovariance::new(&fitted, residual, 0.0);
-    let error = |c: &Option<FitCovariance>, q: &dyn Fn(&FitCovariance) -> f64| {
-        c.as_ref().map_or(f64::NAN, q)
+    let errors = |c: Option<FitCovariance>| {
+        c.map_or((f64::NAN, f64::NAN), |c| {
+            c.decaying_errors(incident, reflected)
+        })
     };
-    let kr = |c: &FitCovariance| c.kr_standard_error(incident, reflected);
-    let decay = |c: &FitCovariance| c.parameter_standard_error(DECAY_PARAMETER);
-    let (kr_se, alpha_se) = (error(&independent, &kr), error(&independent, &decay));
+    let (kr_se, alpha_se) = errors(FitCovariance::new(&fitted, residual, 0.0));
+    let (kr_at_rho, alpha_at_rho) = errors(at_rho);
     let correlated = CorrelatedError {
         correlation: rho,
-        se: error(&at_rho, &kr),
+        se: kr_at_rho,
     };
     let alpha_correlated = CorrelatedError {
         correlation: rho,
-        se: error(&at_rho, &decay),
+        se: alpha_at_rho,
     };
     Some(DecayingFit {
         k,
@@ -1064,11 +1076,8 @@ mod tests {
         assert!(kr_standard_error(&x, k, i, r, res, 5) > 1.001 * fewer_dof);
     }
 
-    /// The row of the tests of decaying waves: k and decay rate, 12 gauges over half a
-    /// wavelength, the exact values there of waves with K_r 0.1 at the first gauge, and a
-    /// noise variance of (8 % of the incident amplitude)^2.
     /// The standard errors of K_r and of the decay rate of the damped fit at
-    /// (k, alpha) ([`damped_covariance`]), NaN where it has none.
+    /// (k, alpha) ([`FitCovariance::decaying_errors`]), NaN where it has none.
     fn damped_errors(
         x: &[f64],
         (k, alpha): (f64, f64),
@@ -1077,11 +1086,13 @@ mod tests {
         rho: f64,
     ) -> (f64, f64) {
         damped_covariance(x, k, alpha, waves, residual, rho).map_or((f64::NAN, f64::NAN), |c| {
-            let kr = c.kr_standard_error(waves.0, waves.1);
-            (kr, c.parameter_standard_error(DECAY_PARAMETER))
+            c.decaying_errors(waves.0, waves.1)
         })
     }
 
+    /// The row of the tests of decaying waves: k and decay rate, 12 gauges over half a
+    /// wavelength, the exact values there of waves with K_r 0.1 at the first gauge, and a
+    /// noise variance of (8 % of the incident amplitude)^2.
     fn decaying_row() -> (f64, f64, Vec<f64>, Vec<C>, f64) {
         let (k, alpha) = (TAU / 71.3, 0.008);
         let x: Vec<f64> = (0..12).map(|m| 35.6 / 11.0 * m as f64).collect();

@@ -141,8 +141,8 @@ fn paper_study_expands_to_the_paper_grid() {
         assert_eq!(case.numerics.dx, 0.04);
         // [layout]: layers 1.5 L wide at KC = 3 and 3 L at KC = 7 and 10; 12 gauges a
         // side over half a wavelength, from 7 D to 7 D + L/2 at KC = 3 and from 12 D to
-        // 12 D + L/2 at KC = 7 and 10, 2 D to the layer, the body in the middle; L from omega^2 = g k tanh(k h);
-        // at KC = 10 the liquid settles for 2 periods
+        // 12 D + L/2 at KC = 7 and 10, 2 D to the layer, the body in the middle; L from
+        // omega^2 = g k tanh(k h); at KC = 10 the liquid settles for 2 periods
         let l = LinearWave::of_period(t, 1.0 / 0.35f64.powi(2), 7.0)
             .unwrap()
             .wavelength;
