@@ -5,7 +5,8 @@
 
 For each whole period k of length PERIOD from t = 0, over [k PERIOD, (k + 1) PERIOD):
 the rms of `cd` and `cl` and the mean of `cl` (RUN_DIR/forces.csv, the first body), and
-with --gauge the mean of that gauge's elevation (RUN_DIR/gauges.csv). With --window,
+with --gauge that gauge's elevation (RUN_DIR/gauges.csv): its rms about 0 (the
+still-water level, as the study's eta_rms) and its mean. With --window,
 over [T0, T1] the gauge's rms about 0 (the still-water level of the case), its mean, and
 its rms about that mean. Blank lines are skipped.
 """
@@ -56,6 +57,7 @@ def main(args):
     if gauge:
         tg, eta = column(f"{run}/gauges.csv", gauge)
         each = [within(tg, eta, k * period, (k + 1) * period) for k in range(periods)]
+        lines[f"{gauge} rms"] = [rms(v) for v in each]
         lines[f"{gauge} mean"] = [sum(v) / len(v) for v in each]
     for name, values in lines.items():
         print(f"{name:>24}: " + " ".join(f"{v:+.4f}" for v in values))
