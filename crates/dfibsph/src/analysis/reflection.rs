@@ -320,11 +320,7 @@ impl FitCovariance {
         } else {
             real_gram(columns, |m, l| rho.powi(m.abs_diff(l) as i32))
         };
-        let weighted: Vec<Vec<f64>> = weighted
-            .iter()
-            .map(|row| row.iter().map(|v| v.re).collect())
-            .collect();
-        let inverse = real_inverse(gram)?;
+        let inverse = real_inverse(&gram)?;
         // tr(G^-1 W)
         let fitted_share: f64 = Self::pairs(p)
             .map(|(j, l)| inverse[j][l] * weighted[l][j])
@@ -584,7 +580,7 @@ pub fn wave_jacobian(
 
 /// sum_ml s(m, l) Re(conj(c_j,m) c_l,l) for each pair of `columns` (a real matrix, kept
 /// complex for [`solve_complex`]); with s the identity, J^T J of the columns' real form.
-pub(crate) fn real_gram(columns: &[Vec<C>], s: impl Fn(usize, usize) -> f64) -> Vec<Vec<C>> {
+pub(crate) fn real_gram(columns: &[Vec<C>], s: impl Fn(usize, usize) -> f64) -> Vec<Vec<f64>> {
     let n = columns.first().map_or(0, Vec::len);
     let pair = |cj: &[C], cl: &[C]| -> f64 {
         (0..n)
@@ -594,14 +590,18 @@ pub(crate) fn real_gram(columns: &[Vec<C>], s: impl Fn(usize, usize) -> f64) -> 
     };
     columns
         .iter()
-        .map(|cj| columns.iter().map(|cl| C::new(pair(cj, cl), 0.0)).collect())
+        .map(|cj| columns.iter().map(|cl| pair(cj, cl)).collect())
         .collect()
 }
 
-/// The inverse of a real symmetric matrix held complex (as [`real_gram`] gives it), row
-/// j its j-th column; None where it is singular.
-pub(crate) fn real_inverse(gram: Vec<Vec<C>>) -> Option<Vec<Vec<f64>>> {
+/// The inverse of a real symmetric matrix (as [`real_gram`] gives it), row j its j-th
+/// column; None where it is singular.
+pub(crate) fn real_inverse(gram: &[Vec<f64>]) -> Option<Vec<Vec<f64>>> {
     let p = gram.len();
+    let gram: Vec<Vec<C>> = gram
+        .iter()
+        .map(|row| row.iter().map(|&v| C::new(v, 0.0)).collect())
+        .collect();
     (0..p)
         .map(|j| {
             let unit = (0..p)

@@ -70,7 +70,7 @@ fn at_correlation(c: &[f64], rho: f64) -> f64 {
 fn real_projection(fitted: &[Vec<C>]) -> Option<Vec<Vec<f64>>> {
     let n = fitted.first()?.len();
     let part = |c: &[C], row: usize| if row < n { c[row].re } else { c[row - n].im };
-    let inverse = real_inverse(real_gram(fitted, |m, l| if m == l { 1.0 } else { 0.0 }))?;
+    let inverse = real_inverse(&real_gram(fitted, |m, l| if m == l { 1.0 } else { 0.0 }))?;
     // G^-1 J^T, one row per parameter
     let pseudo_inverse: Vec<Vec<f64>> = inverse
         .iter()
