@@ -73,6 +73,9 @@ enum Command {
         /// With a study file: the particle spacing of every case, as `study --dx`.
         #[arg(long)]
         dx: Option<f64>,
+        /// With a study file: KEY set to VALUE in every case, as `study --set`.
+        #[arg(long = "set", value_name = "KEY=VALUE")]
+        set: Vec<String>,
     },
     /// Figures from a finished run.
     Plot {
@@ -246,11 +249,12 @@ fn main() -> ExitCode {
             threads,
             backend,
             dx,
+            set,
         } => {
             if let Err(code) = set_threads(threads) {
                 return code;
             }
-            check(&case, backend, dx)
+            check(&case, backend, dx, &set)
         }
         Command::Plot { what } => match what {
             PlotCommand::Cycle {
@@ -538,8 +542,8 @@ pub(crate) fn format_seconds(s: f64) -> String {
 }
 
 /// `dfibsph check FILE`: a case file, or a study file (told apart by its tables), which
-/// alone takes `--dx`.
-fn check(path: &Path, backend: BackendKind, dx: Option<f64>) -> ExitCode {
+/// alone takes `--dx` and `--set`.
+fn check(path: &Path, backend: BackendKind, dx: Option<f64>, set: &[String]) -> ExitCode {
     let backend = announce(backend);
     let text = match case::read_text(path) {
         Ok(t) => t,
@@ -548,7 +552,11 @@ fn check(path: &Path, backend: BackendKind, dx: Option<f64>) -> ExitCode {
     let file = path.display().to_string();
     if dfibsph::study::is_study_text(&text) {
         let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-        return match dfibsph::study::parse(&text, &file, &dir, dx) {
+        let flags = match study_cli::study_flags(dx, set) {
+            Ok(f) => f,
+            Err(e) => return refuse(&e, false),
+        };
+        return match dfibsph::study::parse(&text, &file, &dir, &flags) {
             Ok(s) => {
                 check_study(&s, backend);
                 ExitCode::SUCCESS
@@ -558,6 +566,9 @@ fn check(path: &Path, backend: BackendKind, dx: Option<f64>) -> ExitCode {
     }
     if dx.is_some() {
         return bad_input(&"--dx: only a study file takes it; a case file sets numerics.dx");
+    }
+    if !set.is_empty() {
+        return bad_input(&"--set: only a study file takes it; a case file sets its keys itself");
     }
     let c = match case::parse(&text, &file) {
         Ok(c) => c,

@@ -249,12 +249,16 @@ pub struct Job<'a> {
     pub collect: &'a str,
 }
 
-/// The command that collects the study in `out`, run as `bin`, with the spacing the cases
-/// ran at (`--dx`), so that they are compared with the settings they ran with.
-pub fn collect_command(bin: &str, study: &Path, out: &Path, dx: Option<f64>) -> String {
-    let dx = dx.map(|d| format!(" --dx {d}")).unwrap_or_default();
+/// The command that collects the study in `out`, run as `bin`, with the options that
+/// change its cases (`--dx`, `--set`; `case_flags`, as words), so that they are compared
+/// with the settings they ran with.
+pub fn collect_command(bin: &str, study: &Path, out: &Path, case_flags: &[String]) -> String {
+    let flags: String = case_flags
+        .iter()
+        .map(|w| format!(" {}", shell_quote(w)))
+        .collect();
     format!(
-        "{} study {}{dx} --out {} --collect",
+        "{} study {}{flags} --out {} --collect",
         shell_quote(bin),
         shell_quote(&study.to_string_lossy()),
         shell_quote(&out.to_string_lossy())
@@ -466,20 +470,30 @@ mod tests {
         }
     }
 
-    /// The collect command a finished `--case` prints carries the spacing the case ran
-    /// at, so that collecting it does not compare the case with the study file's dx.
+    /// The collect command a finished `--case` prints carries the spacing and settings
+    /// the case ran with, so that collecting it does not compare the case with the study
+    /// file's own.
     #[test]
-    fn the_collect_command_keeps_the_spacing() {
+    fn the_collect_command_keeps_the_spacing_and_settings() {
         let (study, out) = (
             Path::new("cases/paper-study.toml"),
             Path::new("runs/my out"),
         );
         assert_eq!(
-            collect_command("dfibsph", study, out, Some(0.2)),
+            collect_command("dfibsph", study, out, &["--dx".into(), "0.2".into()]),
             "dfibsph study cases/paper-study.toml --dx 0.2 --out 'runs/my out' --collect"
         );
         assert_eq!(
-            collect_command("dfibsph", study, out, None),
+            collect_command(
+                "dfibsph",
+                study,
+                out,
+                &["--set".into(), "output.format=\"vtk xml\"".into()]
+            ),
+            "dfibsph study cases/paper-study.toml --set 'output.format=\"vtk xml\"' --out 'runs/my out' --collect"
+        );
+        assert_eq!(
+            collect_command("dfibsph", study, out, &[]),
             "dfibsph study cases/paper-study.toml --out 'runs/my out' --collect"
         );
     }

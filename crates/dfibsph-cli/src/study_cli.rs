@@ -26,6 +26,10 @@ pub struct StudyArgs {
     /// Particle spacing for every case (overrides the study and base case).
     #[arg(long)]
     pub dx: Option<f64>,
+    /// Set KEY (a case-file key, such as numerics.cfl) to VALUE in every case, after the
+    /// study's overrides; may be given more than once.
+    #[arg(long = "set", value_name = "KEY=VALUE")]
+    pub set: Vec<String>,
     /// Threads shared among the jobs (default: all cores; with --slurm, 1): each case
     /// gets threads / jobs.
     #[arg(long)]
@@ -84,7 +88,11 @@ pub fn study(a: StudyArgs) -> ExitCode {
     if a.threads == Some(0) {
         return bad_input(&"--threads: must be at least 1");
     }
-    let s = match study::load(&a.study, a.dx) {
+    let flags = match study_flags(a.dx, &a.set) {
+        Ok(f) => f,
+        Err(e) => return refuse(&e, false),
+    };
+    let s = match study::load(&a.study, &flags) {
         Ok(s) => s,
         Err(e) => return refuse(&e, e.is_io()),
     };
@@ -198,7 +206,7 @@ pub fn study(a: StudyArgs) -> ExitCode {
         eprintln!(
             "case {c} {}; when every case has finished: {}",
             if ok { "finished" } else { "failed" },
-            slurm::collect_command("dfibsph", &a.study, &a.out, a.dx)
+            slurm::collect_command("dfibsph", &a.study, &a.out, &case_flags(&a))
         );
         return if ok {
             ExitCode::SUCCESS
@@ -220,6 +228,31 @@ pub fn study(a: StudyArgs) -> ExitCode {
         );
         ExitCode::from(3)
     }
+}
+
+/// `--dx` and each `--set` as the study reads them.
+pub fn study_flags(
+    dx: Option<f64>,
+    set: &[String],
+) -> Result<study::StudyFlags, study::StudyError> {
+    let set = set
+        .iter()
+        .map(|arg| study::Setting::parse(arg))
+        .collect::<Result<_, _>>()?;
+    Ok(study::StudyFlags { dx, set })
+}
+
+/// The options that change the study's cases (`--dx`, each `--set`), as words for a
+/// command that must expand the same cases (a Slurm task, `--collect`).
+fn case_flags(a: &StudyArgs) -> Vec<String> {
+    let mut words = Vec::new();
+    if let Some(dx) = a.dx {
+        words.extend(["--dx".to_string(), dx.to_string()]);
+    }
+    for setting in &a.set {
+        words.extend(["--set".to_string(), setting.clone()]);
+    }
+    words
 }
 
 /// This command as typed, with `--resume` (and without `--force`): what continues it.
@@ -341,7 +374,7 @@ fn collect(s: &study::Study, opts: &StudyOptions) -> ExitCode {
     }
     if !plan.other_settings.is_empty() {
         eprintln!(
-            "warning: {} case(s) finished with other settings than this study file and these options give (the report shows them as they ran; pass the options the study ran with, such as --dx): {}",
+            "warning: {} case(s) finished with other settings than this study file and these options give (the report shows them as they ran; pass the options the study ran with, such as --dx or --set): {}",
             plan.other_settings.len(),
             plan.other_settings.join(", ")
         );
@@ -394,14 +427,11 @@ fn write_slurm(
             } else {
                 " or failed (--retry-failed reruns those)"
             },
-            slurm::collect_command("dfibsph", &study_file, &out, a.dx)
+            slurm::collect_command("dfibsph", &study_file, &out, &case_flags(a))
         );
         return ExitCode::SUCCESS;
     }
-    let mut extra = Vec::new();
-    if let Some(dx) = a.dx {
-        extra.extend(["--dx".to_string(), dx.to_string()]);
-    }
+    let mut extra = case_flags(a);
     if a.backend != BackendKind::Fast {
         extra.extend(["--backend".to_string(), a.backend.to_string()]);
     }
@@ -416,7 +446,7 @@ fn write_slurm(
         cases: &plan.to_run,
         threads: opts.threads,
         extra_args: &extra,
-        collect: &slurm::collect_command(&bin.to_string_lossy(), &study_file, &out, a.dx),
+        collect: &slurm::collect_command(&bin.to_string_lossy(), &study_file, &out, &case_flags(a)),
     };
     let text = slurm::script(&job, cluster);
     let logs = slurm::log_dir(&out);
@@ -441,7 +471,7 @@ fn write_slurm(
         eprintln!(
             "submit with: sbatch {}; when the array has ended: {}",
             slurm::shell_quote(&path.to_string_lossy()),
-            slurm::collect_command("dfibsph", &study_file, &out, a.dx)
+            slurm::collect_command("dfibsph", &study_file, &out, &case_flags(a))
         );
         return ExitCode::SUCCESS;
     }
@@ -470,7 +500,7 @@ fn write_slurm(
     eprintln!(
         "job array {id}: {} task(s); when it has ended: {}",
         plan.to_run.len(),
-        slurm::collect_command("dfibsph", &study_file, &out, a.dx)
+        slurm::collect_command("dfibsph", &study_file, &out, &case_flags(a))
     );
     ExitCode::SUCCESS
 }

@@ -775,20 +775,18 @@ fn check_takes_a_study_file() {
     );
 }
 
-/// `check STUDY --dx DX` costs the study at that spacing, as `study --dx` would run it;
-/// a case file, which sets its own `numerics.dx`, refuses the flag in one line.
+/// `check STUDY --dx DX` costs the study at that spacing, and `--set KEY=VALUE` with that
+/// key changed, as `study` would run it; a case file, which sets its own keys, refuses
+/// both flags in one line.
 #[test]
-fn check_takes_the_spacing_of_a_study() {
+fn check_takes_the_spacing_and_settings_of_a_study() {
     let study = concat!(
         env!("CARGO_MANIFEST_DIR"),
         "/../../cases/paper-study-coarse.toml"
     );
-    let kc3 = |dx: Option<&str>| -> (f64, f64) {
+    let kc3 = |more: &[&str]| -> (f64, f64) {
         let mut cmd = dfibsph();
-        cmd.args(["check", study, "--threads", "1"]);
-        if let Some(dx) = dx {
-            cmd.args(["--dx", dx]);
-        }
+        cmd.args(["check", study, "--threads", "1"]).args(more);
         let out = cmd.output().unwrap();
         assert_success(&out);
         let s = String::from_utf8_lossy(&out.stdout).into_owned();
@@ -805,10 +803,14 @@ fn check_takes_the_spacing_of_a_study() {
     };
     // the study's own dx = 0.2 against 0.25: particles fall about as dx^-2 and the
     // time step grows as dx
-    let ((n, dt), (n_coarse, dt_coarse)) = (kc3(None), kc3(Some("0.25")));
+    let ((n, dt), (n_coarse, dt_coarse)) = (kc3(&[]), kc3(&["--dx", "0.25"]));
     let ratio = n_coarse / n;
     assert!((ratio - 0.64).abs() < 0.03, "{n} -> {n_coarse}");
     assert!((dt_coarse / dt - 1.25).abs() < 1e-3, "{dt} -> {dt_coarse}");
+    // --set numerics.cfl: the same particles, the time step in proportion
+    let (n_set, dt_set) = kc3(&["--set", "numerics.cfl=0.1"]);
+    assert_eq!(n_set, n);
+    assert!((dt_set / dt - 0.5).abs() < 1e-3, "{dt} -> {dt_set}");
     let out = dfibsph()
         .args(["check", study, "--dx=-0.1"])
         .output()
@@ -817,14 +819,17 @@ fn check_takes_the_spacing_of_a_study() {
     assert_eq!(out.status.code(), Some(2), "{err}");
     assert_eq!(err.trim(), "error: --dx: must be positive, got -0.1");
     let case = concat!(env!("CARGO_MANIFEST_DIR"), "/../../cases/dutsch-kc5.toml");
-    let out = dfibsph()
-        .args(["check", case, "--dx", "0.1"])
-        .output()
-        .unwrap();
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{err}");
-    assert_eq!(err.trim().lines().count(), 1, "{err}");
-    assert!(err.starts_with("error: --dx: only a study file"), "{err}");
+    for (flag, value) in [("--dx", "0.1"), ("--set", "numerics.cfl=0.1")] {
+        let out = dfibsph()
+            .args(["check", case, flag, value])
+            .output()
+            .unwrap();
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{err}");
+        assert_eq!(err.trim().lines().count(), 1, "{err}");
+        let want = format!("error: {flag}: only a study file");
+        assert!(err.starts_with(&want), "{err}");
+    }
 }
 
 #[test]

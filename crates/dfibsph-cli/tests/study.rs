@@ -486,7 +486,16 @@ fn out_dirs_holding_runs_are_refused_and_slurm_arrays_are_written() {
     let o = study_cmd(
         &dir,
         &out,
-        &["--slurm", "--force", "--threads", "3", "--dx", "0.2"],
+        &[
+            "--slurm",
+            "--force",
+            "--threads",
+            "3",
+            "--dx",
+            "0.2",
+            "--set",
+            "numerics.cfl=0.198",
+        ],
     )
     .output()
     .unwrap();
@@ -503,7 +512,13 @@ fn out_dirs_holding_runs_are_refused_and_slurm_arrays_are_written() {
         "#SBATCH --signal=B:TERM@300\n".into(),
         "cases=(kc1-h0.5 kc1.5-h0.5)\n".into(),
         format!(
-            "{} study {} --out {} --case \"$case\" --resume --threads 3 --dx 0.2 &\n",
+            "{} study {} --out {} --case \"$case\" --resume --threads 3 --dx 0.2 --set numerics.cfl=0.198 &\n",
+            bin.display(),
+            study.display(),
+            abs_out.display()
+        ),
+        format!(
+            "{} study {} --dx 0.2 --set numerics.cfl=0.198 --out {} --collect\n",
             bin.display(),
             study.display(),
             abs_out.display()
@@ -541,6 +556,10 @@ fn out_dirs_holding_runs_are_refused_and_slurm_arrays_are_written() {
         .output()
         .unwrap();
     one_line(&o, 2, &["--time: must be a Slurm time limit"]);
+    let o = study_cmd(&dir, &out, &["--slurm", "--set", "numerics.cfl"])
+        .output()
+        .unwrap();
+    one_line(&o, 2, &["--set", "has no '='"]);
     let o = study_cmd(&dir, &out, &["--submit"]).output().unwrap();
     assert_eq!(o.status.code(), Some(2));
     std::fs::write(

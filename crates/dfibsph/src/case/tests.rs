@@ -63,7 +63,7 @@ fn shipped_cases_load() {
             .unwrap()
             .contains_key("grid");
         if is_study {
-            crate::study::spec::load(path, None)
+            crate::study::spec::load(path, &crate::study::StudyFlags::default())
                 .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
             studies += 1;
         } else {

@@ -19,4 +19,4 @@ pub mod table;
 
 pub use report::{write_outputs, write_outputs_with, FigureOptions, Outputs};
 pub use run::{plan, run_study, Event, Plan, StudyOptions};
-pub use spec::{is_study_text, load, parse, Study, StudyCase, StudyError};
+pub use spec::{is_study_text, load, parse, Setting, Study, StudyCase, StudyError, StudyFlags};

@@ -425,16 +425,132 @@ pub fn is_study_text(text: &str) -> bool {
         .unwrap_or(false)
 }
 
-/// Read a study file and expand it; `dx` (the `--dx` flag) overrides `numerics.dx`.
-pub fn load(path: &Path, dx: Option<f64>) -> Result<Study, StudyError> {
+/// What the command line changes in every case of a study: `--dx` (the particle
+/// spacing) and each `--set KEY=VALUE`, applied after the study's `[overrides]`.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct StudyFlags {
+    pub dx: Option<f64>,
+    pub set: Vec<Setting>,
+}
+
+impl StudyFlags {
+    /// Only `--dx` (`None`: the study's own spacing).
+    pub fn dx(dx: Option<f64>) -> Self {
+        StudyFlags {
+            dx,
+            set: Vec::new(),
+        }
+    }
+}
+
+/// One `--set KEY=VALUE`: a case-file key (a dotted path such as `numerics.cfl`) and the
+/// value every case of the study takes there.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Setting {
+    pub key: String,
+    pub value: Value,
+}
+
+/// Keys the study sets per case itself, over any value a `--set` gave them.
+const SET_PER_CASE: [&str; 6] = [
+    "case.name",
+    "case.description",
+    "flow.keulegan_carpenter",
+    "run.sample_every",
+    "run.snapshot_every",
+    "run.snapshot_start",
+];
+
+impl Setting {
+    /// `KEY=VALUE` as typed: VALUE is read as a TOML value (`0.198`, `true`, `"text"`,
+    /// `[1, 2]`), and as a plain string when it is not one (`vtk`).
+    pub fn parse(arg: &str) -> Result<Setting, StudyError> {
+        let Some((key, value)) = arg.split_once('=') else {
+            return Err(StudyError::invalid(
+                "--set",
+                format!("{arg:?} has no '=': give KEY=VALUE, such as numerics.cfl=0.198"),
+            ));
+        };
+        let key = key.trim();
+        let bare = |part: &str| {
+            !part.is_empty()
+                && part
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+        };
+        if !key.split('.').all(bare) {
+            return Err(StudyError::invalid(
+                "--set",
+                format!("{key:?} is not a key: give a dotted path of case-file keys, such as numerics.cfl"),
+            ));
+        }
+        let value = value.trim();
+        let value = toml::from_str::<Table>(&format!("v = {value}"))
+            .ok()
+            .and_then(|mut t| t.remove("v"))
+            .unwrap_or_else(|| Value::String(value.to_string()));
+        Ok(Setting {
+            key: key.to_string(),
+            value,
+        })
+    }
+
+    /// The setting as a table to merge into the base case: `a.b = v` as `{a = {b = v}}`.
+    fn table(&self) -> Table {
+        let mut parts = self.key.rsplit('.');
+        let last = parts.next().unwrap_or_default();
+        let mut t = Table::from_iter([(last.to_string(), self.value.clone())]);
+        for part in parts {
+            t = Table::from_iter([(part.to_string(), Value::Table(t))]);
+        }
+        t
+    }
+
+    /// Whether this setting replaces `key` (the key itself or a table above it).
+    fn covers(&self, key: &str) -> bool {
+        key == self.key || key.starts_with(&format!("{}.", self.key))
+    }
+
+    /// Refuse a setting the study would overwrite or that another input gives.
+    fn check(&self, layout: Option<&Layout>, dx: Option<f64>) -> Result<(), StudyError> {
+        let refuse =
+            |reason: &str| Err(StudyError::invalid(&format!("--set {}", self.key), reason));
+        if let Some(k) = SET_PER_CASE.iter().find(|k| self.covers(k)) {
+            return refuse(&format!("the study sets {k} per case"));
+        }
+        if dx.is_some() && self.covers("numerics.dx") {
+            return refuse("--dx gives numerics.dx: give one of the two");
+        }
+        let Some(l) = layout else { return Ok(()) };
+        if self.covers("gauges") {
+            return refuse("[layout] places the gauges: leave them out");
+        }
+        if l.settle_periods.is_some() && self.covers("run.settle_time") {
+            return refuse("layout.settle_periods sets it per KC: give one of the two");
+        }
+        let mut sized = vec!["tank.length", "tank.damping_length"];
+        if l.damping_rate.is_some() {
+            sized.push("tank.damping_rate");
+        }
+        match sized.into_iter().find(|k| self.covers(k)) {
+            Some(k) if k == self.key => refuse("[layout] sizes the tank: leave it out"),
+            Some(k) => refuse(&format!("[layout] sizes the tank ({k}): leave it out")),
+            None => Ok(()),
+        }
+    }
+}
+
+/// Read a study file and expand it with the command line's changes (`--dx`, `--set`).
+pub fn load(path: &Path, flags: &StudyFlags) -> Result<Study, StudyError> {
     let text = case::read_text(path).map_err(StudyError::Input)?;
     let dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
-    parse(&text, &path.display().to_string(), &dir, dx)
+    parse(&text, &path.display().to_string(), &dir, flags)
 }
 
 /// Parse and expand study text; `file` names it in messages, `dir` is where the base
 /// case path is relative to.
-pub fn parse(text: &str, file: &str, dir: &Path, dx: Option<f64>) -> Result<Study, StudyError> {
+pub fn parse(text: &str, file: &str, dir: &Path, flags: &StudyFlags) -> Result<Study, StudyError> {
+    let dx = flags.dx;
     let input: StudyInput =
         toml::from_str(text).map_err(|e| StudyError::Input(case::syntax_error(&e, text, file)))?;
     let s = &input.study;
@@ -512,6 +628,10 @@ pub fn parse(text: &str, file: &str, dir: &Path, dx: Option<f64>) -> Result<Stud
                 ));
             }
         }
+    }
+    for setting in &flags.set {
+        setting.check(input.layout.as_ref(), dx)?;
+        merge(&mut base, &setting.table());
     }
     let name = s.name.clone().unwrap_or_else(|| "study".into());
     let mut cases = Vec::new();
@@ -662,11 +782,24 @@ fn expand(base: &Table, p: &Point) -> Result<StudyCase, StudyError> {
         })?;
         Ok((text, case))
     };
-    let (mut text, mut case) = to_case(&t)?;
-    if let Some(layout) = p.layout {
-        apply_layout(&mut t, layout, &case, p)?;
-        (text, case) = to_case(&t)?;
-    }
+    let (text, case) = match p.layout {
+        None => to_case(&t)?,
+        Some(layout) => {
+            // the wavelength comes from the case without the layout, which must resolve
+            // with the layout's settling time in it (run.settle_rate needs one)
+            let mut unsized_case = t.clone();
+            let settle = layout
+                .settle_periods
+                .as_ref()
+                .map_or(0.0, |s| s.at(p.kc_index));
+            if settle > 0.0 {
+                section(&mut unsized_case, "run")?
+                    .insert("settle_time".into(), Value::Float(settle * period));
+            }
+            apply_layout(&mut t, layout, &to_case(&unsized_case)?.1, p)?;
+            to_case(&t)?
+        }
+    };
     Ok(StudyCase {
         name,
         keulegan_carpenter: p.kc,

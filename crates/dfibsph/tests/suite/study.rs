@@ -83,8 +83,8 @@ fn every_shipped_case_and_study_file_resolves() {
             }
             let text = dfibsph::case::read_text(&path).unwrap();
             if study::is_study_text(&text) {
-                let s =
-                    study::load(&path, None).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+                let s = study::load(&path, &study::StudyFlags::default())
+                    .unwrap_or_else(|e| panic!("{}: {e}", path.display()));
                 assert!(!s.cases.is_empty(), "{}: no cases", path.display());
                 for c in &s.cases {
                     assert_reads_back(&c.case, &format!("{} {}", path.display(), c.name));
@@ -120,7 +120,7 @@ fn paper_study_expands_to_the_paper_grid() {
         env!("CARGO_MANIFEST_DIR"),
         "/../../cases/paper-study.toml"
     ));
-    let s = study::load(path, None).unwrap();
+    let s = study::load(path, &study::StudyFlags::default()).unwrap();
     assert_eq!(s.cases.len(), 15);
     assert_eq!(s.cases[0].name, "kc3-h0.5");
     assert_eq!(s.cases[14].name, "kc10-h2");
@@ -205,7 +205,7 @@ fn paper_study_expands_to_the_paper_grid() {
         (lengths[1] - 355.60).abs() < 0.01 && (lengths[2] - 527.18).abs() < 0.01,
         "{lengths:?}"
     );
-    let s = study::load(path, Some(0.1)).unwrap();
+    let s = study::load(path, &study::StudyFlags::dx(Some(0.1))).unwrap();
     assert!(s.cases.iter().all(|c| c.case.numerics.dx == 0.1));
 }
 
@@ -223,7 +223,14 @@ fn layout_sizes_the_tank_and_refuses_bad_values() {
              submergence = [1]\n[layout]\n{layout}\n{extra}"
         )
     };
-    let load = |text: &str| study::parse(text, "t.toml", Path::new("/"), None);
+    let load = |text: &str| {
+        study::parse(
+            text,
+            "t.toml",
+            Path::new("/"),
+            &study::StudyFlags::default(),
+        )
+    };
     let one = load(&study_text("damping_wavelengths = 1\ngauge_offset = 5", "")).unwrap();
     let two = load(&study_text(
         "damping_wavelengths = 1\ngauge_offset = 5\nlength_factor = 2",
@@ -534,6 +541,94 @@ fn layout_sizes_the_tank_and_refuses_bad_values() {
     }
 }
 
+/// `--set KEY=VALUE` changes the key in every case after the study's overrides (here the
+/// time step through numerics.cfl, 1 % shorter; the settling rate, which resolves only
+/// with the layout's settling time in the case; a string through `"..."` and a bare word
+/// alike); a setting the study would overwrite, that `[layout]`
+/// or `--dx` gives, or that is not KEY=VALUE is refused in one line naming it.
+#[test]
+fn command_line_settings_reach_every_case_or_are_refused() {
+    let base = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../cases/paper-kc10-h0.5.toml"
+    );
+    let text = format!(
+        "[study]\nbase_case = \"{base}\"\n[grid]\nkeulegan_carpenter = [3, 10]\n\
+         submergence = [0.5, 1]\n[layout]\ndamping_wavelengths = 1\ngauge_offset = 5\n\
+         settle_periods = 1\n[overrides.numerics]\ncfl = 0.2\n"
+    );
+    let flags = |dx: Option<f64>, set: &[&str]| -> Result<study::StudyFlags, String> {
+        let set = set
+            .iter()
+            .map(|a| study::Setting::parse(a))
+            .collect::<Result<_, _>>()
+            .map_err(|e| e.to_string())?;
+        Ok(study::StudyFlags { dx, set })
+    };
+    let load = |f: &study::StudyFlags| {
+        study::parse(&text, "t.toml", Path::new("/"), f).map_err(|e| e.to_string())
+    };
+    let plain = load(&flags(None, &[]).unwrap()).unwrap();
+    let set =
+        load(&flags(None, &["numerics.cfl=0.198", " run.settle_rate = 2.5 "]).unwrap()).unwrap();
+    assert_eq!(plain.cases.len(), 4);
+    for (p, c) in plain.cases.iter().zip(&set.cases) {
+        assert_eq!(p.name, c.name);
+        assert_eq!(p.case.tank.length, c.case.tank.length);
+        assert_eq!((p.case.numerics.cfl, c.case.numerics.cfl), (0.2, 0.198));
+        let ratio = c.case.derived.dt_estimate / p.case.derived.dt_estimate;
+        assert!((ratio - 0.99).abs() < 1e-12, "{}: dt ratio {ratio}", c.name);
+        assert!(c.text.contains("settle_rate = 2.5"), "{}", c.text);
+    }
+    let lattice = load(&flags(None, &["numerics.body_layout=lattice"]).unwrap()).unwrap();
+    let quoted = load(&flags(None, &["numerics.body_layout=\"lattice\""]).unwrap()).unwrap();
+    assert_eq!(lattice.cases[0].text, quoted.cases[0].text);
+    assert_ne!(lattice.cases[0].text, plain.cases[0].text);
+    assert_eq!(
+        study::Setting::parse("a.b=[1, 2]").unwrap().value,
+        toml::Value::Array(vec![1.into(), 2.into()])
+    );
+    let refused: [(Option<f64>, &str, &str); 10] = [
+        (
+            None,
+            "run.settle_time=5",
+            "--set run.settle_time: layout.settle_periods sets it",
+        ),
+        (None, "numerics.cfl", "has no '='"),
+        (None, "=0.2", "is not a key"),
+        (None, "numerics..cfl=0.2", "is not a key"),
+        (
+            None,
+            "case.name=x",
+            "--set case.name: the study sets case.name",
+        ),
+        (None, "run=1", "--set run: the study sets run.sample_every"),
+        (
+            None,
+            "tank.length=100",
+            "--set tank.length: [layout] sizes the tank",
+        ),
+        (
+            None,
+            "gauges=[]",
+            "--set gauges: [layout] places the gauges",
+        ),
+        (
+            Some(0.3),
+            "numerics.dx=0.2",
+            "--set numerics.dx: --dx gives numerics.dx",
+        ),
+        (None, "numerics.cfll=0.2", "numerics.cfll: unknown field"),
+    ];
+    for (dx, arg, want) in refused {
+        let e = flags(dx, &[arg])
+            .and_then(|f| load(&f).map(|_| ()))
+            .unwrap_err();
+        assert_eq!(e.lines().count(), 1, "{e}");
+        assert!(e.contains(want), "{arg}: {e} (expected {want:?})");
+    }
+}
+
 /// A side's reflection from a study case's gauges, as `read_case` collects them from a
 /// run's files: a wave train with K_r = 0.04 at f0 and 0.1 at 2 f0 travelling out from
 /// the body on each side reads K_r = 0.04 with two gauges where its wavenumber is linear
@@ -554,7 +649,13 @@ fn a_sides_reflection_is_read_from_the_layouts_gauges() {
         )
     };
     let read = |middle: &str| {
-        let s = study::parse(&text(middle), "t.toml", Path::new("/"), None).unwrap();
+        let s = study::parse(
+            &text(middle),
+            "t.toml",
+            Path::new("/"),
+            &study::StudyFlags::default(),
+        )
+        .unwrap();
         s.cases.into_iter().next().unwrap().case
     };
     let variants = [
@@ -661,7 +762,9 @@ fn study_files_are_told_from_case_files_by_their_tables() {
 
 fn refused(study_text: &str, expect: &str) {
     let path = tiny("bad", study_text);
-    let e = study::load(&path, None).unwrap_err().to_string();
+    let e = study::load(&path, &study::StudyFlags::default())
+        .unwrap_err()
+        .to_string();
     assert_eq!(e.lines().count(), 1, "{e}");
     assert!(e.contains(expect), "{e} (expected {expect:?})");
 }
@@ -728,7 +831,7 @@ fn bad_study_files_are_refused_in_one_line() {
 fn coarse_two_case_study_runs_resumes_and_reports() {
     let path = tiny("run", TINY_STUDY);
     let out = path.parent().unwrap().join("out");
-    let s = study::load(&path, None).unwrap();
+    let s = study::load(&path, &study::StudyFlags::default()).unwrap();
     let events = std::sync::Mutex::new(Vec::new());
     let log = |e: Event| events.lock().unwrap().push(format!("{e:?}"));
     let failed = run_study(&s, &opts(&out), &log).unwrap();
@@ -846,7 +949,7 @@ fn coarse_two_case_study_runs_resumes_and_reports() {
     assert_eq!(std::fs::read(&fig).unwrap(), fig_bytes);
 
     // a changed study (dx) reruns its cases: their finished runs are of other settings
-    let s2 = study::load(&path, Some(0.2)).unwrap();
+    let s2 = study::load(&path, &study::StudyFlags::dx(Some(0.2))).unwrap();
     assert!(matches!(
         study::run::status(&out, &s2.cases[0]),
         study::run::CaseStatus::OtherSettings
@@ -862,7 +965,7 @@ fn failing_cases_are_reported_and_the_rest_go_on() {
         format!("{TINY_STUDY}[overrides.numerics]\ndensity_ratio_band = [0.999999, 1.000001]\n");
     let path = tiny("fail", &text);
     let out = path.parent().unwrap().join("out");
-    let s = study::load(&path, None).unwrap();
+    let s = study::load(&path, &study::StudyFlags::default()).unwrap();
     let failed = run_study(&s, &opts(&out), &|_| {}).unwrap();
     assert_eq!(failed.len(), 2, "{failed:?}");
     study::write_outputs(&out).unwrap();
