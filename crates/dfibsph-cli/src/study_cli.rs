@@ -417,6 +417,8 @@ fn write_slurm(
         Ok(p) => p,
         Err(e) => return refuse(&e, e.is_io()),
     };
+    let flags = case_flags(a);
+    let collect = slurm::collect_command("dfibsph", &study_file, &out, &flags);
     let path = slurm::script_path(&out);
     if plan.to_run.is_empty() {
         let _ = std::fs::remove_file(&path);
@@ -427,11 +429,11 @@ fn write_slurm(
             } else {
                 " or failed (--retry-failed reruns those)"
             },
-            slurm::collect_command("dfibsph", &study_file, &out, &case_flags(a))
+            collect
         );
         return ExitCode::SUCCESS;
     }
-    let mut extra = case_flags(a);
+    let mut extra = flags.clone();
     if a.backend != BackendKind::Fast {
         extra.extend(["--backend".to_string(), a.backend.to_string()]);
     }
@@ -446,7 +448,7 @@ fn write_slurm(
         cases: &plan.to_run,
         threads: opts.threads,
         extra_args: &extra,
-        collect: &slurm::collect_command(&bin.to_string_lossy(), &study_file, &out, &case_flags(a)),
+        collect: &slurm::collect_command(&bin.to_string_lossy(), &study_file, &out, &flags),
     };
     let text = slurm::script(&job, cluster);
     let logs = slurm::log_dir(&out);
@@ -471,7 +473,7 @@ fn write_slurm(
         eprintln!(
             "submit with: sbatch {}; when the array has ended: {}",
             slurm::shell_quote(&path.to_string_lossy()),
-            slurm::collect_command("dfibsph", &study_file, &out, &case_flags(a))
+            collect
         );
         return ExitCode::SUCCESS;
     }
@@ -500,7 +502,7 @@ fn write_slurm(
     eprintln!(
         "job array {id}: {} task(s); when it has ended: {}",
         plan.to_run.len(),
-        slurm::collect_command("dfibsph", &study_file, &out, &case_flags(a))
+        collect
     );
     ExitCode::SUCCESS
 }

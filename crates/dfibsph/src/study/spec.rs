@@ -168,8 +168,6 @@ pub struct TankPlan {
     pub inner: f64,
     pub between: Vec<f64>,
     pub outer: f64,
-    /// Periods the liquid settles before the body starts.
-    pub settle_periods: f64,
 }
 
 impl Layout {
@@ -322,8 +320,42 @@ impl Layout {
             inner,
             between,
             outer,
-            settle_periods: self.settle_periods.as_ref().map_or(0.0, |p| p.at(kc_index)),
         }
+    }
+
+    /// Periods the liquid settles before the body starts, at the `kc_index`-th KC.
+    fn settle_periods_at(&self, kc_index: usize) -> f64 {
+        self.settle_periods.as_ref().map_or(0.0, |p| p.at(kc_index))
+    }
+
+    /// The case-file keys `[layout]` sets, each with why another input may not: the
+    /// gauges, the tank's length and layers (and their rate where the layout gives it),
+    /// and the settling time where it gives settle_periods.
+    fn keys_it_sets(&self) -> Vec<(&'static str, &'static str)> {
+        const SIZED: &str = "[layout] sizes the tank: leave it out";
+        let mut keys = vec![("gauges", "[layout] places the gauges: leave them out")];
+        if self.settle_periods.is_some() {
+            keys.push((
+                "run.settle_time",
+                "layout.settle_periods sets it per KC: give one of the two",
+            ));
+        }
+        keys.extend([("tank.length", SIZED), ("tank.damping_length", SIZED)]);
+        if self.damping_rate.is_some() {
+            keys.push(("tank.damping_rate", SIZED));
+        }
+        keys
+    }
+}
+
+/// Whether `t` holds the dotted `key` (`tank.length`: a table `tank` with `length`).
+fn holds(t: &Table, key: &str) -> bool {
+    match key.split_once('.') {
+        None => t.contains_key(key),
+        Some((head, rest)) => t
+            .get(head)
+            .and_then(Value::as_table)
+            .is_some_and(|sub| holds(sub, rest)),
     }
 }
 
@@ -521,20 +553,10 @@ impl Setting {
         if dx.is_some() && self.covers("numerics.dx") {
             return refuse("--dx gives numerics.dx: give one of the two");
         }
-        let Some(l) = layout else { return Ok(()) };
-        if self.covers("gauges") {
-            return refuse("[layout] places the gauges: leave them out");
-        }
-        if l.settle_periods.is_some() && self.covers("run.settle_time") {
-            return refuse("layout.settle_periods sets it per KC: give one of the two");
-        }
-        let mut sized = vec!["tank.length", "tank.damping_length"];
-        if l.damping_rate.is_some() {
-            sized.push("tank.damping_rate");
-        }
-        match sized.into_iter().find(|k| self.covers(k)) {
-            Some(k) if k == self.key => refuse("[layout] sizes the tank: leave it out"),
-            Some(k) => refuse(&format!("[layout] sizes the tank ({k}): leave it out")),
+        let keys = layout.map(Layout::keys_it_sets).unwrap_or_default();
+        match keys.into_iter().find(|(k, _)| self.covers(k)) {
+            Some((k, why)) if k == self.key => refuse(why),
+            Some((k, why)) => refuse(&format!("{why} ({k})")),
             None => Ok(()),
         }
     }
@@ -590,42 +612,9 @@ pub fn parse(text: &str, file: &str, dir: &Path, flags: &StudyFlags) -> Result<S
     }
     if let Some(l) = &input.layout {
         l.check(input.grid.keulegan_carpenter.len())?;
-        if input
-            .overrides
-            .as_ref()
-            .is_some_and(|o| o.contains_key("gauges"))
-        {
-            return Err(StudyError::invalid(
-                "overrides.gauges",
-                "[layout] places the gauges: leave them out",
-            ));
-        }
-        let run = input.overrides.as_ref().and_then(|o| o.get("run"));
-        if l.settle_periods.is_some()
-            && run
-                .and_then(Value::as_table)
-                .is_some_and(|r| r.contains_key("settle_time"))
-        {
-            return Err(StudyError::invalid(
-                "overrides.run.settle_time",
-                "layout.settle_periods sets it per KC: give one of the two",
-            ));
-        }
-        let tank = input.overrides.as_ref().and_then(|o| o.get("tank"));
-        let sized: &[&str] = if l.damping_rate.is_some() {
-            &["length", "damping_length", "damping_rate"]
-        } else {
-            &["length", "damping_length"]
-        };
-        for key in sized {
-            if tank
-                .and_then(Value::as_table)
-                .is_some_and(|t| t.contains_key(*key))
-            {
-                return Err(StudyError::invalid(
-                    &format!("overrides.tank.{key}"),
-                    "[layout] sizes the tank: leave it out",
-                ));
+        if let Some(o) = &input.overrides {
+            if let Some((key, why)) = l.keys_it_sets().into_iter().find(|(k, _)| holds(o, k)) {
+                return Err(StudyError::invalid(&format!("overrides.{key}"), why));
             }
         }
     }
@@ -773,6 +762,10 @@ fn expand(base: &Table, p: &Point) -> Result<StudyCase, StudyError> {
     run.remove("snapshot_start");
     run.insert("sample_every".into(), Value::Float(period / p.samples));
     run.insert("snapshot_every".into(), Value::Float(period / p.snapshots));
+    let settle = p.layout.map_or(0.0, |l| l.settle_periods_at(p.kc_index));
+    if settle > 0.0 {
+        run.insert("settle_time".into(), Value::Float(settle * period));
+    }
     let to_case = |t: &Table| -> Result<(String, Case), StudyError> {
         let text =
             toml::to_string(t).map_err(|e| StudyError::invalid("overrides", e.to_string()))?;
@@ -782,24 +775,11 @@ fn expand(base: &Table, p: &Point) -> Result<StudyCase, StudyError> {
         })?;
         Ok((text, case))
     };
-    let (text, case) = match p.layout {
-        None => to_case(&t)?,
-        Some(layout) => {
-            // the wavelength comes from the case without the layout, which must resolve
-            // with the layout's settling time in it (run.settle_rate needs one)
-            let mut unsized_case = t.clone();
-            let settle = layout
-                .settle_periods
-                .as_ref()
-                .map_or(0.0, |s| s.at(p.kc_index));
-            if settle > 0.0 {
-                section(&mut unsized_case, "run")?
-                    .insert("settle_time".into(), Value::Float(settle * period));
-            }
-            apply_layout(&mut t, layout, &to_case(&unsized_case)?.1, p)?;
-            to_case(&t)?
-        }
-    };
+    let (mut text, mut case) = to_case(&t)?;
+    if let Some(layout) = p.layout {
+        apply_layout(&mut t, layout, &case, p)?;
+        (text, case) = to_case(&t)?;
+    }
     Ok(StudyCase {
         name,
         keulegan_carpenter: p.kc,
@@ -847,10 +827,6 @@ fn apply_layout(t: &mut Table, layout: &Layout, case: &Case, p: &Point) -> Resul
     }
     let body = first_body(t)?;
     body.insert("center_x".into(), Value::Float(plan.body_x));
-    if plan.settle_periods > 0.0 {
-        let settle = plan.settle_periods * case.derived.period;
-        section(t, "run")?.insert("settle_time".into(), Value::Float(settle));
-    }
     let gauge = |name: &str, x: f64| {
         let mut g = Table::new();
         g.insert("name".into(), Value::String(name.into()));
